@@ -1,0 +1,24 @@
+# The everyday commands; each is the cargo command the README shows.
+# Install just with `cargo install just` (or run the cargo commands directly).
+
+# Run every test of the workspace.
+test:
+    cargo test --workspace
+
+# Formatting, lints (warnings are errors) and docs, as CI runs them.
+lint:
+    cargo fmt --all --check
+    cargo clippy --workspace --all-targets -- -D warnings
+    RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps
+
+# Criterion benchmarks of every crate.
+bench:
+    cargo bench --workspace
+
+# The main job: reproduce the dissertation's figures (until `reproduce` exists, the LK benchmark).
+reproduce:
+    cargo run --release --bin lk-bench
+
+# What CI runs.
+ci:
+    bash .ci/run

@@ -1,0 +1,5 @@
+//! # embodied (root package)
+//!
+//! The experiment binaries of the workspace live in `src/bin/`; this library holds what
+//! they share (argument conventions, result tables, `results.json` writing) so that each
+//! binary stays a thin wiring of the library crates.
