@@ -1,5 +1,7 @@
 //! # embodied (root package)
 //!
 //! The experiment binaries of the workspace live in `src/bin/`; this library holds what
-//! they share (argument conventions, result tables, `results.json` writing) so that each
-//! binary stays a thin wiring of the library crates.
+//! they share ([`report`]: result tables and `results.json` writing) so that each binary
+//! stays a thin wiring of the library crates.
+
+pub mod report;
