@@ -44,7 +44,7 @@ impl Table {
             }
         }
         let mut out = String::new();
-        let mut line = |cells: &[String], out: &mut String| {
+        let line = |cells: &[String], out: &mut String| {
             for (i, w) in widths.iter().enumerate() {
                 let cell = cells.get(i).map(String::as_str).unwrap_or("");
                 let sep = if i == 0 { "" } else { "  " };
