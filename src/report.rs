@@ -6,11 +6,12 @@ use std::path::Path;
 
 use serde::Serialize;
 
-/// A plain text table, columns aligned, first column left-aligned and the rest right.
+/// A plain text table, columns aligned: the first column(s) left-aligned, the rest right.
 #[derive(Debug, Clone, Default)]
 pub struct Table {
     headers: Vec<String>,
     rows: Vec<Vec<String>>,
+    left_columns: usize,
 }
 
 impl Table {
@@ -19,7 +20,15 @@ impl Table {
         Self {
             headers: headers.into_iter().map(Into::into).collect(),
             rows: Vec::new(),
+            left_columns: 1,
         }
+    }
+
+    /// Left-aligns the first `n` columns (text), right-aligns the rest (numbers).
+    /// Default 1.
+    pub fn left_aligned(mut self, n: usize) -> Self {
+        self.left_columns = n;
+        self
     }
 
     /// Appends a row (missing cells print empty, extra cells are kept).
@@ -48,7 +57,7 @@ impl Table {
             for (i, w) in widths.iter().enumerate() {
                 let cell = cells.get(i).map(String::as_str).unwrap_or("");
                 let sep = if i == 0 { "" } else { "  " };
-                if i == 0 {
+                if i < self.left_columns {
                     let _ = write!(out, "{sep}{cell:<w$}");
                 } else {
                     let _ = write!(out, "{sep}{cell:>w$}");

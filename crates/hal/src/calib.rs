@@ -1,0 +1,461 @@
+//! Camera intrinsics from calibration files: ROS `camera_info` YAML (what
+//! `camera_calibration` writes and `camera_info_manager` loads), OpenCV FileStorage YAML
+//! (`%YAML:1.0` with `!!opencv-matrix` maps) and EuRoC `sensor.yaml`.
+//!
+//! Files are read into a [`Calibration`] that keeps everything they say, including
+//! distortion that `embodied-core` has no model for; [`Calibration::camera`] then turns it
+//! into an [`embodied_core::camera::Camera`]: a pinhole when there is no distortion (or
+//! all its coefficients are zero), a Kannala–Brandt fisheye for `equidistant`, and
+//! [`Error::UnsupportedDistortion`] for `plumb_bob` (radial-tangential) with non-zero
+//! coefficients.
+
+use std::path::Path;
+
+use embodied_core::camera::{Camera, KannalaBrandt, Pinhole};
+use nalgebra::Matrix4;
+use yaml_rust2::{Yaml, YamlLoader};
+
+use crate::{Error, Result};
+
+/// A lens distortion model, as named in calibration files.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Distortion {
+    /// No distortion (a rectified or ideal camera).
+    None,
+    /// `plumb_bob` / `radtan` / OpenCV's standard model: `[k1, k2, p1, p2, k3, ...]`
+    /// (4, 5, 8, 12 or 14 coefficients as OpenCV writes them).
+    PlumbBob(Vec<f64>),
+    /// `equidistant` (Kannala–Brandt, OpenCV fisheye): `[k1, k2, k3, k4]`.
+    Equidistant([f64; 4]),
+}
+
+/// Intrinsics and image size as a calibration file gives them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Calibration {
+    /// Image width (pixels).
+    pub width: usize,
+    /// Image height (pixels).
+    pub height: usize,
+    /// Focal length x (pixels).
+    pub fx: f64,
+    /// Focal length y (pixels).
+    pub fy: f64,
+    /// Principal point x (pixels).
+    pub cx: f64,
+    /// Principal point y (pixels).
+    pub cy: f64,
+    /// Lens distortion.
+    pub distortion: Distortion,
+    /// The camera's name, when the file gives one.
+    pub name: Option<String>,
+    /// `body_from_camera` (EuRoC `T_BS`), when the file gives it.
+    pub body_from_camera: Option<Matrix4<f64>>,
+}
+
+impl Calibration {
+    /// The `embodied-core` camera of this calibration.
+    ///
+    /// # Errors
+    /// [`Error::UnsupportedDistortion`] for `plumb_bob` with a non-zero coefficient;
+    /// [`Error::Image`] (carrying the core's `InvalidArgument`) for non-positive focal
+    /// lengths or a zero image size.
+    pub fn camera(&self) -> Result<Camera> {
+        let pinhole = || Pinhole::new(self.fx, self.fy, self.cx, self.cy);
+        let cam = match &self.distortion {
+            Distortion::None => Camera::new(self.width, self.height, pinhole()?)?,
+            Distortion::PlumbBob(k) if k.iter().all(|&c| c == 0.0) => {
+                Camera::new(self.width, self.height, pinhole()?)?
+            }
+            Distortion::PlumbBob(k) => {
+                return Err(Error::UnsupportedDistortion {
+                    model: "plumb_bob".to_string(),
+                    coefficients: k.clone(),
+                });
+            }
+            Distortion::Equidistant(k) => Camera::new(
+                self.width,
+                self.height,
+                KannalaBrandt::new(self.fx, self.fy, self.cx, self.cy, *k)?,
+            )?,
+        };
+        Ok(cam)
+    }
+}
+
+/// Parses YAML text, accepting OpenCV's non-standard `%YAML:1.0` directive.
+fn load_yaml(path: &Path, text: &str) -> Result<Yaml> {
+    // OpenCV writes `%YAML:1.0` (not valid YAML 1.2): drop that directive line. Its
+    // `!!opencv-matrix` tags on maps are ignored by the loader, leaving plain maps.
+    let body = match text.trim_start().strip_prefix("%YAML:") {
+        Some(rest) => rest.split_once('\n').map_or("", |(_, after)| after),
+        None => text,
+    };
+    let docs = YamlLoader::load_from_str(body).map_err(|e| Error::Yaml {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    docs.into_iter().next().ok_or_else(|| Error::Yaml {
+        path: path.to_path_buf(),
+        reason: "the file holds no YAML document".to_string(),
+    })
+}
+
+fn read_text(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|e| Error::io(path, e))
+}
+
+fn as_f64(y: &Yaml) -> Option<f64> {
+    match y {
+        Yaml::Real(_) => y.as_f64(),
+        Yaml::Integer(i) => Some(*i as f64),
+        _ => None,
+    }
+}
+
+fn number_list(path: &Path, key: &str, y: &Yaml) -> Result<Vec<f64>> {
+    let Some(items) = y.as_vec() else {
+        return Err(Error::parse(
+            path,
+            0,
+            format!("`{key}` must be a list of numbers"),
+        ));
+    };
+    items
+        .iter()
+        .map(|v| {
+            as_f64(v).ok_or_else(|| {
+                Error::parse(
+                    path,
+                    0,
+                    format!("`{key}` holds {v:?}, which is not a number"),
+                )
+            })
+        })
+        .collect()
+}
+
+/// The data of a matrix written as `{rows, cols, data}` (ROS, OpenCV) or a plain list.
+fn matrix(path: &Path, doc: &Yaml, key: &str) -> Result<Option<(usize, usize, Vec<f64>)>> {
+    let y = &doc[key];
+    if y.is_badvalue() || y.is_null() {
+        return Ok(None);
+    }
+    if y.as_vec().is_some() {
+        let data = number_list(path, key, y)?;
+        return Ok(Some((1, data.len(), data)));
+    }
+    let data = number_list(path, &format!("{key}.data"), &y["data"])?;
+    let dim = |k: &str| y[k].as_i64().and_then(|v| usize::try_from(v).ok());
+    let (rows, cols) = match (dim("rows"), dim("cols")) {
+        (Some(r), Some(c)) => (r, c),
+        _ => (1, data.len()),
+    };
+    if rows.checked_mul(cols) != Some(data.len()) {
+        return Err(Error::parse(
+            path,
+            0,
+            format!(
+                "`{key}` says {rows} x {cols} but holds {} numbers",
+                data.len()
+            ),
+        ));
+    }
+    Ok(Some((rows, cols, data)))
+}
+
+fn size(path: &Path, doc: &Yaml, key: &str) -> Result<usize> {
+    doc[key]
+        .as_i64()
+        .and_then(|v| usize::try_from(v).ok())
+        .filter(|&v| v > 0)
+        .ok_or_else(|| Error::parse(path, 0, format!("`{key}` must be a positive integer")))
+}
+
+fn k_from_matrix(path: &Path, key: &str, m: Option<(usize, usize, Vec<f64>)>) -> Result<[f64; 4]> {
+    match m {
+        Some((3, 3, d)) => Ok([d[0], d[4], d[2], d[5]]),
+        Some((r, c, _)) => Err(Error::parse(
+            path,
+            0,
+            format!("`{key}` must be 3 x 3, found {r} x {c}"),
+        )),
+        None => Err(Error::parse(path, 0, format!("`{key}` is missing"))),
+    }
+}
+
+fn distortion(path: &Path, model: Option<&str>, coefficients: Vec<f64>) -> Result<Distortion> {
+    let model = model.map(str::to_ascii_lowercase);
+    match model.as_deref() {
+        None if coefficients.is_empty() => Ok(Distortion::None),
+        None | Some("plumb_bob" | "radtan" | "radial-tangential" | "rational_polynomial") => {
+            Ok(Distortion::PlumbBob(coefficients))
+        }
+        Some("none" | "") => Ok(Distortion::None),
+        Some("equidistant" | "fisheye" | "kannala_brandt" | "kannala-brandt" | "kb4") => {
+            match coefficients.as_slice() {
+                [k1, k2, k3, k4] => Ok(Distortion::Equidistant([*k1, *k2, *k3, *k4])),
+                [] => Ok(Distortion::Equidistant([0.0; 4])),
+                other => Err(Error::parse(
+                    path,
+                    0,
+                    format!(
+                        "the equidistant model takes 4 coefficients k1..k4, found {}",
+                        other.len()
+                    ),
+                )),
+            }
+        }
+        Some(other) => Err(Error::UnsupportedDistortion {
+            model: other.to_string(),
+            coefficients,
+        }),
+    }
+}
+
+/// Reads a ROS `camera_info` YAML file (`image_width`, `image_height`, `camera_matrix`,
+/// `distortion_model` = `plumb_bob` | `equidistant`, `distortion_coefficients`; the
+/// rectification and projection matrices are not needed and ignored).
+///
+/// # Errors
+/// [`Error::Io`], [`Error::Yaml`], or [`Error::Parse`] naming the missing or malformed
+/// key.
+pub fn read_camera_info(path: impl AsRef<Path>) -> Result<Calibration> {
+    let path = path.as_ref();
+    let doc = load_yaml(path, &read_text(path)?)?;
+    calibration_from_doc(path, &doc, &["camera_matrix"], &["distortion_coefficients"])
+}
+
+/// Reads an OpenCV FileStorage YAML file of a calibration (`%YAML:1.0`, matrices as
+/// `!!opencv-matrix` maps): the size from `image_width`/`image_height`, the intrinsics
+/// from `camera_matrix` (or `cameraMatrix`, `K`), the distortion from
+/// `distortion_coefficients` (or `distCoeffs`, `D`). OpenCV files do not name the model:
+/// it is taken from a `distortion_model` (or `camera_model`) key when there is one, and
+/// is OpenCV's standard (plumb_bob) model otherwise; name `equidistant` there for a
+/// `cv::fisheye` calibration.
+///
+/// # Errors
+/// As [`read_camera_info`].
+pub fn read_opencv_yaml(path: impl AsRef<Path>) -> Result<Calibration> {
+    let path = path.as_ref();
+    let doc = load_yaml(path, &read_text(path)?)?;
+    calibration_from_doc(
+        path,
+        &doc,
+        &["camera_matrix", "cameraMatrix", "K"],
+        &["distortion_coefficients", "distCoeffs", "D"],
+    )
+}
+
+/// Reads either format, choosing by the file's first line (`%YAML:` means OpenCV).
+///
+/// # Errors
+/// As [`read_camera_info`].
+pub fn read_calibration(path: impl AsRef<Path>) -> Result<Calibration> {
+    let path = path.as_ref();
+    if read_text(path)?.trim_start().starts_with("%YAML:") {
+        read_opencv_yaml(path)
+    } else {
+        read_camera_info(path)
+    }
+}
+
+fn calibration_from_doc(
+    path: &Path,
+    doc: &Yaml,
+    k_keys: &[&str],
+    d_keys: &[&str],
+) -> Result<Calibration> {
+    if doc.as_hash().is_none() {
+        return Err(Error::parse(
+            path,
+            0,
+            "the file is not a map of calibration keys",
+        ));
+    }
+    let width = size(path, doc, "image_width")?;
+    let height = size(path, doc, "image_height")?;
+    let k_key = k_keys
+        .iter()
+        .find(|k| !doc[**k].is_badvalue())
+        .copied()
+        .unwrap_or(k_keys[0]);
+    let [fx, fy, cx, cy] = k_from_matrix(path, k_key, matrix(path, doc, k_key)?)?;
+    let mut coefficients = Vec::new();
+    for key in d_keys {
+        if let Some((_, _, d)) = matrix(path, doc, key)? {
+            coefficients = d;
+            break;
+        }
+    }
+    let model = ["distortion_model", "camera_model"]
+        .iter()
+        .find_map(|k| doc[*k].as_str());
+    Ok(Calibration {
+        width,
+        height,
+        fx,
+        fy,
+        cx,
+        cy,
+        distortion: distortion(path, model, coefficients)?,
+        name: doc["camera_name"].as_str().map(str::to_string),
+        body_from_camera: None,
+    })
+}
+
+/// Reads a EuRoC / Kalibr `sensor.yaml` of a camera (`resolution: [w, h]`,
+/// `intrinsics: [fu, fv, cu, cv]`, `camera_model: pinhole`, `distortion_model:
+/// radial-tangential | equidistant`, `distortion_coefficients`, `T_BS`).
+///
+/// # Errors
+/// As [`read_camera_info`].
+pub fn read_euroc_sensor_yaml(path: impl AsRef<Path>) -> Result<Calibration> {
+    let path = path.as_ref();
+    let doc = load_yaml(path, &read_text(path)?)?;
+    let resolution = number_list(path, "resolution", &doc["resolution"])?;
+    let intrinsics = number_list(path, "intrinsics", &doc["intrinsics"])?;
+    let [w, h] = resolution.as_slice() else {
+        return Err(Error::parse(
+            path,
+            0,
+            "`resolution` must be [width, height]",
+        ));
+    };
+    let [fx, fy, cx, cy] = intrinsics.as_slice() else {
+        return Err(Error::parse(
+            path,
+            0,
+            "`intrinsics` must be [fu, fv, cu, cv]",
+        ));
+    };
+    let to_size = |v: f64| -> Result<usize> {
+        if v >= 1.0 && v.fract() == 0.0 && v < 1e9 {
+            Ok(v as usize)
+        } else {
+            Err(Error::parse(
+                path,
+                0,
+                format!("resolution {v} is not a positive integer"),
+            ))
+        }
+    };
+    let coefficients = match matrix(path, &doc, "distortion_coefficients")? {
+        Some((_, _, d)) => d,
+        None => Vec::new(),
+    };
+    let body_from_camera = match matrix(path, &doc, "T_BS")? {
+        Some((4, 4, d)) => Some(Matrix4::from_row_slice(&d)),
+        Some((r, c, _)) => {
+            return Err(Error::parse(
+                path,
+                0,
+                format!("`T_BS` must be 4 x 4, found {r} x {c}"),
+            ));
+        }
+        None => None,
+    };
+    Ok(Calibration {
+        width: to_size(*w)?,
+        height: to_size(*h)?,
+        fx: *fx,
+        fy: *fy,
+        cx: *cx,
+        cy: *cy,
+        distortion: distortion(path, doc["distortion_model"].as_str(), coefficients)?,
+        name: doc["comment"].as_str().map(str::to_string),
+        body_from_camera,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    #[test]
+    fn camera_info_equidistant_becomes_kannala_brandt() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = write(
+            dir.path(),
+            "cam.yaml",
+            "image_width: 640\nimage_height: 480\ncamera_name: fisheye\ncamera_matrix:\n  rows: 3\n  cols: 3\n  data: [300.0, 0.0, 320.5, 0.0, 301.0, 240.5, 0.0, 0.0, 1.0]\ndistortion_model: equidistant\ndistortion_coefficients:\n  rows: 1\n  cols: 4\n  data: [0.01, -0.002, 0.0003, 0]\n",
+        );
+        let c = read_camera_info(&p).unwrap();
+        assert_eq!(
+            (c.width, c.height, c.fx, c.fy, c.cx, c.cy),
+            (640, 480, 300.0, 301.0, 320.5, 240.5)
+        );
+        assert_eq!(
+            c.distortion,
+            Distortion::Equidistant([0.01, -0.002, 0.0003, 0.0])
+        );
+        let cam = c.camera().unwrap();
+        assert!(matches!(
+            cam.model(),
+            embodied_core::camera::CameraModel::KannalaBrandt(_)
+        ));
+        assert_eq!(c.name.as_deref(), Some("fisheye"));
+    }
+
+    #[test]
+    fn plumb_bob_with_distortion_is_a_clear_error_and_zero_is_pinhole() {
+        let dir = tempfile::tempdir().unwrap();
+        let text = |d: &str| {
+            format!(
+                "image_width: 4\nimage_height: 3\ncamera_matrix:\n  rows: 3\n  cols: 3\n  data: [2, 0, 1.5, 0, 2, 1, 0, 0, 1]\ndistortion_model: plumb_bob\ndistortion_coefficients:\n  rows: 1\n  cols: 5\n  data: [{d}]\n"
+            )
+        };
+        let p = write(dir.path(), "a.yaml", &text("-0.1, 0.01, 0, 0, 0"));
+        let err = read_camera_info(&p).unwrap().camera().unwrap_err();
+        assert!(
+            matches!(err, Error::UnsupportedDistortion { ref model, .. } if model == "plumb_bob")
+        );
+        assert!(err.to_string().contains("plumb_bob"));
+        let p = write(dir.path(), "b.yaml", &text("0, 0, 0, 0, 0"));
+        let cam = read_camera_info(&p).unwrap().camera().unwrap();
+        assert!(cam.model().as_pinhole().is_some());
+    }
+
+    #[test]
+    fn opencv_filestorage_with_directive_and_tags_parses() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = write(
+            dir.path(),
+            "cv.yml",
+            "%YAML:1.0\n---\nimage_width: 1280\nimage_height: 720\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 6.5e+02, 0., 6.4e+02, 0., 6.5e+02,\n       3.6e+02, 0., 0., 1. ]\ndistortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 4\n   dt: d\n   data: [ 0.1, 0.01, -0.001, 0.0001 ]\ndistortion_model: equidistant\n",
+        );
+        let c = read_calibration(&p).unwrap();
+        assert_eq!((c.fx, c.cx, c.cy), (650.0, 640.0, 360.0));
+        assert_eq!(
+            c.distortion,
+            Distortion::Equidistant([0.1, 0.01, -0.001, 0.0001])
+        );
+        assert!(c.camera().is_ok());
+    }
+
+    #[test]
+    fn missing_keys_and_bad_yaml_name_the_problem() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = write(dir.path(), "x.yaml", "image_width: 4\n");
+        let e = read_camera_info(&p).unwrap_err().to_string();
+        assert!(e.contains("image_height"), "{e}");
+        let p = write(dir.path(), "y.yaml", "a: [1, 2\n");
+        assert!(matches!(read_camera_info(&p), Err(Error::Yaml { .. })));
+        let p = write(
+            dir.path(),
+            "z.yaml",
+            "image_width: 4\nimage_height: 3\ncamera_matrix:\n  rows: 3\n  cols: 3\n  data: [1, 2]\n",
+        );
+        assert!(
+            read_camera_info(&p)
+                .unwrap_err()
+                .to_string()
+                .contains("3 x 3")
+        );
+    }
+}

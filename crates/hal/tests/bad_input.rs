@@ -1,0 +1,108 @@
+//! Bad input never panics: seeded byte mutations of a recorded MCAP file and of CDR
+//! payloads go through the reader and the decoders (a quick, deterministic cousin of the
+//! cargo-fuzz targets in `fuzz/`). Every message the reader hands out before its error
+//! must be one that was recorded.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use std::io::Cursor;
+
+use common::{Seq, assert_same, mixed_messages};
+use hal::mcap_log::{Compression, McapReader, McapRecorder, ReaderOptions, RecorderOptions};
+use hal::ros2;
+use hal::{Error, ImuUnits, Message};
+
+#[test]
+fn mutated_mcap_files_give_intact_messages_then_at_most_one_error() {
+    let messages = mixed_messages(11, 300);
+    for compression in [Compression::Zstd, Compression::None] {
+        let mut rec = McapRecorder::new(
+            Cursor::new(Vec::new()),
+            RecorderOptions {
+                compression,
+                chunk_size_bytes: 2048,
+                ..RecorderOptions::default()
+            },
+        )
+        .unwrap();
+        for (t, m) in &messages {
+            rec.write(t, m).unwrap();
+        }
+        let bytes = rec.finish().unwrap().into_inner();
+        let mut rng = Seq(5);
+        for round in 0..150 {
+            let mut damaged = bytes.clone();
+            for _ in 0..1 + round % 3 {
+                let at = (rng.next_u64() % damaged.len() as u64) as usize;
+                damaged[at] ^= 1 << (rng.next_u64() % 8);
+            }
+            let options = ReaderOptions {
+                record_length_limit: 1 << 22,
+            };
+            let mut reader = McapReader::new(Cursor::new(&damaged), options);
+            let mut errors = 0;
+            let mut delivered: Vec<Message> = Vec::new();
+            for item in reader.by_ref() {
+                match item {
+                    Ok(r) => {
+                        assert_eq!(errors, 0, "nothing after the error");
+                        delivered.push(r.message);
+                    }
+                    Err(Error::Damaged { recovered, .. }) => {
+                        assert_eq!(recovered, delivered.len());
+                        errors += 1;
+                    }
+                    Err(e) => panic!("unexpected error kind {e}"),
+                }
+            }
+            assert!(errors <= 1);
+            // Chunks are CRC-checked, so what comes out was recorded (a flipped bit in an
+            // uncompressed record outside a chunk could still slip through as a changed
+            // stamp; this file has none: every message is in a chunk).
+            let recorded: Vec<&Message> = messages.iter().map(|(_, m)| m).collect();
+            let mut cursor = 0;
+            for m in &delivered {
+                while cursor < recorded.len() && recorded[cursor] != m {
+                    cursor += 1;
+                }
+                assert!(
+                    cursor < recorded.len(),
+                    "round {round}: a message that was never recorded"
+                );
+                assert_same(recorded[cursor], m);
+            }
+        }
+    }
+}
+
+#[test]
+fn decoders_survive_truncated_and_mutated_payloads() {
+    let messages = mixed_messages(12, 60);
+    let mut rng = Seq(9);
+    for (_, m) in &messages {
+        let payload = match m {
+            Message::Image(f) => ros2::encode_image(f, ros2::GrayEncoding::Mono8).unwrap(),
+            Message::Imu(s) => ros2::encode_imu(s, "imu").unwrap(),
+            Message::Pose(p) => ros2::encode_pose(p).unwrap(),
+            Message::Control(c) => ros2::encode_control(c).unwrap(),
+            Message::Tactile(_) => continue,
+        };
+        for cut in 0..payload.len() {
+            let p = &payload[..cut];
+            let _ = ros2::decode_image(p);
+            let _ = ros2::decode_imu(p, ImuUnits::Si);
+            let _ = ros2::decode_pose(p);
+            let _ = ros2::decode_control(p, 0);
+        }
+        for _ in 0..40 {
+            let mut p = payload.clone();
+            let at = (rng.next_u64() % p.len() as u64) as usize;
+            p[at] = rng.next_u64() as u8;
+            let _ = ros2::decode_image(&p);
+            let _ = ros2::decode_imu(&p, ImuUnits::Si);
+            let _ = ros2::decode_pose(&p);
+            let _ = ros2::decode_control(&p, 0);
+        }
+    }
+}

@@ -1,0 +1,436 @@
+//! Template rectangles, pixel selection, gradients, and the per-template precomputation of
+//! inverse-compositional Lucas–Kanade: steepest-descent images and the Gauss–Newton
+//! Hessian (Baker & Matthews 2004, steps 3–6 of their Fig. 4).
+
+use embodied_core::image::GrayImage;
+
+use crate::linalg::{Cholesky, MAX_COLS, Sym, scaled_eigen_ratio};
+use crate::warp::{MAX_WARP_PARAMS, Warp, WarpJacobian};
+use crate::{Error, Result};
+
+/// An axis-aligned rectangle of template pixels: columns `x .. x + width - 1`, rows
+/// `y .. y + height - 1` (pixel centres on integers).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Rect {
+    /// Left column (px).
+    pub x: usize,
+    /// Top row (px).
+    pub y: usize,
+    /// Width (px).
+    pub width: usize,
+    /// Height (px).
+    pub height: usize,
+}
+
+impl Rect {
+    /// The rectangle with top-left pixel `(x, y)` and size `width x height`.
+    pub fn new(x: usize, y: usize, width: usize, height: usize) -> Self {
+        Self {
+            x,
+            y,
+            width,
+            height,
+        }
+    }
+
+    /// The whole `image`.
+    pub fn full(image: &GrayImage) -> Self {
+        Self::new(0, 0, image.width(), image.height())
+    }
+
+    /// A `image_width x image_height` frame without margins of `fraction` of its size on
+    /// every side (chapter 4: the frame with 10% margins is `with_margins(320, 240, 0.1)`,
+    /// i.e. x = 32, y = 24, 256 x 192).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] unless `0 <= fraction < 0.5`; [`Error::EmptyRect`] if
+    /// nothing is left.
+    pub fn with_margins(image_width: usize, image_height: usize, fraction: f64) -> Result<Self> {
+        if !(0.0..0.5).contains(&fraction) {
+            return Err(Error::invalid(
+                "fraction",
+                format!("margins must be in [0, 0.5) of the frame, got {fraction}"),
+            ));
+        }
+        let mx = (image_width as f64 * fraction).round() as usize;
+        let my = (image_height as f64 * fraction).round() as usize;
+        let width = image_width.saturating_sub(2 * mx);
+        let height = image_height.saturating_sub(2 * my);
+        if width == 0 || height == 0 {
+            return Err(Error::EmptyRect { width, height });
+        }
+        Ok(Self::new(mx, my, width, height))
+    }
+
+    /// A `width x height` rectangle centred in a `image_width x image_height` image.
+    ///
+    /// # Errors
+    /// [`Error::EmptyRect`] on a zero size, [`Error::RectOutsideTemplate`] if it does not
+    /// fit.
+    pub fn centred(
+        image_width: usize,
+        image_height: usize,
+        width: usize,
+        height: usize,
+    ) -> Result<Self> {
+        let r = Self::new(
+            image_width.saturating_sub(width) / 2,
+            image_height.saturating_sub(height) / 2,
+            width,
+            height,
+        );
+        r.check_inside(image_width, image_height)?;
+        Ok(r)
+    }
+
+    /// Number of pixels, `width * height`.
+    pub fn area(&self) -> usize {
+        self.width * self.height
+    }
+
+    /// The corner points `(x, y), (x + w, y), (x + w, y + h), (x, y + h)` (pixels), the
+    /// order of the homography's parameters and of `lk-track`'s `corners`.
+    pub fn corners(&self) -> [[f64; 2]; 4] {
+        let (x0, y0) = (self.x as f64, self.y as f64);
+        let (x1, y1) = (x0 + self.width as f64, y0 + self.height as f64);
+        [[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
+    }
+
+    /// `Ok` if the rectangle is non-empty and inside a `width x height` image.
+    ///
+    /// # Errors
+    /// [`Error::EmptyRect`], [`Error::RectOutsideTemplate`].
+    pub fn check_inside(&self, width: usize, height: usize) -> Result<()> {
+        if self.width == 0 || self.height == 0 {
+            return Err(Error::EmptyRect {
+                width: self.width,
+                height: self.height,
+            });
+        }
+        let fits_x = self.x.checked_add(self.width).is_some_and(|e| e <= width);
+        let fits_y = self.y.checked_add(self.height).is_some_and(|e| e <= height);
+        if fits_x && fits_y {
+            Ok(())
+        } else {
+            Err(Error::RectOutsideTemplate {
+                x: self.x,
+                y: self.y,
+                width: self.width,
+                height: self.height,
+                image_width: width,
+                image_height: height,
+            })
+        }
+    }
+
+    /// The pixels of this level-0 rectangle at pyramid level `level` (`x0 = 2^l x_l`): the
+    /// integer level-`l` pixels whose level-0 positions lie within the rectangle's pixel
+    /// centres, clipped to a `width x height` level image. May be empty.
+    pub fn at_level(&self, level: usize, width: usize, height: usize) -> Self {
+        let s = 1usize << level.min(30);
+        let x0 = self.x.div_ceil(s);
+        let y0 = self.y.div_ceil(s);
+        let x1 = ((self.x + self.width).saturating_sub(1) / s).min(width.saturating_sub(1));
+        let y1 = ((self.y + self.height).saturating_sub(1) / s).min(height.saturating_sub(1));
+        Self::new(
+            x0,
+            y0,
+            (x1 + 1).saturating_sub(x0),
+            (y1 + 1).saturating_sub(y0),
+        )
+    }
+}
+
+/// Which template pixels the solver uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PixelSelection {
+    /// Every pixel of the rectangle.
+    All,
+    /// `n` pixels spread regularly over the rectangle: raster index `floor(k * area / n)`
+    /// for `k = 0 .. n` (all pixels when `n >= area`). Chapter 2 tracks a 100x100 patch
+    /// subsampled to 4000 px.
+    Subsample(usize),
+    /// The `n` pixels of largest gradient magnitude (all when `n >= area`), kept in raster
+    /// order.
+    LargestGradient(usize),
+}
+
+/// How template gradients are computed (border replicated).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GradientKind {
+    /// `(I(x+1) - I(x-1)) / 2`: the derivative that bilinear interpolation of the image
+    /// implies on average; unbiased on linear ramps, no smoothing.
+    CentralDifferences,
+    /// The 3x3 Sobel kernels scaled by 1/8: central differences smoothed by `[1 2 1]/4`
+    /// across, less sensitive to noise, slightly underestimating fine texture.
+    Sobel,
+}
+
+/// Pixels per block of the steepest-descent layout (and of the solver's partial sums).
+pub(crate) const SD_BLOCK: usize = 128;
+
+/// Intensity at `(x, y)` with the coordinates clamped into the image.
+#[inline]
+fn px(img: &GrayImage, x: isize, y: isize) -> f32 {
+    let xc = x.clamp(0, img.width() as isize - 1) as usize;
+    let yc = y.clamp(0, img.height() as isize - 1) as usize;
+    img.get(xc, yc).unwrap_or(0.0)
+}
+
+/// Gradient `(gx, gy)` of `img` at pixel `(x, y)` (intensity per pixel).
+pub(crate) fn gradient_at(img: &GrayImage, x: usize, y: usize, kind: GradientKind) -> (f32, f32) {
+    let (x, y) = (x as isize, y as isize);
+    match kind {
+        GradientKind::CentralDifferences => (
+            0.5 * (px(img, x + 1, y) - px(img, x - 1, y)),
+            0.5 * (px(img, x, y + 1) - px(img, x, y - 1)),
+        ),
+        GradientKind::Sobel => {
+            let d = |dy: isize| px(img, x + 1, y + dy) - px(img, x - 1, y + dy);
+            let e = |dx: isize| px(img, x + dx, y + 1) - px(img, x + dx, y - 1);
+            (
+                0.125 * (d(-1) + 2.0 * d(0) + d(1)),
+                0.125 * (e(-1) + 2.0 * e(0) + e(1)),
+            )
+        }
+    }
+}
+
+/// The precomputed data of one template (one pyramid level): selected pixels, their
+/// intensities, steepest-descent images, Hessian and its factor. Buffers are reused by
+/// [`TemplateData::build`].
+#[derive(Clone, Debug)]
+pub(crate) struct TemplateData {
+    /// Number of columns of the steepest-descent images (warp params + 2 photometric).
+    pub n_cols: usize,
+    /// Number of warp parameters.
+    pub n_warp: usize,
+    pub rect: Option<Rect>,
+    /// Number of selected pixels.
+    pub n: usize,
+    /// Template pixel columns `x`, padded with NaN to a multiple of [`SD_BLOCK`].
+    pub xs: Vec<f32>,
+    /// Template pixel rows `y`, padded with NaN.
+    pub ys: Vec<f32>,
+    /// Template intensities, padded with 0.
+    pub t: Vec<f32>,
+    /// Steepest-descent images in blocks of [`SD_BLOCK`] pixels, each block column-major:
+    /// column `c` of pixel `i` is `sd[(i / SD_BLOCK * n_cols + c) * SD_BLOCK + i % SD_BLOCK]`
+    /// (the last block zero-padded), so a block's `SD^T r` is `n_cols` contiguous dot
+    /// products.
+    pub sd: Vec<f32>,
+    /// `H = sum SD^T SD` (f64), leading `n_cols` block.
+    pub hessian: Sym,
+    /// Cholesky factor of `hessian` when positive definite.
+    pub chol: Option<Cholesky>,
+    /// `lambda_min / lambda_max` of the Jacobi-scaled Hessian.
+    pub hessian_ratio: f64,
+    /// RMS gradient magnitude over the selected pixels (intensity per pixel).
+    pub gradient_rms: f64,
+    /// Standard deviation of the selected template intensities.
+    pub template_std: f64,
+    /// `(min, max)` of the selected template intensities.
+    pub t_range: (f64, f64),
+    /// `dW/dp` at the four rectangle corners, for step sizes in pixels.
+    pub corner_jacobians: [WarpJacobian; 4],
+    /// Scratch for selection: `(|grad|^2, raster index)`.
+    scratch: Vec<(f32, u32)>,
+}
+
+impl Default for TemplateData {
+    fn default() -> Self {
+        Self {
+            n_cols: 0,
+            n_warp: 0,
+            n: 0,
+            rect: None,
+            xs: Vec::new(),
+            ys: Vec::new(),
+            t: Vec::new(),
+            sd: Vec::new(),
+            hessian: [0.0; MAX_COLS * MAX_COLS],
+            chol: None,
+            hessian_ratio: 0.0,
+            gradient_rms: 0.0,
+            template_std: 0.0,
+            t_range: (0.0, 0.0),
+            corner_jacobians: [WarpJacobian::zeros(); 4],
+            scratch: Vec::new(),
+        }
+    }
+}
+
+impl TemplateData {
+    /// (Re)builds the template data of `template` inside `rect` for warp `warp_id` (whose
+    /// geometry defines the Jacobian; its current parameters are ignored).
+    pub(crate) fn build<W: Warp>(
+        &mut self,
+        template: &GrayImage,
+        rect: Rect,
+        warp_id: &W,
+        selection: PixelSelection,
+        gradient: GradientKind,
+        photometric: bool,
+    ) -> Result<()> {
+        rect.check_inside(template.width(), template.height())?;
+        if let Some(index) = template.as_slice().iter().position(|v| !v.is_finite()) {
+            return Err(Error::NonFinite {
+                what: "template image",
+                index,
+            });
+        }
+        let n_warp = W::NUM_PARAMS;
+        let n_cols = n_warp + if photometric { 2 } else { 0 };
+        debug_assert!(n_warp <= MAX_WARP_PARAMS);
+        self.n_warp = n_warp;
+        self.n_cols = n_cols;
+        self.rect = Some(rect);
+        self.chol = None;
+
+        // 1. Pixel selection (raster indices within the rectangle).
+        let area = rect.area();
+        if area > u32::MAX as usize {
+            return Err(Error::invalid("rect", "more than 2^32 pixels"));
+        }
+        self.scratch.clear();
+        match selection {
+            PixelSelection::All => {
+                self.scratch.extend((0..area as u32).map(|i| (0.0, i)));
+            }
+            PixelSelection::Subsample(n) | PixelSelection::LargestGradient(n) if n == 0 => {
+                return Err(Error::invalid("selection", "select at least one pixel"));
+            }
+            PixelSelection::Subsample(n) => {
+                let n = n.min(area);
+                self.scratch
+                    .extend((0..n).map(|k| (0.0, ((k as u64 * area as u64) / n as u64) as u32)));
+            }
+            PixelSelection::LargestGradient(n) => {
+                for i in 0..area {
+                    let (x, y) = (rect.x + i % rect.width, rect.y + i / rect.width);
+                    let (gx, gy) = gradient_at(template, x, y, gradient);
+                    self.scratch.push((gx * gx + gy * gy, i as u32));
+                }
+                let n = n.min(area);
+                if n < area {
+                    self.scratch
+                        .select_nth_unstable_by(n - 1, |a, b| b.0.total_cmp(&a.0));
+                    self.scratch.truncate(n);
+                }
+                self.scratch.sort_unstable_by_key(|e| e.1);
+            }
+        }
+        let n = self.scratch.len();
+        if n < n_cols {
+            return Err(Error::TooFewPixels {
+                needed: n_cols,
+                got: n,
+            });
+        }
+
+        // 2. Intensities, gradients, steepest-descent images, Hessian.
+        self.xs.clear();
+        self.ys.clear();
+        self.t.clear();
+        self.sd.clear();
+        self.xs.reserve(n);
+        self.ys.reserve(n);
+        self.t.reserve(n);
+        let n_blocks = n.div_ceil(SD_BLOCK);
+        self.sd.resize(n_blocks * n_cols * SD_BLOCK, 0.0);
+        let mut hessian = [0.0f64; MAX_COLS * MAX_COLS];
+        let (mut sum_g2, mut sum_t, mut sum_t2) = (0.0f64, 0.0f64, 0.0f64);
+        let mut row = [0.0f32; MAX_COLS];
+        for (pix, &(_, i)) in self.scratch.iter().enumerate() {
+            let i = i as usize;
+            let (x, y) = (rect.x + i % rect.width, rect.y + i / rect.width);
+            let t = template.get(x, y).unwrap_or(0.0);
+            let (gx, gy) = gradient_at(template, x, y, gradient);
+            let j = warp_id.d_warp_d_params_at_identity(x as f64, y as f64);
+            for (k, r) in row.iter_mut().enumerate().take(n_warp) {
+                *r = (f64::from(gx) * j[(0, k)] + f64::from(gy) * j[(1, k)]) as f32;
+            }
+            if photometric {
+                row[n_warp] = t;
+                row[n_warp + 1] = 1.0;
+            }
+            for a in 0..n_cols {
+                let ra = f64::from(row[a]);
+                for b in 0..=a {
+                    hessian[a * MAX_COLS + b] += ra * f64::from(row[b]);
+                }
+            }
+            self.xs.push(x as f32);
+            self.ys.push(y as f32);
+            self.t.push(t);
+            let (b, k) = (pix / SD_BLOCK, pix % SD_BLOCK);
+            for (c, &v) in row.iter().enumerate().take(n_cols) {
+                if let Some(slot) = self.sd.get_mut((b * n_cols + c) * SD_BLOCK + k) {
+                    *slot = v;
+                }
+            }
+            sum_g2 += f64::from(gx * gx + gy * gy);
+            sum_t += f64::from(t);
+            sum_t2 += f64::from(t) * f64::from(t);
+        }
+        for a in 0..n_cols {
+            for b in 0..a {
+                hessian[b * MAX_COLS + a] = hessian[a * MAX_COLS + b];
+            }
+        }
+        let nf = n as f64;
+        self.hessian = hessian;
+        self.gradient_rms = (sum_g2 / nf).sqrt();
+        let mean = sum_t / nf;
+        self.template_std = (sum_t2 / nf - mean * mean).max(0.0).sqrt();
+        self.n = n;
+        let padded = n.div_ceil(SD_BLOCK) * SD_BLOCK;
+        self.xs.resize(padded, f32::NAN);
+        self.ys.resize(padded, f32::NAN);
+        self.t.resize(padded, 0.0);
+        self.t_range = self.t[..n].iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+            (lo.min(f64::from(v)), hi.max(f64::from(v)))
+        });
+        self.hessian_ratio = scaled_eigen_ratio(&hessian, n_cols);
+        self.chol = Cholesky::factor(&hessian, n_cols);
+        let corners = rect.corners();
+        for (cj, c) in self.corner_jacobians.iter_mut().zip(corners) {
+            *cj = warp_id.d_warp_d_params_at_identity(c[0], c[1]);
+        }
+        Ok(())
+    }
+
+    /// Steepest-descent row of pixel `i` (first `n_cols` entries).
+    pub(crate) fn sd_row(&self, i: usize) -> [f32; MAX_COLS] {
+        let mut row = [0.0; MAX_COLS];
+        let (b, k) = (i / SD_BLOCK, i % SD_BLOCK);
+        for (c, r) in row.iter_mut().enumerate().take(self.n_cols) {
+            *r = self
+                .sd
+                .get((b * self.n_cols + c) * SD_BLOCK + k)
+                .copied()
+                .unwrap_or(0.0);
+        }
+        row
+    }
+
+    /// Number of selected pixels.
+    pub(crate) fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Largest displacement (pixels) of the four rectangle corners under the linearized
+    /// warp increment `delta` (its first `n_warp` entries).
+    pub(crate) fn step_px(&self, delta: &[f64; MAX_COLS]) -> f64 {
+        let mut max2 = 0.0f64;
+        for j in &self.corner_jacobians {
+            let (mut dx, mut dy) = (0.0, 0.0);
+            for (k, d) in delta.iter().enumerate().take(self.n_warp) {
+                dx += j[(0, k)] * d;
+                dy += j[(1, k)] * d;
+            }
+            max2 = max2.max(dx * dx + dy * dy);
+        }
+        max2.sqrt()
+    }
+}

@@ -1,0 +1,279 @@
+//! [`Tracker`]: a template kept over a sequence of images, warm-started from the previous
+//! estimate, with optional coarse-to-fine pyramid and periodic template resets.
+
+use embodied_core::image::{GaussianPyramid, GrayImage};
+
+use crate::solver::{Info, Photometric, Solver, SolverParams};
+use crate::template::Rect;
+use crate::warp::Warp;
+use crate::{Error, Result};
+
+/// Parameters of [`Tracker`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrackerParams {
+    /// The solver's parameters (used at every pyramid level; `Subsample(n)` and
+    /// `LargestGradient(n)` select at most `n` pixels per level).
+    pub solver: SolverParams,
+    /// Number of pyramid levels, 1 = no pyramid. Level `l` halves the resolution `l` times
+    /// (`x0 = 2^l x_l`); each image is aligned at the coarsest level first, and each
+    /// level's estimate initializes the next finer one.
+    pub pyramid_levels: usize,
+    /// Replace the template by the tracked image every this many frames (chapter 5:
+    /// `N_track = 5`), when the solve was usable. `None`: only on request.
+    pub reset_every: Option<usize>,
+}
+
+impl Default for TrackerParams {
+    fn default() -> Self {
+        Self {
+            solver: SolverParams::default(),
+            pyramid_levels: 1,
+            reset_every: None,
+        }
+    }
+}
+
+/// Smallest rectangle side (pixels) accepted at a pyramid level.
+const MIN_LEVEL_SIDE: usize = 4;
+
+/// A template tracked over images.
+///
+/// [`Tracker::track`] returns the warp **image_from_template** of the current template;
+/// after automatic or requested rebasing ([`Tracker::rebase`]), the map from the first
+/// template is `estimate.compose(tracker.template_from_first())`.
+///
+/// Warm start: each solve starts from the last *usable* estimate (and gain/bias); a solve
+/// that fails ([`Status::is_usable`] false) leaves the estimate unchanged.
+#[derive(Clone, Debug)]
+pub struct Tracker<W: Warp> {
+    params: TrackerParams,
+    geometry: W::Geometry,
+    rect: Rect,
+    /// One solver per level, level 0 first.
+    levels: Vec<Solver<W>>,
+    template_pyramid: Option<GaussianPyramid>,
+    image_pyramid: Option<GaussianPyramid>,
+    estimate: W,
+    photometric: Photometric,
+    template_from_first: W,
+    frames_since_reset: usize,
+}
+
+impl<W: Warp> Tracker<W> {
+    /// A tracker of `rect` in `template`, for warps with `geometry` (level 0).
+    ///
+    /// # Errors
+    /// As [`Solver::new`], and [`Error::InvalidParameter`] when `pyramid_levels` is 0 or
+    /// so large that the rectangle shrinks below 4 x 4 pixels at the coarsest level, or
+    /// `reset_every` is `Some(0)`.
+    pub fn new(
+        template: &GrayImage,
+        rect: Rect,
+        geometry: W::Geometry,
+        params: TrackerParams,
+    ) -> Result<Self> {
+        if params.pyramid_levels == 0 {
+            return Err(Error::invalid(
+                "pyramid_levels",
+                "at least 1 (1 means no pyramid)",
+            ));
+        }
+        if params.reset_every == Some(0) {
+            return Err(Error::invalid("reset_every", "at least 1 frame"));
+        }
+        let id = W::identity(&geometry);
+        let mut t = Self {
+            levels: Vec::with_capacity(params.pyramid_levels),
+            template_pyramid: None,
+            image_pyramid: None,
+            estimate: id.clone(),
+            photometric: Photometric::default(),
+            template_from_first: id,
+            frames_since_reset: 0,
+            geometry,
+            rect,
+            params,
+        };
+        t.build_levels(template, rect)?;
+        Ok(t)
+    }
+
+    fn build_levels(&mut self, template: &GrayImage, rect: Rect) -> Result<()> {
+        rect.check_inside(template.width(), template.height())?;
+        let n_levels = self.params.pyramid_levels;
+        let pyr = if n_levels > 1 {
+            match self.template_pyramid.as_mut() {
+                Some(p) if p.num_levels() == n_levels => {
+                    p.rebuild(template);
+                }
+                _ => self.template_pyramid = Some(GaussianPyramid::new(template, n_levels)?),
+            }
+            self.template_pyramid.as_ref()
+        } else {
+            None
+        };
+        let reuse = self.levels.len() == n_levels;
+        if !reuse {
+            self.levels.clear();
+        }
+        let id0 = W::identity(&self.geometry);
+        for l in 0..n_levels {
+            let img = match pyr.and_then(|p| p.level(l)) {
+                Some(img) => img,
+                None => template,
+            };
+            let r = rect.at_level(l, img.width(), img.height());
+            if r.width < MIN_LEVEL_SIDE || r.height < MIN_LEVEL_SIDE {
+                return Err(Error::invalid(
+                    "pyramid_levels",
+                    format!(
+                        "{n_levels} levels shrink the {}x{} rectangle to {}x{} at level {l}; use fewer levels",
+                        rect.width, rect.height, r.width, r.height
+                    ),
+                ));
+            }
+            if reuse {
+                self.levels[l].set_template(img, r)?;
+            } else {
+                let geom = id0.scaled(0.5f64.powi(l as i32))?.geometry().clone();
+                self.levels
+                    .push(Solver::new(img, r, geom, self.params.solver.clone())?);
+            }
+        }
+        self.rect = rect;
+        Ok(())
+    }
+
+    /// Aligns `image` to the template, warm-started from the previous estimate, and
+    /// returns the warp image_from_template with the level-0 solve's [`Info`]
+    /// (`iterations` and `passes` summed over the levels).
+    ///
+    /// # Errors
+    /// As [`Solver::solve`]; pyramid construction errors.
+    pub fn track(&mut self, image: &GrayImage) -> Result<(W, Info)> {
+        let n_levels = self.levels.len();
+        let mut est = self.estimate.clone();
+        let mut photo = self.photometric;
+        let (mut iterations, mut passes) = (0usize, 0usize);
+        if n_levels > 1 {
+            match self.image_pyramid.as_mut() {
+                Some(p) if p.num_levels() == n_levels => p.rebuild(image),
+                _ => self.image_pyramid = Some(GaussianPyramid::new(image, n_levels)?),
+            }
+        }
+        for l in (1..n_levels).rev() {
+            let Some(img) = self.image_pyramid.as_ref().and_then(|p| p.level(l)) else {
+                continue;
+            };
+            if img.width() < 2 || img.height() < 2 {
+                continue;
+            }
+            let f = 0.5f64.powi(l as i32);
+            let w_l = est.scaled(f)?;
+            let solver = &mut self.levels[l];
+            let (w, info) = solver.solve_with_photometric(img, &w_l, photo)?;
+            iterations += info.iterations;
+            passes += info.passes;
+            if info.status.is_usable() {
+                est = w.scaled(1.0 / f)?;
+                photo = info.photometric;
+            }
+        }
+        let Some(solver) = self.levels.first_mut() else {
+            return Err(Error::invalid("pyramid_levels", "no levels"));
+        };
+        let (w, mut info) = solver.solve_with_photometric(image, &est, photo)?;
+        info.iterations += iterations;
+        info.passes += passes;
+        if info.status.is_usable() {
+            self.estimate = w.clone();
+            self.photometric = info.photometric;
+        }
+        self.frames_since_reset += 1;
+        if let Some(n) = self.params.reset_every {
+            if self.frames_since_reset >= n && info.status.is_usable() {
+                self.rebase(image)?;
+            }
+        }
+        Ok((w, info))
+    }
+
+    /// Makes `image` (the image just tracked) the new template, with the same rectangle:
+    /// `template_from_first <- estimate o template_from_first`, estimate <- identity.
+    ///
+    /// # Errors
+    /// As [`Solver::set_template`]; on error the tracker is unchanged except that the
+    /// template may be partially rebuilt (call [`Tracker::reset`] to recover).
+    pub fn rebase(&mut self, image: &GrayImage) -> Result<()> {
+        let next = self.estimate.compose(&self.template_from_first)?;
+        self.build_levels(image, self.rect)?;
+        self.template_from_first = next;
+        self.estimate = W::identity(&self.geometry);
+        self.frames_since_reset = 0;
+        Ok(())
+    }
+
+    /// Starts over with a new template and rectangle: estimate and `template_from_first`
+    /// become the identity, gain and bias zero.
+    ///
+    /// # Errors
+    /// As [`Tracker::new`].
+    pub fn reset(&mut self, template: &GrayImage, rect: Rect) -> Result<()> {
+        self.build_levels(template, rect)?;
+        self.estimate = W::identity(&self.geometry);
+        self.template_from_first = W::identity(&self.geometry);
+        self.photometric = Photometric::default();
+        self.frames_since_reset = 0;
+        Ok(())
+    }
+
+    /// The current estimate (image_from_template), the next solve's starting point.
+    pub fn estimate(&self) -> &W {
+        &self.estimate
+    }
+
+    /// Replaces the estimate (e.g. with a prediction from a gyroscope).
+    ///
+    /// # Errors
+    /// [`Error::GeometryMismatch`] when `w`'s geometry is not the tracker's.
+    pub fn set_estimate(&mut self, w: W) -> Result<()> {
+        if w.geometry() != &self.geometry {
+            return Err(Error::GeometryMismatch {
+                warp: W::NAME,
+                reason: "the estimate's geometry is not the tracker's".into(),
+            });
+        }
+        self.estimate = w;
+        Ok(())
+    }
+
+    /// Gain and bias of the current estimate.
+    pub fn photometric(&self) -> Photometric {
+        self.photometric
+    }
+
+    /// The map from the first template to the current one (identity until a rebase).
+    pub fn template_from_first(&self) -> &W {
+        &self.template_from_first
+    }
+
+    /// Frames tracked since the last (re)setting of the template.
+    pub fn frames_since_reset(&self) -> usize {
+        self.frames_since_reset
+    }
+
+    /// The template rectangle (level 0).
+    pub fn rect(&self) -> Rect {
+        self.rect
+    }
+
+    /// The solver of pyramid level `level` (0 = full resolution).
+    pub fn solver(&self, level: usize) -> Option<&Solver<W>> {
+        self.levels.get(level)
+    }
+
+    /// The tracker's parameters.
+    pub fn params(&self) -> &TrackerParams {
+        &self.params
+    }
+}
