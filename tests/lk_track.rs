@@ -17,7 +17,10 @@ fn temp_dir(name: &str) -> PathBuf {
 /// `B(u) = T(W^-1(u))` for an affine W(x) = M x + t, by bilinear sampling of T.
 fn warp_affine(t: &GrayImage, m: [[f64; 2]; 2], tr: [f64; 2]) -> GrayImage {
     let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
-    let inv = [[m[1][1] / det, -m[0][1] / det], [-m[1][0] / det, m[0][0] / det]];
+    let inv = [
+        [m[1][1] / det, -m[0][1] / det],
+        [-m[1][0] / det, m[0][0] / det],
+    ];
     GrayImage::from_fn(t.width(), t.height(), |u, v| {
         let (du, dv) = (u as f64 - tr[0], v as f64 - tr[1]);
         let x = inv[0][0] * du + inv[0][1] * dv;
@@ -81,11 +84,28 @@ fn affine_pair_is_recovered_with_the_documented_json() {
     let tr = [1.3, -0.8];
     let (a, b) = write_pair(&dir, m, tr);
     let (ok, json, stderr) = run(&[
-        "--warp", "affine", "--template", &a, "--image", &b, "--rect", "50,50,100,100",
-        "--pixels", "4000",
+        "--warp",
+        "affine",
+        "--template",
+        &a,
+        "--image",
+        &b,
+        "--rect",
+        "50,50,100,100",
+        "--pixels",
+        "4000",
     ]);
     assert!(ok, "{stderr}");
-    for key in ["warp", "params", "corners", "status", "iterations", "rms", "valid_fraction", "micros"] {
+    for key in [
+        "warp",
+        "params",
+        "corners",
+        "status",
+        "iterations",
+        "rms",
+        "valid_fraction",
+        "micros",
+    ] {
         assert!(json.get(key).is_some(), "missing {key} in {json}");
     }
     assert_eq!(json["warp"], "affine");
@@ -104,7 +124,14 @@ fn translation_and_homography_pairs_are_recovered() {
     let truth = corners_truth([60.0, 60.0, 40.0, 40.0], m, tr);
     for warp in ["translation", "homography"] {
         let (ok, json, stderr) = run(&[
-            "--warp", warp, "--template", &a, "--image", &b, "--rect", "60,60,40,40",
+            "--warp",
+            warp,
+            "--template",
+            &a,
+            "--image",
+            &b,
+            "--rect",
+            "60,60,40,40",
         ]);
         assert!(ok, "{warp}: {stderr}");
         let err = corner_rms(&json, &truth);
@@ -119,8 +146,16 @@ fn pyramid_recovers_a_shift_the_single_level_does_not_need_to() {
     let tr = [9.0, -7.0];
     let (a, b) = write_pair(&dir, m, tr);
     let (ok, json, stderr) = run(&[
-        "--warp", "translation", "--template", &a, "--image", &b, "--rect", "60,60,60,60",
-        "--pyramid", "3",
+        "--warp",
+        "translation",
+        "--template",
+        &a,
+        "--image",
+        &b,
+        "--rect",
+        "60,60,60,60",
+        "--pyramid",
+        "3",
     ]);
     assert!(ok, "{stderr}");
     let err = corner_rms(&json, &corners_truth([60.0, 60.0, 60.0, 60.0], m, tr));
@@ -137,13 +172,36 @@ fn bad_input_gives_a_clear_error() {
     let (ok, _, stderr) = run(&["--warp", "rotation", "--template", &a, "--image", &b]);
     assert!(!ok && stderr.contains("--fx"), "{stderr}");
     let (ok, _, stderr) = run(&[
-        "--warp", "affine", "--template", &a, "--image", &b, "--rect", "190,190,50,50",
+        "--warp",
+        "affine",
+        "--template",
+        &a,
+        "--image",
+        &b,
+        "--rect",
+        "190,190,50,50",
     ]);
     assert!(!ok && stderr.contains("--rect"), "{stderr}");
     let (ok, _, stderr) = run(&[
-        "--warp", "affine", "--template", &a, "--image", &b, "--init", "1,2",
+        "--warp",
+        "affine",
+        "--template",
+        &a,
+        "--image",
+        &b,
+        "--init",
+        "1,2",
     ]);
     assert!(!ok && stderr.contains("6 parameters"), "{stderr}");
-    let (ok, _, stderr) = run(&["--warp", "affine", "--template", &a, "--image", &b, "--rect", "1,2,3"]);
+    let (ok, _, stderr) = run(&[
+        "--warp",
+        "affine",
+        "--template",
+        &a,
+        "--image",
+        &b,
+        "--rect",
+        "1,2,3",
+    ]);
     assert!(!ok && stderr.contains("x,y,w,h"), "{stderr}");
 }

@@ -136,7 +136,12 @@ fn run() -> Result<()> {
             "31x31 patch, all pixels",
             None,
             &args,
-            |_, rng| Translation::from_params(&(), &[rng.random_range(-2.0..2.0), rng.random_range(-2.0..2.0)]),
+            |_, rng| {
+                Translation::from_params(
+                    &(),
+                    &[rng.random_range(-2.0..2.0), rng.random_range(-2.0..2.0)],
+                )
+            },
             |w, _, (dx, dy)| {
                 let p = w.params();
                 Translation::from_params(&(), &[p[0] + dx, p[1] + dy])
@@ -220,14 +225,24 @@ fn run() -> Result<()> {
             w.warp.to_string(),
             w.problem.clone(),
             format!("{:.0}", w.solves_per_s),
-            w.goal_solves_per_s.map_or("-".into(), |g| format!(">= {g:.0}")),
+            w.goal_solves_per_s
+                .map_or("-".into(), |g| format!(">= {g:.0}")),
             format!("{:.1}", w.median_us),
             format!("{:.2}", w.mean_iterations),
-            format!("{:.4} (max {:.4})", w.corner_rms_clean_median_px, w.corner_rms_clean_max_px),
-            format!("{:.4} (max {:.4})", w.corner_rms_noisy_median_px, w.corner_rms_noisy_max_px),
+            format!(
+                "{:.4} (max {:.4})",
+                w.corner_rms_clean_median_px, w.corner_rms_clean_max_px
+            ),
+            format!(
+                "{:.4} (max {:.4})",
+                w.corner_rms_noisy_median_px, w.corner_rms_noisy_max_px
+            ),
         ]);
     }
-    println!("LK solver, one thread, {} pairs per warp, seed {}", args.pairs, args.seed);
+    println!(
+        "LK solver, one thread, {} pairs per warp, seed {}",
+        args.pairs, args.seed
+    );
     println!("machine: {}", machine_description());
     println!("accuracy goals: corner RMS < 0.02 px clean, < 0.1 px with noise sigma 2/255");
     print!("{}", table.render());
@@ -254,7 +269,10 @@ fn run() -> Result<()> {
             ]);
         }
         println!();
-        println!("basin of convergence ({} trials per magnitude, success = corner RMS < 0.1 px)", args.trials);
+        println!(
+            "basin of convergence ({} trials per magnitude, success = corner RMS < 0.1 px)",
+            args.trials
+        );
         print!("{}", table.render());
     }
 
@@ -348,7 +366,11 @@ fn bench_warp<W: Warp>(
         pair_ok &= info.status.is_usable();
         clean.push(corner_rms_px(&w, &true_warp, &problem.rect));
         let mut noisy_image = image.clone();
-        add_gaussian_noise(&mut noisy_image, NOISE_SIGMA, args.seed.wrapping_add(pair as u64))?;
+        add_gaussian_noise(
+            &mut noisy_image,
+            NOISE_SIGMA,
+            args.seed.wrapping_add(pair as u64),
+        )?;
         let (w, info) = solver.solve(&noisy_image, &identity)?;
         pair_ok &= info.status.is_usable() || info.status == Status::MaxIterations;
         noisy.push(corner_rms_px(&w, &true_warp, &problem.rect));
@@ -373,7 +395,12 @@ fn bench_warp<W: Warp>(
 }
 
 fn measure_basins(args: &Args) -> Result<Vec<BasinReport>> {
-    let kinds = [WarpKind::Translation, WarpKind::Affine, WarpKind::Homography, WarpKind::Rotation];
+    let kinds = [
+        WarpKind::Translation,
+        WarpKind::Affine,
+        WarpKind::Homography,
+        WarpKind::Rotation,
+    ];
     let jobs: Vec<(WarpKind, basin::Perturbation, usize)> = kinds
         .iter()
         .flat_map(|&k| {

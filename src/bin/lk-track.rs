@@ -114,7 +114,9 @@ fn parse_rect(s: &str) -> Result<Rect, String> {
             .map_err(|_| format!("{p:?} is not a non-negative integer (in --rect {s:?})"))?;
     }
     if v[2] == 0 || v[3] == 0 {
-        return Err(format!("the rectangle must have a positive width and height, got {s:?}"));
+        return Err(format!(
+            "the rectangle must have a positive width and height, got {s:?}"
+        ));
     }
     Ok(Rect::new(v[0], v[1], v[2], v[3]))
 }
@@ -173,7 +175,9 @@ fn run() -> Result<()> {
                 );
             }
             let Some(fx) = args.fx else {
-                bail!("--warp rotation needs the camera intrinsics: give at least --fx (and --fy, --cx, --cy)");
+                bail!(
+                    "--warp rotation needs the camera intrinsics: give at least --fx (and --fy, --cx, --cy)"
+                );
             };
             let camera = Pinhole::new(
                 fx,

@@ -461,6 +461,8 @@ pub struct McapReader<R: Read> {
     warnings: Warnings,
     /// Per topic: (decoded messages, last stamp).
     last_stamp: HashMap<String, (usize, i64)>,
+    /// Set after the damage error: nothing more is read.
+    done: bool,
 }
 
 impl McapReader<BufReader<File>> {
@@ -483,6 +485,7 @@ impl<R: Read> McapReader<R> {
             recovered: 0,
             warnings: Warnings::default(),
             last_stamp: HashMap::new(),
+            done: false,
         }
     }
 
@@ -558,12 +561,38 @@ impl<R: Read> McapReader<R> {
     }
 }
 
+/// The next message of the `mcap` crate's reader, with a panic inside it (it has
+/// arithmetic that overflows on some malformed records, found by `fuzz/`'s `mcap_read`)
+/// turned into a damage description. The reader must not be used after an `Err`.
+fn guarded_next<R: Read>(
+    inner: &mut mcap::io::MessageReader<R>,
+) -> Option<std::result::Result<mcap::Message<'static>, String>> {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| inner.next())) {
+        Ok(None) => None,
+        Ok(Some(Ok(m))) => Some(Ok(m)),
+        Ok(Some(Err(e))) => Some(Err(describe_damage(&e))),
+        Err(payload) => {
+            let what = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_default();
+            Some(Err(format!(
+                "a malformed record made the MCAP parser fail ({what})"
+            )))
+        }
+    }
+}
+
 impl<R: Read> Iterator for McapReader<R> {
     type Item = Result<LogRecord>;
 
     fn next(&mut self) -> Option<Self::Item> {
+        if self.done {
+            return None;
+        }
         loop {
-            match self.inner.next()? {
+            match guarded_next(&mut self.inner)? {
                 Ok(msg) => {
                     let Some(message) = self.decode(&msg) else {
                         continue;
@@ -579,10 +608,11 @@ impl<R: Read> Iterator for McapReader<R> {
                         message,
                     }));
                 }
-                Err(e) => {
+                Err(reason) => {
+                    self.done = true;
                     return Some(Err(Error::Damaged {
                         recovered: self.recovered,
-                        reason: describe_damage(&e),
+                        reason,
                         partial: None,
                     }));
                 }
@@ -710,23 +740,25 @@ impl TopicStats {
 pub fn topic_stats(path: impl AsRef<Path>) -> Result<(Vec<TopicStats>, Option<String>)> {
     let path = path.as_ref();
     let file = File::open(path).map_err(|e| Error::io(path, e))?;
-    let reader = mcap::io::MessageReader::new_with_options(
+    let mut reader = mcap::io::MessageReader::new_with_options(
         BufReader::new(file),
         linear_options(&ReaderOptions::default()),
     );
     let mut stats: BTreeMap<String, TopicStats> = BTreeMap::new();
-    for (recovered, item) in reader.enumerate() {
+    let mut recovered = 0;
+    while let Some(item) = guarded_next(&mut reader) {
         let msg = match item {
             Ok(m) => m,
-            Err(e) => {
+            Err(reason) => {
                 let damage = Error::Damaged {
                     recovered,
-                    reason: describe_damage(&e),
+                    reason,
                     partial: None,
                 };
                 return Ok((stats.into_values().collect(), Some(damage.to_string())));
             }
         };
+        recovered += 1;
         let t = i64::try_from(msg.log_time).unwrap_or(i64::MAX);
         let channel = &msg.channel;
         let entry = stats

@@ -106,3 +106,39 @@ fn decoders_survive_truncated_and_mutated_payloads() {
         }
     }
 }
+
+/// Regression (found by `fuzz/` `mcap_read`): a record inside an uncompressed chunk that
+/// claims to be longer than the chunk made the `mcap` crate's reader overflow a
+/// subtraction and panic; hal reports it as damage instead.
+#[test]
+fn record_longer_than_its_chunk_is_damage_not_a_panic() {
+    let messages = mixed_messages(13, 100);
+    let mut rec = McapRecorder::new(
+        Cursor::new(Vec::new()),
+        RecorderOptions {
+            compression: Compression::None,
+            chunk_size_bytes: 2048,
+            ..RecorderOptions::default()
+        },
+    )
+    .unwrap();
+    for (t, m) in &messages {
+        rec.write(t, m).unwrap();
+    }
+    let mut bytes = rec.finish().unwrap().into_inner();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let start = summary.chunk_indexes[1].chunk_start_offset as usize;
+    // Chunk: opcode, length, start, end, uncompressed size, crc (+33), compression "" ,
+    // records length (+41), records (+49: first record's opcode, its length at +50).
+    assert_eq!(bytes[start], 0x06);
+    bytes[start + 33..start + 37].fill(0); // "no CRC", so the chunk is not rejected first
+    let records_len = u64::from_le_bytes(bytes[start + 41..start + 49].try_into().unwrap());
+    let too_long = records_len + 50;
+    bytes[start + 50..start + 58].copy_from_slice(&too_long.to_le_bytes());
+    let mut reader = McapReader::new(Cursor::new(&bytes), ReaderOptions::default());
+    let results: Vec<_> = reader.by_ref().collect();
+    let errors: Vec<_> = results.iter().filter(|r| r.is_err()).collect();
+    assert_eq!(errors.len(), 1, "one damage error");
+    assert!(matches!(errors[0], Err(Error::Damaged { .. })));
+    assert!(results.last().unwrap().is_err(), "the error comes last");
+}

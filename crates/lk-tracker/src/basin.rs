@@ -104,14 +104,17 @@ impl Perturbation {
     /// A default magnitude ladder.
     pub fn default_magnitudes(self) -> Vec<f64> {
         match self {
-            Self::Shift | Self::Corners => {
-                vec![0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0]
+            Self::Shift | Self::Corners => vec![
+                0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 20.0, 24.0, 32.0, 40.0, 48.0,
+                64.0,
+            ],
+            Self::InPlaneRotation | Self::Rotation3d => {
+                [1.0f64, 2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 16.0, 20.0, 24.0, 30.0, 40.0, 50.0]
+                    .iter()
+                    .map(|d| d.to_radians())
+                    .collect()
             }
-            Self::InPlaneRotation | Self::Rotation3d => [1.0, 2.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0]
-                .iter()
-                .map(|d: &f64| d.to_radians())
-                .collect(),
-            Self::Scale => vec![0.02, 0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.5],
+            Self::Scale => vec![0.02, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0],
         }
     }
 }

@@ -23,7 +23,7 @@
 //!
 //! | equation | code |
 //! | --- | --- |
-//! | loss `L(p) = (1/n) [ sum_{x valid} rho(r(x)) + n_out rho(c sigma_T) ]`, `r(x) = alpha I(W(x; p)) + beta - T(x)` | `solver::pass` + `finish` in [`Solver::solve_with_photometric`] |
+//! | residual `r(x) = alpha I(W(x; p)) + beta - T(x)`, loss `L_V(p) = (1/|V|) sum_{x in V} rho(r(x))` over a pixel set `V` | `solver::pass`, [`Solver::solve_with_photometric`] |
 //! | (5.5) `argmin_R sum [I_k(p_k) - I_j(R_jk p_k)]^2` | [`Solver`] with [`Rotation`] |
 //! | (5.6) IC step: `delta = argGN sum [T(W(x; delta)) - I(W(x; p))]^2 = H^-1 sum SD^T r` | [`Solver`] (`step`) |
 //! | (5.6) update `R <- R exp(w)^-1`; generally `W <- W o W(delta)^-1` (B&M eq. 32) | [`Warp::compose_inverse_increment`] |
@@ -53,13 +53,18 @@
 //!   first trial whose loss is `<=` the current one is accepted, so the sequence of losses
 //!   ([`Solver::loss_history`]) never increases.
 //! - **Pixels outside the image** are dropped from the residual and counted
-//!   ([`Info::dropped`], [`Info::valid_fraction`]). So that leaving the image cannot lower
-//!   the loss, each dropped pixel is charged `rho(c sigma_T)` (`sigma_T` the template's
-//!   intensity standard deviation, `c = outside_residual_sigmas`, default 1): the cost of
-//!   a residual as large as the template's own contrast. The loss is normalized by the
-//!   total pixel count `n`, not by the valid count, so dropping a pixel saves at most its
-//!   residual minus that charge. The Gauss–Newton step uses the Hessian of the valid
-//!   pixels, `H - sum_{invalid} SD^T SD` (the correction costs only the invalid pixels).
+//!   ([`Info::dropped`], [`Info::valid_fraction`]). A loss averaged over "the valid
+//!   pixels" could be lowered by pushing badly fitting pixels out of the image, and a
+//!   fixed charge per dropped pixel pins full-frame templates (whose borders leave the
+//!   image under any motion) to the start. So the line search compares a candidate with
+//!   the current estimate **over the pixels valid in both**: `L_{V0 ∩ V1}(p1) <=
+//!   L_{V0 ∩ V1}(p0)`. The pixels valid in only one of the two are few (the invalid
+//!   lists are kept sorted and merged) and re-evaluated individually, so the comparison
+//!   costs no extra pass. Leaving the image can never lower the compared loss. Each
+//!   accepted step is recorded ([`Solver::step_history`], [`StepRecord`]); while no
+//!   pixel enters or leaves, [`Solver::loss_history`] is the non-increasing loss
+//!   sequence. The Gauss–Newton step uses the Hessian of the valid pixels,
+//!   `H - sum_{invalid} SD^T SD` (the correction costs only the invalid pixels).
 //!   Below `min_valid_fraction` valid pixels the status is [`Status::LeftImage`].
 //! - **Stopping**: when the next step moves no rectangle corner by more than
 //!   `step_tol_px` (linearized; that step is not applied), the relative loss decrease of an

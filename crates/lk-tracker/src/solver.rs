@@ -214,9 +214,9 @@ pub struct Info {
     pub valid_fraction: f64,
     /// Number of template pixels that warp outside the image at the returned estimate.
     pub dropped: usize,
-    /// The loss (crate docs) at the returned estimate.
+    /// The mean loss `rho(r)` over the valid pixels at the returned estimate.
     pub loss: f64,
-    /// The loss at the initial estimate.
+    /// The mean loss over the valid pixels at the initial estimate.
     pub initial_loss: f64,
     /// Size (pixels, largest corner displacement) of the last Gauss–Newton step computed.
     pub last_step_px: f64,
@@ -388,6 +388,18 @@ const MAGIC: f32 = 12_582_912.0;
 /// Bit pattern of [`MAGIC`].
 const MAGIC_BITS: i32 = 0x4B40_0000;
 
+/// `min` as one `minss` (`b` when either is NaN), unlike `f32::min`.
+#[inline(always)]
+fn fmin(a: f32, b: f32) -> f32 {
+    if a < b { a } else { b }
+}
+
+/// `max` as one `maxss` (`b` when either is NaN).
+#[inline(always)]
+fn fmax(a: f32, b: f32) -> f32 {
+    if a > b { a } else { b }
+}
+
 /// `round_half_even(f)` for `f` in `[-2^22, 2^22)`.
 #[inline(always)]
 fn round_i32(f: f32) -> i32 {
@@ -412,7 +424,7 @@ fn pass<W: Warp, const C: usize, const ROBUST: bool>(
     let w = img.width();
     let data = img.as_slice();
     let (xmax, ymax, xlim, ylim) = limits(img);
-    let (xlim, ylim) = (xlim as i32, ylim as i32);
+    let (xlim_f, ylim_f) = (xlim as f32, ylim as f32);
     let (x_hi, y_hi) = (xmax + BORDER_EPS_PX, ymax + BORDER_EPS_PX);
     let wi = w as i32;
     let span = w + 2;
@@ -450,11 +462,13 @@ fn pass<W: Warp, const C: usize, const ROBUST: bool>(
             let (u, v) = warp.apply(xs[k], ys[k]);
             let inside = (u >= -BORDER_EPS_PX) & (u <= x_hi) & (v >= -BORDER_EPS_PX) & (v <= y_hi);
             mask[k] = if inside { 1.0 } else { 0.0 };
-            let uc = u.max(0.0).min(xmax);
-            let vc = v.max(0.0).min(ymax);
-            // round(u - 1/2) is floor(u) or, at integers, floor(u) - 1 with fraction 1.
-            let x0 = round_i32(uc - 0.5).clamp(0, xlim);
-            let y0 = round_i32(vc - 0.5).clamp(0, ylim);
+            // Clamped into the image (NaN -> 0): the taps are always in bounds.
+            let uc = fmin(fmax(u, 0.0), xmax);
+            let vc = fmin(fmax(v, 0.0), ymax);
+            // round(u - 1/2) is floor(u) or, at integers, floor(u) - 1 with fraction 1;
+            // capping at the last cell keeps x0 + 1 inside.
+            let x0 = round_i32(fmin(uc - 0.5, xlim_f));
+            let y0 = round_i32(fmin(vc - 0.5, ylim_f));
             fxs[k] = uc - x0 as f32;
             fys[k] = vc - y0 as f32;
             idx[k] = y0 * wi + x0;
@@ -471,17 +485,25 @@ fn pass<W: Warp, const C: usize, const ROBUST: bool>(
                 mask[k] = 0.0;
             }
         }
-        // (3) Interpolate, residual, masked.
-        for k in 0..SD_BLOCK {
-            let top = taps[0][k] + fxs[k] * (taps[1][k] - taps[0][k]);
-            let bottom = taps[2][k] + fxs[k] * (taps[3][k] - taps[2][k]);
-            let val = top + fys[k] * (bottom - top);
-            let r = alpha * val + beta - ts[k];
-            r_buf[k] = if mask[k] > 0.5 { r } else { 0.0 };
+        // (3) Interpolate, residual, masked; count the valid pixels in lanes.
+        let mut r2_lanes = [0.0f32; 8];
+        let mut count_lanes = [0.0f32; 8];
+        for j in 0..SD_BLOCK / 8 {
+            for l in 0..8 {
+                let k = 8 * j + l;
+                let top = taps[0][k] + fxs[k] * (taps[1][k] - taps[0][k]);
+                let bottom = taps[2][k] + fxs[k] * (taps[3][k] - taps[2][k]);
+                let val = top + fys[k] * (bottom - top);
+                let r = alpha * val + beta - ts[k];
+                let r = if mask[k] > 0.5 { r } else { 0.0 };
+                r_buf[k] = r;
+                r2_lanes[l] += r * r;
+                count_lanes[l] += mask[k];
+            }
         }
         let base = b * SD_BLOCK;
         let len = SD_BLOCK.min(n.saturating_sub(base));
-        let valid_b = mask.iter().filter(|&&m| m > 0.5).count();
+        let valid_b = count_lanes.iter().sum::<f32>() as usize;
         if valid_b < len {
             for (k, &m) in mask.iter().enumerate().take(len) {
                 if m <= 0.5 {
@@ -490,7 +512,7 @@ fn pass<W: Warp, const C: usize, const ROBUST: bool>(
             }
         }
         n_valid += valid_b;
-        sum_r2 += f64::from(dot_block(&r_buf, &r_buf));
+        sum_r2 += f64::from(r2_lanes.iter().sum::<f32>());
         if ROBUST {
             let mut rho_lanes = [0.0f32; 8];
             for (k, lane) in (0..SD_BLOCK).zip((0..8).cycle()) {

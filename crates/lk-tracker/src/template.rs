@@ -146,9 +146,11 @@ impl Rect {
 pub enum PixelSelection {
     /// Every pixel of the rectangle.
     All,
-    /// `n` pixels spread regularly over the rectangle: raster index `floor(k * area / n)`
-    /// for `k = 0 .. n` (all pixels when `n >= area`). Chapter 2 tracks a 100x100 patch
-    /// subsampled to 4000 px.
+    /// `n` distinct pixels spread evenly over the rectangle by the R2 low-discrepancy
+    /// sequence (all pixels when `n >= area`), in raster order. Chapter 2 tracks a 100x100
+    /// patch subsampled to 4000 px. (A raster stride such as every 2.5th pixel repeats the
+    /// same columns in every row; that lattice aliases with the pixel grid and leaves a
+    /// 0.02 px interpolation bias that an unaligned set averages out.)
     Subsample(usize),
     /// The `n` pixels of largest gradient magnitude (all when `n >= area`), kept in raster
     /// order.
@@ -235,6 +237,8 @@ pub(crate) struct TemplateData {
     pub corner_jacobians: [WarpJacobian; 4],
     /// Scratch for selection: `(|grad|^2, raster index)`.
     scratch: Vec<(f32, u32)>,
+    /// Scratch for selection: pixels already taken.
+    taken: Vec<bool>,
 }
 
 impl Default for TemplateData {
@@ -256,6 +260,7 @@ impl Default for TemplateData {
             t_range: (0.0, 0.0),
             corner_jacobians: [WarpJacobian::zeros(); 4],
             scratch: Vec::new(),
+            taken: Vec::new(),
         }
     }
 }
@@ -300,10 +305,36 @@ impl TemplateData {
             PixelSelection::Subsample(n) | PixelSelection::LargestGradient(n) if n == 0 => {
                 return Err(Error::invalid("selection", "select at least one pixel"));
             }
+            PixelSelection::Subsample(n) if n >= area => {
+                self.scratch.extend((0..area as u32).map(|i| (0.0, i)));
+            }
             PixelSelection::Subsample(n) => {
-                let n = n.min(area);
-                self.scratch
-                    .extend((0..n).map(|k| (0.0, ((k as u64 * area as u64) / n as u64) as u32)));
+                // The R2 low-discrepancy sequence (Roberts 2018, alpha = 1/g, 1/g^2 with
+                // g the plastic number), skipping pixels already taken: evenly spread
+                // like a grid, but not aligned with the pixel lattice (a raster stride
+                // aliases with it and biases the estimate).
+                const G: f64 = 1.324_717_957_244_746;
+                let (a1, a2) = (1.0 / G, 1.0 / (G * G));
+                let mut taken = std::mem::take(&mut self.taken);
+                taken.clear();
+                taken.resize(area, false);
+                let mut k = 0u64;
+                while self.scratch.len() < n && k < 64 * area as u64 {
+                    let u = (0.5 + k as f64 * a1).fract();
+                    let v = (0.5 + k as f64 * a2).fract();
+                    k += 1;
+                    let x = ((u * rect.width as f64) as usize).min(rect.width - 1);
+                    let y = ((v * rect.height as f64) as usize).min(rect.height - 1);
+                    let i = y * rect.width + x;
+                    if let Some(t) = taken.get_mut(i) {
+                        if !*t {
+                            *t = true;
+                            self.scratch.push((0.0, i as u32));
+                        }
+                    }
+                }
+                self.taken = taken;
+                self.scratch.sort_unstable_by_key(|e| e.1);
             }
             PixelSelection::LargestGradient(n) => {
                 for i in 0..area {

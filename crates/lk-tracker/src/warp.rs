@@ -512,12 +512,7 @@ impl HomographyGeometry {
         // Collinear triples make the corner Jacobian singular; test the triangle areas
         // explicitly so the message says what is wrong.
         for skip in 0..4 {
-            let p: Vec<&[f64; 2]> = corners
-                .iter()
-                .enumerate()
-                .filter(|(k, _)| *k != skip)
-                .map(|(_, c)| c)
-                .collect();
+            let p = [0, 1, 2].map(|k| corners[if k >= skip { k + 1 } else { k }]);
             let area = ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1])
                 - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]))
                 / (scale * scale);
