@@ -139,27 +139,38 @@ fn translation_and_homography_pairs_are_recovered() {
     }
 }
 
+/// An 11 px shift is outside the single-level basin on this texture and inside that of a
+/// 4-level pyramid (x16 coarser at the top: 0.7 px there).
 #[test]
-fn pyramid_recovers_a_shift_the_single_level_does_not_need_to() {
+fn pyramid_recovers_a_shift_beyond_the_single_level_basin() {
     let dir = temp_dir("pyramid");
     let m = [[1.0, 0.0], [0.0, 1.0]];
     let tr = [9.0, -7.0];
     let (a, b) = write_pair(&dir, m, tr);
-    let (ok, json, stderr) = run(&[
-        "--warp",
-        "translation",
-        "--template",
-        &a,
-        "--image",
-        &b,
-        "--rect",
-        "60,60,60,60",
-        "--pyramid",
-        "3",
-    ]);
-    assert!(ok, "{stderr}");
-    let err = corner_rms(&json, &corners_truth([60.0, 60.0, 60.0, 60.0], m, tr));
-    assert!(err < 0.1, "corner RMS {err} px: {json}");
+    let truth = corners_truth([60.0, 60.0, 60.0, 60.0], m, tr);
+    let solve = |levels: &str| {
+        let (ok, json, stderr) = run(&[
+            "--warp",
+            "translation",
+            "--template",
+            &a,
+            "--image",
+            &b,
+            "--rect",
+            "60,60,60,60",
+            "--pyramid",
+            levels,
+        ]);
+        assert!(ok, "{stderr}");
+        corner_rms(&json, &truth)
+    };
+    let single = solve("1");
+    assert!(
+        single > 1.0,
+        "the single level should not reach an 11 px shift: {single} px"
+    );
+    let pyramid = solve("4");
+    assert!(pyramid < 0.1, "4-level pyramid corner RMS {pyramid} px");
 }
 
 #[test]

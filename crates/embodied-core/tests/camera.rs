@@ -7,7 +7,7 @@ use std::f64::consts::{FRAC_PI_2, FRAC_PI_3, FRAC_PI_4, PI};
 
 use embodied_core::Error;
 use embodied_core::camera::{
-    Camera, CameraModel, KannalaBrandt, Pinhole, UndistortMap, focal_for_hfov,
+    Camera, CameraModel, KannalaBrandt, Pinhole, RadTan, UndistortMap, focal_for_hfov,
 };
 use embodied_core::so3;
 use nalgebra::{Matrix2x3, Matrix3, Rotation3, Vector2, Vector3};
@@ -50,6 +50,54 @@ fn circular_camera() -> Camera {
     Camera::new(848, 800, circular_fisheye()).unwrap()
 }
 
+/// A typical 5-coefficient OpenCV calibration (barrel, small tangential terms); the
+/// negative k3 folds the model far outside the image (r_max = 1.61, 58 degrees off axis;
+/// the image corners are ~46 degrees), so the whole image is valid.
+fn radtan_model() -> RadTan {
+    RadTan::new(
+        500.0,
+        498.0,
+        321.3,
+        238.7,
+        [-0.28, 0.09, 0.0012, -0.0007, -0.015],
+    )
+    .unwrap()
+}
+
+fn radtan_camera() -> Camera {
+    Camera::new(640, 480, radtan_model()).unwrap()
+}
+
+/// Strong barrel distortion that folds inside the image: k1 = -0.4 alone folds at
+/// r = 1/sqrt(1.2) = 0.913 (distorted radius 0.609, 244 px), and the tangential terms
+/// pull r_max a little further in; the image corners (500 px out) are beyond it.
+fn folding_radtan() -> RadTan {
+    RadTan::new(400.0, 400.0, 319.5, 239.5, [-0.4, 0.0, 0.002, -0.001, 0.0]).unwrap()
+}
+
+fn folding_radtan_camera() -> Camera {
+    Camera::new(640, 480, folding_radtan()).unwrap()
+}
+
+/// A lower bound (to sampling) of the distorted normalized radius of the image of the
+/// validity disk: the smallest `|distort|` on its boundary circle, less 0.1 %.
+fn radtan_inner_radius(m: &RadTan) -> f64 {
+    if m.r_max().is_infinite() {
+        return f64::INFINITY;
+    }
+    let r = m.r_max() * (1.0 - 1e-9);
+    (0..3600)
+        .map(|i| {
+            let phi = f64::from(i) * 2.0 * PI / 3600.0;
+            let px = m
+                .project(&Vector3::new(r * phi.cos(), r * phi.sin(), 1.0))
+                .unwrap();
+            ((px.x - m.cx()) / m.fx()).hypot((px.y - m.cy()) / m.fy())
+        })
+        .fold(f64::INFINITY, f64::min)
+        * 0.999
+}
+
 /// The normalized distorted radius of a pixel, from the model's linear part.
 fn normalized_radius(cam: &Camera, px: &Vector2<f64>) -> f64 {
     let k = cam.model().k_matrix();
@@ -70,6 +118,10 @@ fn check_pixel_round_trip(cam: &Camera, px: Vector2<f64>) -> Result<(), TestCase
             CameraModel::KannalaBrandt(kb) => {
                 prop_assert!(matches!(e, Error::NotUnprojectable { .. }), "{e}");
                 prop_assert!(normalized_radius(cam, &px) >= kb.theta_d_max());
+            }
+            CameraModel::RadTan(m) => {
+                prop_assert!(matches!(e, Error::NotUnprojectable { .. }), "{e}");
+                prop_assert!(normalized_radius(cam, &px) >= radtan_inner_radius(m));
             }
             CameraModel::Pinhole(_) => prop_assert!(false, "pinhole refused {px:?}: {e}"),
         },
@@ -130,6 +182,46 @@ proptest! {
             check_point_round_trip(&cam, point_at(theta, azimuth, 10f64.powf(log_dist)))?;
         }
     }
+
+    #[test]
+    fn radtan_project_of_unproject_is_identity(u in -0.5f64..639.5, v in -0.5f64..479.5) {
+        // The typical camera is valid over its whole image: never refused.
+        let cam = radtan_camera();
+        prop_assert!(cam.unproject(&Vector2::new(u, v)).is_ok());
+        check_pixel_round_trip(&cam, Vector2::new(u, v))?;
+        // The folding one refuses (only) pixels outside the image of its validity disk.
+        check_pixel_round_trip(&folding_radtan_camera(), Vector2::new(u, v))?;
+    }
+
+    #[test]
+    fn radtan_pixels_inside_the_validity_image_round_trip(
+        unit in 0.0f64..1.0, azimuth in -PI..PI,
+    ) {
+        // Pixels sampled over the whole image of the folding camera's validity disk
+        // (not only the image rectangle) are never refused.
+        let m = folding_radtan();
+        let cam = Camera::new(640, 480, m).unwrap();
+        let rd = unit.sqrt() * radtan_inner_radius(&m);
+        let px = Vector2::new(
+            m.fx() * rd * azimuth.cos() + m.cx(),
+            m.fy() * rd * azimuth.sin() + m.cy(),
+        );
+        prop_assert!(cam.unproject(&px).is_ok(), "{px:?} refused");
+        check_pixel_round_trip(&cam, px)?;
+    }
+
+    #[test]
+    fn radtan_unproject_of_project_is_the_bearing(
+        unit in 0.0f64..1.0, azimuth in -PI..PI, log_dist in -3.0f64..3.0,
+    ) {
+        for cam in [radtan_camera(), folding_radtan_camera()] {
+            let CameraModel::RadTan(m) = cam.model() else { unreachable!() };
+            // Up to 98 % of the validity radius (the inverse loses digits as the
+            // Jacobian degenerates at r_max).
+            let theta = (unit * 0.98 * m.r_max()).atan();
+            check_point_round_trip(&cam, point_at(theta, azimuth, 10f64.powf(log_dist)))?;
+        }
+    }
 }
 
 /// Central differences of the projection, column by column.
@@ -155,11 +247,18 @@ fn projection_jacobians_match_central_finite_differences() {
         let dist = 10f64.powf((t * 0.37).sin() * 2.0);
         points.push((t / 40.0, t * 2.399, dist)); // (fraction of the max angle, azimuth, dist)
     }
-    let cams = [pinhole_camera(), wide_fisheye_camera(), circular_camera()];
+    let cams = [
+        pinhole_camera(),
+        wide_fisheye_camera(),
+        circular_camera(),
+        radtan_camera(),
+        folding_radtan_camera(),
+    ];
     for cam in &cams {
         let theta_limit = match cam.model() {
             CameraModel::Pinhole(_) => 1.3,
             CameraModel::KannalaBrandt(kb) => kb.theta_max_rad() - 1e-3,
+            CameraModel::RadTan(m) => (0.95 * m.r_max()).atan().min(1.3),
         };
         let mut cases: Vec<Vector3<f64>> = points
             .iter()
@@ -502,4 +601,223 @@ fn undistort_map_apply_resamples_a_ramp_and_checks_sizes() {
         map.apply_into(&source, 0.0, &mut wrong_out),
         Err(Error::DimensionMismatch { .. })
     ));
+}
+
+#[test]
+fn radtan_validity_radius_is_where_the_model_folds() {
+    // Radial only: d(r radial)/dr = 1 - 1.2 r^2 vanishes at 1/sqrt(1.2).
+    let m = RadTan::new(400.0, 400.0, 0.0, 0.0, [-0.4, 0.0, 0.0, 0.0, 0.0]).unwrap();
+    assert!(
+        (m.r_max() - 1.0 / 1.2f64.sqrt()).abs() <= 1e-12,
+        "{}",
+        m.r_max()
+    );
+    assert!((m.theta_max_rad() - m.r_max().atan()).abs() <= 1e-15);
+    // k2 and k3 enter as 5 k2 r^4 and 7 k3 r^6: k3 = -1/7 folds at r = 1.
+    let m = RadTan::new(1.0, 1.0, 0.0, 0.0, [0.0, 0.0, 0.0, 0.0, -1.0 / 7.0]).unwrap();
+    assert!((m.r_max() - 1.0).abs() <= 1e-12, "{}", m.r_max());
+    // Tangential only: the margin 1 - 6 sqrt(p1^2 + p2^2) r ends at 1 / (6 * 0.05).
+    let m = RadTan::new(1.0, 1.0, 0.0, 0.0, [0.0, 0.0, 0.03, 0.04, 0.0]).unwrap();
+    assert!((m.r_max() - 1.0 / 0.3).abs() <= 1e-12, "{}", m.r_max());
+    // No fold: all zero, or radial terms that only grow.
+    for d in [[0.0; 5], [0.1, 0.01, 0.0, 0.0, 0.001]] {
+        let m = RadTan::new(1.0, 1.0, 0.0, 0.0, d).unwrap();
+        assert_eq!(m.r_max(), f64::INFINITY);
+        assert_eq!(m.theta_max_rad(), FRAC_PI_2);
+    }
+    // The folding camera: points just inside project, just outside do not.
+    let m = folding_radtan();
+    assert!(
+        m.r_max() < 1.0 / 1.2f64.sqrt() && m.r_max() > 0.85,
+        "{}",
+        m.r_max()
+    );
+    let inside = Vector3::new(0.999 * m.r_max(), 0.0, 1.0);
+    assert!(m.project(&inside).is_ok());
+    assert!(m.project_jacobian(&inside).is_ok());
+    for beyond in [
+        Vector3::new(1.001 * m.r_max(), 0.0, 1.0),
+        Vector3::new(0.0, -3.0 * m.r_max(), 2.0),
+        Vector3::new(1.0, 0.0, 1e-300),
+    ] {
+        assert!(matches!(
+            m.project(&beyond),
+            Err(Error::NotProjectable { .. })
+        ));
+        assert!(matches!(
+            m.project_jacobian(&beyond),
+            Err(Error::NotProjectable { .. })
+        ));
+    }
+    // Pixels beyond the image of the validity disk are refused: the distorted radius
+    // along +x is at most 0.609 (244 px); 0.7 (280 px) and 2.0 are out.
+    for rd in [0.7, 2.0, 100.0] {
+        let px = Vector2::new(319.5 + 400.0 * rd, 239.5);
+        assert!(matches!(
+            m.unproject(&px),
+            Err(Error::NotUnprojectable { .. })
+        ));
+    }
+}
+
+#[test]
+fn radtan_with_zero_coefficients_is_the_pinhole() {
+    let pin = Pinhole::new(500.0, 480.0, 322.7, 236.1).unwrap();
+    let rt = RadTan::new(500.0, 480.0, 322.7, 236.1, [0.0; 5]).unwrap();
+    for i in 0..30 {
+        let t = f64::from(i);
+        let p = point_at(t / 30.0 * 1.3, t * 2.399, 10f64.powf((t * 0.37).sin()));
+        let (a, ja) = pin.project_jacobian(&p).unwrap();
+        let (b, jb) = rt.project_jacobian(&p).unwrap();
+        assert!((a - b).norm() <= 1e-12 * a.norm(), "{p:?}");
+        assert!((ja - jb).norm() <= 1e-12 * ja.norm(), "{p:?}");
+        assert!((rt.unproject(&a).unwrap() - pin.unproject(&a).unwrap()).norm() <= 1e-15);
+    }
+    // A distorted model is never a pinhole, even with zero coefficients.
+    let cam = Camera::new(640, 480, rt).unwrap();
+    assert_eq!(cam.model().pinhole_k(), None);
+    assert!(cam.model().as_pinhole().is_none());
+    assert_eq!(cam.model().k_matrix(), pin.k_matrix());
+    assert_eq!(rt.k_matrix(), pin.k_matrix());
+    let hfov = cam.horizontal_fov_rad().unwrap();
+    let want = Camera::new(640, 480, pin)
+        .unwrap()
+        .horizontal_fov_rad()
+        .unwrap();
+    assert!((hfov - want).abs() <= 1e-14);
+}
+
+#[test]
+fn radtan_projects_by_hand_computed_values() {
+    // (0.6, -0.4, 2): x = 0.3, y = -0.2, r^2 = 0.13; k1 = 0.1, p1 = 0.01:
+    // radial = 1.013, xd = 0.3039 + 2 (0.01)(0.3)(-0.2) = 0.3027,
+    // yd = -0.2026 + 0.01 (0.13 + 0.08) = -0.2005;
+    // u = 400 xd + 100 = 221.08, v = 410 yd + 50 = -32.205.
+    let m = RadTan::new(400.0, 410.0, 100.0, 50.0, [0.1, 0.0, 0.01, 0.0, 0.0]).unwrap();
+    let px = m.project(&Vector3::new(0.6, -0.4, 2.0)).unwrap();
+    assert!(
+        (px - Vector2::new(221.08, -32.205)).norm() <= 1e-12,
+        "{px:?}"
+    );
+
+    // All five coefficients, against the formula evaluated here.
+    let d = [-0.21, 0.05, 0.0031, -0.0017, 0.012];
+    let m = RadTan::new(610.0, 605.0, 330.0, 250.0, d).unwrap();
+    assert_eq!(m.coefficients(), d);
+    assert_eq!(m.radial_coefficients(), [-0.21, 0.05, 0.012]);
+    assert_eq!(m.tangential_coefficients(), [0.0031, -0.0017]);
+    let [k1, k2, p1, p2, k3] = d;
+    for p in [
+        Vector3::new(0.3, -0.45, 1.2),
+        Vector3::new(-2.0, 1.0, 5.0),
+        Vector3::new(0.0, 0.0, 3.0),
+    ] {
+        let (x, y) = (p.x / p.z, p.y / p.z);
+        let r2 = x * x + y * y;
+        let radial = 1.0 + k1 * r2 + k2 * r2 * r2 + k3 * r2 * r2 * r2;
+        let xd = x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x);
+        let yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y;
+        let want = Vector2::new(610.0 * xd + 330.0, 605.0 * yd + 250.0);
+        assert!((m.project(&p).unwrap() - want).norm() <= 1e-11, "{p:?}");
+        // And back to the bearing.
+        let ray = m.unproject(&want).unwrap();
+        assert!((ray - p / p.norm()).norm() <= 1e-14, "{p:?}");
+    }
+    // The principal point sees the optical axis.
+    assert_eq!(
+        m.unproject(&Vector2::new(330.0, 250.0)).unwrap(),
+        Vector3::z()
+    );
+}
+
+#[test]
+fn radtan_errors_on_points_behind_non_finite_input_and_bad_arguments() {
+    let cam = radtan_camera();
+    for p in [
+        Vector3::new(0.1, 0.2, 0.0),
+        Vector3::new(0.1, 0.2, -1.0),
+        Vector3::new(0.0, 0.0, -1.0),
+        Vector3::zeros(),
+    ] {
+        assert!(matches!(cam.project(&p), Err(Error::NotProjectable { .. })));
+        assert!(matches!(
+            cam.project_jacobian(&p),
+            Err(Error::NotProjectable { .. })
+        ));
+    }
+    for (i, p) in [
+        Vector3::new(f64::NAN, 0.0, 1.0),
+        Vector3::new(0.0, f64::INFINITY, 1.0),
+        Vector3::new(0.0, 0.0, f64::NEG_INFINITY),
+    ]
+    .iter()
+    .enumerate()
+    {
+        assert!(matches!(
+            cam.project(p),
+            Err(Error::NonFinite { what: "point", index }) if index == i
+        ));
+        assert!(matches!(
+            cam.project_jacobian(p),
+            Err(Error::NonFinite { .. })
+        ));
+    }
+    for (i, px) in [
+        Vector2::new(f64::NAN, 10.0),
+        Vector2::new(10.0, f64::NEG_INFINITY),
+    ]
+    .iter()
+    .enumerate()
+    {
+        assert!(matches!(
+            cam.unproject(px),
+            Err(Error::NonFinite { what: "pixel", index }) if index == i
+        ));
+    }
+    let invalid = |r: Result<RadTan, Error>, want: &str| match r {
+        Err(Error::InvalidArgument { name, .. }) => assert_eq!(name, want),
+        other => panic!("expected InvalidArgument({want}), got {other:?}"),
+    };
+    invalid(RadTan::new(0.0, 1.0, 0.0, 0.0, [0.0; 5]), "fx");
+    invalid(RadTan::new(1.0, -1.0, 0.0, 0.0, [0.0; 5]), "fy");
+    invalid(RadTan::new(1.0, 1.0, f64::NAN, 0.0, [0.0; 5]), "cx");
+    invalid(RadTan::new(1.0, 1.0, 0.0, f64::INFINITY, [0.0; 5]), "cy");
+    match RadTan::new(1.0, 1.0, 0.0, 0.0, [0.0, 0.0, f64::NAN, 0.0, 0.0]) {
+        Err(e @ Error::InvalidArgument { name: "d", .. }) => {
+            assert!(e.to_string().contains("p1"), "{e}");
+        }
+        other => panic!("expected InvalidArgument(d), got {other:?}"),
+    }
+}
+
+#[test]
+fn radtan_to_pinhole_map_sends_each_ray_to_the_same_ray() {
+    let source = radtan_camera();
+    let target = Camera::pinhole_with_hfov(320, 240, 60f64.to_radians()).unwrap();
+    let rotations = [None, Some(so3::exp(&Vector3::new(0.02, -0.03, 0.1)))];
+    for target_from_source in rotations {
+        let map = UndistortMap::new(&source, &target, target_from_source.as_ref()).unwrap();
+        // 60 degrees is inside the source's validity radius: every target pixel has a source.
+        assert_eq!(map.valid_count(), 320 * 240);
+        let source_from_target = target_from_source.map_or(Rotation3::identity(), |r| r.inverse());
+        for y in (0..240).step_by(7) {
+            for x in (0..320).step_by(5) {
+                let [u, v] = map.get(x, y).unwrap();
+                let s = Vector2::new(f64::from(u), f64::from(v));
+                assert!(source.contains(&s), "({x}, {y}) -> {s:?}");
+                let seen = source.unproject(&s).unwrap();
+                let want = source_from_target
+                    * target.unproject(&Vector2::new(x as f64, y as f64)).unwrap();
+                // f32 map entries (~6e-5 px at 640 px) over fx ~ 500 px: ~1e-7 rad.
+                let angle = seen.cross(&want).norm().atan2(seen.dot(&want));
+                assert!(angle <= 1e-6, "({x}, {y}): {angle:e} rad");
+            }
+        }
+    }
+    // A target wider than the folding source's validity radius gets NaN beyond it.
+    let source = folding_radtan_camera();
+    let target = Camera::pinhole_with_hfov(101, 101, 120f64.to_radians()).unwrap();
+    let map = UndistortMap::new(&source, &target, None).unwrap();
+    assert!(map.get(50, 50).is_some());
+    assert!(map.get(0, 0).is_none());
 }

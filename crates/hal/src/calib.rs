@@ -5,13 +5,15 @@
 //! Files are read into a [`Calibration`] that keeps everything they say, including
 //! distortion that `embodied-core` has no model for; [`Calibration::camera`] then turns it
 //! into an [`embodied_core::camera::Camera`]: a pinhole when there is no distortion (or
-//! all its coefficients are zero), a Kannala–Brandt fisheye for `equidistant`, and
-//! [`Error::UnsupportedDistortion`] for `plumb_bob` (radial-tangential) with non-zero
-//! coefficients.
+//! all its coefficients are zero), a Kannala–Brandt fisheye for `equidistant`, a
+//! radial-tangential [`RadTan`] for `plumb_bob` / `radial-tangential` (4 or 5
+//! coefficients, or OpenCV's longer forms whose extra coefficients are zero), and
+//! [`Error::UnsupportedDistortion`] when `rational_polynomial` (k4..k6), thin-prism or
+//! tilt coefficients are non-zero.
 
 use std::path::Path;
 
-use embodied_core::camera::{Camera, KannalaBrandt, Pinhole};
+use embodied_core::camera::{Camera, KannalaBrandt, Pinhole, RadTan};
 use nalgebra::Matrix4;
 use yaml_rust2::{Yaml, YamlLoader};
 
@@ -22,8 +24,9 @@ use crate::{Error, Result};
 pub enum Distortion {
     /// No distortion (a rectified or ideal camera).
     None,
-    /// `plumb_bob` / `radtan` / OpenCV's standard model: `[k1, k2, p1, p2, k3, ...]`
-    /// (4, 5, 8, 12 or 14 coefficients as OpenCV writes them).
+    /// `plumb_bob` / `radtan` / `radial-tangential` / `rational_polynomial` / OpenCV's
+    /// standard model: `[k1, k2, p1, p2, k3, ...]` as written (OpenCV writes 4, 5, 8, 12
+    /// or 14: `k4, k5, k6` rational, `s1..s4` thin prism, `tau_x, tau_y` tilt).
     PlumbBob(Vec<f64>),
     /// `equidistant` (Kannala–Brandt, OpenCV fisheye): `[k1, k2, k3, k4]`.
     Equidistant([f64; 4]),
@@ -55,10 +58,17 @@ pub struct Calibration {
 impl Calibration {
     /// The `embodied-core` camera of this calibration.
     ///
+    /// `plumb_bob` coefficients `[k1, k2, p1, p2]` (EuRoC, Kalibr) and
+    /// `[k1, k2, p1, p2, k3]` give a [`RadTan`]; longer lists (8: rational, 12: thin
+    /// prism, 14: tilted) do too when every coefficient after `k3` is zero, since the
+    /// model is then the same. All-zero coefficients give a [`Pinhole`].
+    ///
     /// # Errors
-    /// [`Error::UnsupportedDistortion`] for `plumb_bob` with a non-zero coefficient;
-    /// [`Error::Image`] (carrying the core's `InvalidArgument`) for non-positive focal
-    /// lengths or a zero image size.
+    /// [`Error::UnsupportedDistortion`] for a non-zero coefficient after `k3` (naming
+    /// `rational_polynomial`, or `plumb_bob` with thin-prism / tilt terms) or a
+    /// coefficient count other than 0, 4, 5, 8, 12 or 14; [`Error::Image`] (carrying the
+    /// core's `InvalidArgument`) for non-positive focal lengths, non-finite values or a
+    /// zero image size.
     pub fn camera(&self) -> Result<Camera> {
         let pinhole = || Pinhole::new(self.fx, self.fy, self.cx, self.cy);
         let cam = match &self.distortion {
@@ -67,10 +77,37 @@ impl Calibration {
                 Camera::new(self.width, self.height, pinhole()?)?
             }
             Distortion::PlumbBob(k) => {
-                return Err(Error::UnsupportedDistortion {
-                    model: "plumb_bob".to_string(),
+                let unsupported = |model: &str| Error::UnsupportedDistortion {
+                    model: model.to_string(),
                     coefficients: k.clone(),
-                });
+                };
+                let d = match k.as_slice() {
+                    [k1, k2, p1, p2] => [*k1, *k2, *p1, *p2, 0.0],
+                    [k1, k2, p1, p2, k3, rest @ ..]
+                        if matches!(rest.len(), 0 | 3 | 7 | 9)
+                            && rest.iter().all(|&c| c == 0.0) =>
+                    {
+                        [*k1, *k2, *p1, *p2, *k3]
+                    }
+                    [_, _, _, _, _, rest @ ..] if matches!(rest.len(), 3 | 7 | 9) => {
+                        return Err(if rest[3..].iter().any(|&c| c != 0.0) {
+                            unsupported("plumb_bob with thin-prism or tilt coefficients")
+                        } else {
+                            unsupported("rational_polynomial")
+                        });
+                    }
+                    _ => {
+                        return Err(unsupported(&format!(
+                            "plumb_bob with {} coefficients (expected 4, 5, 8, 12 or 14)",
+                            k.len()
+                        )));
+                    }
+                };
+                Camera::new(
+                    self.width,
+                    self.height,
+                    RadTan::new(self.fx, self.fy, self.cx, self.cy, d)?,
+                )?
             }
             Distortion::Equidistant(k) => Camera::new(
                 self.width,
@@ -402,23 +439,160 @@ mod tests {
         assert_eq!(c.name.as_deref(), Some("fisheye"));
     }
 
+    /// The radial-tangential model of a camera, or a panic naming what it is instead.
+    fn radtan(cam: &Camera) -> RadTan {
+        match cam.model() {
+            embodied_core::camera::CameraModel::RadTan(m) => *m,
+            other => panic!("radial-tangential expected, got {other:?}"),
+        }
+    }
+
+    fn plumb_bob_text(model: &str, d: &str) -> String {
+        let n = d.split(',').count();
+        format!(
+            "image_width: 640\nimage_height: 480\ncamera_name: narrow_stereo\ncamera_matrix:\n  rows: 3\n  cols: 3\n  data: [520.5, 0, 321.25, 0, 518.75, 243.5, 0, 0, 1]\ndistortion_model: {model}\ndistortion_coefficients:\n  rows: 1\n  cols: {n}\n  data: [{d}]\nrectification_matrix:\n  rows: 3\n  cols: 3\n  data: [1, 0, 0, 0, 1, 0, 0, 0, 1]\nprojection_matrix:\n  rows: 3\n  cols: 4\n  data: [520.5, 0, 321.25, 0, 0, 518.75, 243.5, 0, 0, 0, 1, 0]\n"
+        )
+    }
+
     #[test]
-    fn plumb_bob_with_distortion_is_a_clear_error_and_zero_is_pinhole() {
+    fn camera_info_plumb_bob_becomes_radtan_and_zero_is_pinhole() {
         let dir = tempfile::tempdir().unwrap();
-        let text = |d: &str| {
-            format!(
-                "image_width: 4\nimage_height: 3\ncamera_matrix:\n  rows: 3\n  cols: 3\n  data: [2, 0, 1.5, 0, 2, 1, 0, 0, 1]\ndistortion_model: plumb_bob\ndistortion_coefficients:\n  rows: 1\n  cols: 5\n  data: [{d}]\n"
-            )
-        };
-        let p = write(dir.path(), "a.yaml", &text("-0.1, 0.01, 0, 0, 0"));
-        let err = read_camera_info(&p).unwrap().camera().unwrap_err();
-        assert!(
-            matches!(err, Error::UnsupportedDistortion { ref model, .. } if model == "plumb_bob")
+        let d = "-0.28, 0.074, 0.00019, 1.76e-05, 0.012";
+        let p = write(dir.path(), "a.yaml", &plumb_bob_text("plumb_bob", d));
+        let c = read_camera_info(&p).unwrap();
+        assert_eq!(
+            c.distortion,
+            Distortion::PlumbBob(vec![-0.28, 0.074, 0.00019, 1.76e-05, 0.012])
         );
-        assert!(err.to_string().contains("plumb_bob"));
-        let p = write(dir.path(), "b.yaml", &text("0, 0, 0, 0, 0"));
+        let cam = c.camera().unwrap();
+        assert_eq!((cam.width(), cam.height()), (640, 480));
+        let m = radtan(&cam);
+        assert_eq!(
+            (m.fx(), m.fy(), m.cx(), m.cy()),
+            (520.5, 518.75, 321.25, 243.5)
+        );
+        assert_eq!(m.coefficients(), [-0.28, 0.074, 0.00019, 1.76e-05, 0.012]);
+        assert_eq!(m.radial_coefficients(), [-0.28, 0.074, 0.012]);
+        assert_eq!(m.tangential_coefficients(), [0.00019, 1.76e-05]);
+        assert!(cam.model().as_pinhole().is_none());
+        // The camera works: a pixel round trip in the image corner.
+        let px = nalgebra::Vector2::new(2.0, 3.0);
+        let back = cam.project(&cam.unproject(&px).unwrap()).unwrap();
+        assert!((back - px).norm() <= 1e-9, "{back:?}");
+
+        let p = write(
+            dir.path(),
+            "b.yaml",
+            &plumb_bob_text("plumb_bob", "0, 0, 0, 0, 0"),
+        );
         let cam = read_camera_info(&p).unwrap().camera().unwrap();
         assert!(cam.model().as_pinhole().is_some());
+    }
+
+    #[test]
+    fn rational_polynomial_is_radtan_only_without_its_denominator() {
+        let dir = tempfile::tempdir().unwrap();
+        // k4..k6 zero: the same model as plumb_bob.
+        let p = write(
+            dir.path(),
+            "r0.yaml",
+            &plumb_bob_text(
+                "rational_polynomial",
+                "-0.1, 0.01, 0.001, -0.002, 0.0, 0, 0, 0",
+            ),
+        );
+        let cam = read_camera_info(&p).unwrap().camera().unwrap();
+        assert_eq!(
+            radtan(&cam).coefficients(),
+            [-0.1, 0.01, 0.001, -0.002, 0.0]
+        );
+        // A non-zero k4..k6: a clear error naming the model and keeping the coefficients.
+        let p = write(
+            dir.path(),
+            "r1.yaml",
+            &plumb_bob_text(
+                "rational_polynomial",
+                "-0.1, 0.01, 0.001, -0.002, 0.0, 0.2, 0, 0",
+            ),
+        );
+        let err = read_camera_info(&p).unwrap().camera().unwrap_err();
+        assert!(
+            matches!(err, Error::UnsupportedDistortion { ref model, ref coefficients }
+                if model == "rational_polynomial" && coefficients.len() == 8),
+            "{err}"
+        );
+        assert!(err.to_string().contains("rational_polynomial"), "{err}");
+        // Thin-prism terms and odd counts are errors too.
+        let p = write(
+            dir.path(),
+            "r2.yaml",
+            &plumb_bob_text("plumb_bob", "-0.1, 0.01, 0, 0, 0, 0, 0, 0, 0.001, 0, 0, 0"),
+        );
+        let err = read_camera_info(&p).unwrap().camera().unwrap_err();
+        assert!(err.to_string().contains("thin-prism"), "{err}");
+        let p = write(
+            dir.path(),
+            "r3.yaml",
+            &plumb_bob_text("plumb_bob", "-0.1, 0.01, 0"),
+        );
+        let err = read_camera_info(&p).unwrap().camera().unwrap_err();
+        assert!(err.to_string().contains("3 coefficients"), "{err}");
+    }
+
+    #[test]
+    fn opencv_filestorage_with_five_coefficients_is_radtan() {
+        let dir = tempfile::tempdir().unwrap();
+        // What `cv::FileStorage` writes after `calibrateCamera`: no model key.
+        let p = write(
+            dir.path(),
+            "cv5.yml",
+            "%YAML:1.0\n---\nimage_width: 1280\nimage_height: 720\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 9.1e+02, 0., 6.4e+02, 0., 9.0e+02,\n       3.6e+02, 0., 0., 1. ]\ndistortion_coefficients: !!opencv-matrix\n   rows: 1\n   cols: 5\n   dt: d\n   data: [ -0.12, 0.03, 1.5e-03, -7.0e-04, -0.004 ]\n",
+        );
+        let c = read_calibration(&p).unwrap();
+        assert_eq!(
+            c.distortion,
+            Distortion::PlumbBob(vec![-0.12, 0.03, 1.5e-03, -7.0e-04, -0.004])
+        );
+        let m = radtan(&c.camera().unwrap());
+        assert_eq!(
+            (m.fx(), m.fy(), m.cx(), m.cy()),
+            (910.0, 900.0, 640.0, 360.0)
+        );
+        assert_eq!(m.coefficients(), [-0.12, 0.03, 1.5e-03, -7.0e-04, -0.004]);
+    }
+
+    #[test]
+    fn euroc_sensor_yaml_radial_tangential_is_radtan_with_k3_zero() {
+        let dir = tempfile::tempdir().unwrap();
+        // EuRoC MH_01 cam0/sensor.yaml.
+        let p = write(
+            dir.path(),
+            "sensor.yaml",
+            "sensor_type: camera\ncomment: VI-Sensor cam0 (MT9M034)\nT_BS:\n  cols: 4\n  rows: 4\n  data: [0.0148655429818, -0.999880929698, 0.00414029679422, -0.0216401454975,\n         0.999557249008, 0.0149672133247, 0.025715529948, -0.064676986768,\n        -0.0257744366974, 0.00375618835797, 0.999660727178, 0.00981073058949,\n         0.0, 0.0, 0.0, 1.0]\nrate_hz: 20\nresolution: [752, 480]\ncamera_model: pinhole\nintrinsics: [458.654, 457.296, 367.215, 248.375] #fu, fv, cu, cv\ndistortion_model: radial-tangential\ndistortion_coefficients: [-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05]\n",
+        );
+        let c = read_euroc_sensor_yaml(&p).unwrap();
+        assert_eq!(
+            c.distortion,
+            Distortion::PlumbBob(vec![-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05])
+        );
+        let cam = c.camera().unwrap();
+        assert_eq!((cam.width(), cam.height()), (752, 480));
+        let m = radtan(&cam);
+        assert_eq!(
+            (m.fx(), m.fy(), m.cx(), m.cy()),
+            (458.654, 457.296, 367.215, 248.375)
+        );
+        assert_eq!(
+            m.coefficients(),
+            [-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05, 0.0]
+        );
+        // This lens does not fold: every pixel of the image unprojects.
+        assert_eq!(m.r_max(), f64::INFINITY);
+        for px in [[-0.5, -0.5], [751.5, 479.5], [367.215, 248.375]] {
+            let px = nalgebra::Vector2::new(px[0], px[1]);
+            let back = cam.project(&cam.unproject(&px).unwrap()).unwrap();
+            assert!((back - px).norm() <= 1e-9, "{px:?} -> {back:?}");
+        }
     }
 
     #[test]

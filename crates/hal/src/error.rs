@@ -53,9 +53,9 @@ pub enum Error {
     },
 
     /// A camera calibration uses a distortion model that `embodied-core` has no camera
-    /// model for (e.g. `plumb_bob` with non-zero coefficients).
+    /// model for (e.g. `rational_polynomial` with non-zero k4..k6, thin-prism or tilt terms).
     #[error(
-        "distortion model `{model}` with coefficients {coefficients:?} has no camera model in embodied-core; undistort the images first (e.g. with OpenCV) and use the rectified pinhole intrinsics, or calibrate with the equidistant (Kannala-Brandt) model"
+        "distortion model `{model}` with coefficients {coefficients:?} has no camera model in embodied-core (supported: pinhole, plumb_bob/radial-tangential with k1 k2 p1 p2 [k3], equidistant/Kannala-Brandt); undistort the images first (e.g. with OpenCV) and use the rectified pinhole intrinsics, or recalibrate with a supported model"
     )]
     UnsupportedDistortion {
         /// The model's name as written in the file.

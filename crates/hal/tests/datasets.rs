@@ -93,9 +93,15 @@ fn euroc_folder_reads_frames_imu_ground_truth_and_intrinsics() {
         assert_eq!(calib.fx, 458.654);
         let t_bs = calib.body_from_camera.unwrap();
         assert_eq!(t_bs[(0, 3)], -0.0216401454975);
-        // EuRoC's radial-tangential lens has no core model: a clear error naming it.
-        let err = calib.camera().unwrap_err();
-        assert!(matches!(err, Error::UnsupportedDistortion { .. }), "{err}");
+        // EuRoC's radial-tangential lens [k1, k2, p1, p2] is the core's RadTan (k3 = 0).
+        let camera = calib.camera().unwrap();
+        let embodied_core::camera::CameraModel::RadTan(radtan) = camera.model() else {
+            panic!("radial-tangential expected, got {:?}", camera.model())
+        };
+        assert_eq!(
+            radtan.coefficients(),
+            [-0.28340811, 0.07395907, 0.00019359, 1.76187114e-05, 0.0]
+        );
 
         assert_eq!(ds.imu.len(), 5);
         assert_eq!(ds.imu[1].stamp_ns, 1_403_636_579_763_555_392);

@@ -29,15 +29,16 @@ fn bench_problem<W: Warp>(c: &mut Criterion, name: &str, p: &Problem<W>, truth: 
         info.iterations,
         info.passes
     );
-    for st in solver.step_history() {
-        eprintln!("    step {:.4} px (scale {})", st.step_px, st.step_scale);
-    }
-    eprintln!("    last step {:.5} px", info.last_step_px);
+
     c.bench_function(&format!("solve/{name}"), |b| {
         b.iter(|| black_box(solver.solve(black_box(&image), black_box(start)).unwrap()))
     });
     c.bench_function(&format!("template/{name}"), |b| {
-        b.iter(|| solver.set_template(black_box(p.template()), p.rect).unwrap())
+        b.iter(|| {
+            solver
+                .set_template(black_box(p.template()), p.rect)
+                .unwrap()
+        })
     });
 }
 

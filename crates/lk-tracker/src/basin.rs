@@ -105,16 +105,17 @@ impl Perturbation {
     pub fn default_magnitudes(self) -> Vec<f64> {
         match self {
             Self::Shift | Self::Corners => vec![
-                0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 20.0, 24.0, 32.0, 40.0, 48.0,
-                64.0,
+                0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 20.0, 24.0, 32.0, 40.0, 48.0, 64.0,
             ],
-            Self::InPlaneRotation | Self::Rotation3d => {
-                [1.0f64, 2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 16.0, 20.0, 24.0, 30.0, 40.0, 50.0]
-                    .iter()
-                    .map(|d| d.to_radians())
-                    .collect()
-            }
-            Self::Scale => vec![0.02, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0],
+            Self::InPlaneRotation | Self::Rotation3d => [
+                1.0f64, 2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 16.0, 20.0, 24.0, 30.0, 40.0, 50.0,
+            ]
+            .iter()
+            .map(|d| d.to_radians())
+            .collect(),
+            Self::Scale => vec![
+                0.02, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6, 0.8, 1.0,
+            ],
         }
     }
 }
@@ -208,7 +209,11 @@ pub fn measure(
             "give at least one magnitude and one trial",
         ));
     }
-    if config.magnitudes.iter().any(|m| !(m.is_finite() && *m >= 0.0)) {
+    if config
+        .magnitudes
+        .iter()
+        .any(|m| !(m.is_finite() && *m >= 0.0))
+    {
         return Err(Error::invalid("magnitudes", "must be finite and >= 0"));
     }
     let points = match kind {
@@ -235,7 +240,9 @@ pub fn measure(
             config,
             |p, m| Homography::from_matrix(&p.geometry, m),
         )?,
-        WarpKind::Rotation => run_rotation(&synth::rotation_problem(config.seed)?, perturbation, config)?,
+        WarpKind::Rotation => {
+            run_rotation(&synth::rotation_problem(config.seed)?, perturbation, config)?
+        }
     };
     let mut reach_95 = None;
     for p in &points {
@@ -262,7 +269,12 @@ fn direction(rng: &mut ChaCha8Rng) -> (f64, f64) {
 }
 
 /// The 3x3 matrix of a 2D perturbation about centre `c` (corners handled separately).
-fn planar_matrix(perturbation: Perturbation, m: f64, c: (f64, f64), rng: &mut ChaCha8Rng) -> Matrix3<f64> {
+fn planar_matrix(
+    perturbation: Perturbation,
+    m: f64,
+    c: (f64, f64),
+    rng: &mut ChaCha8Rng,
+) -> Matrix3<f64> {
     let to = Matrix3::new(1.0, 0.0, c.0, 0.0, 1.0, c.1, 0.0, 0.0, 1.0);
     let from = Matrix3::new(1.0, 0.0, -c.0, 0.0, 1.0, -c.1, 0.0, 0.0, 1.0);
     match perturbation {
@@ -276,7 +288,11 @@ fn planar_matrix(perturbation: Perturbation, m: f64, c: (f64, f64), rng: &mut Ch
             to * Matrix3::new(co, -s, 0.0, s, co, 0.0, 0.0, 0.0, 1.0) * from
         }
         Perturbation::Scale => {
-            let f = if rng.random_bool(0.5) { 1.0 + m } else { 1.0 / (1.0 + m) };
+            let f = if rng.random_bool(0.5) {
+                1.0 + m
+            } else {
+                1.0 / (1.0 + m)
+            };
             to * Matrix3::new(f, 0.0, 0.0, 0.0, f, 0.0, 0.0, 0.0, 1.0) * from
         }
         Perturbation::Corners | Perturbation::Rotation3d => Matrix3::identity(),

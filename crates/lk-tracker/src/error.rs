@@ -14,7 +14,9 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 #[non_exhaustive]
 pub enum Error {
     /// The template rectangle has no pixels.
-    #[error("the template rectangle is empty ({width} x {height} px); give it a positive width and height")]
+    #[error(
+        "the template rectangle is empty ({width} x {height} px); give it a positive width and height"
+    )]
     EmptyRect {
         /// Requested width (px).
         width: usize,

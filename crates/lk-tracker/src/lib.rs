@@ -81,9 +81,46 @@
 //! - **No allocation per solve**: all buffers belong to the [`Solver`] (built per
 //!   template); per-iteration state lives on the stack in fixed-size arrays.
 //!
-//! ## Measured (this machine, 2-core AMD EPYC, one thread)
+//! ## Measured (2-core AMD EPYC VM, one thread, other jobs running)
 //!
-//! See the closing note of issue 3 and `cargo bench -p lk-tracker`.
+//! `cargo bench -p lk-tracker` (criterion medians; warm start 0.5 px from the truth, 3
+//! passes per solve; the problems of [`synth`]):
+//!
+//! | problem | solve | solves/s | goal | template build |
+//! | --- | --- | --- | --- | --- |
+//! | affine, 100x100 patch subsampled to 4000 px | 46 µs | 21,600 | 20,000 | 0.23 ms |
+//! | homography, 320x240 frame, 10% margins (49,152 px) | 0.72 ms | 1,390 | 1,000 | 3.9 ms |
+//! | rotation, full 320x180 frame (57,600 px) | 0.88 ms | 1,140 | 1,000 | 1.3 ms |
+//! | translation, 31x31 patch | 12.8 µs | 78,000 | | 20 µs |
+//!
+//! The limit is the per-pixel pass (callgrind: about 60 instructions per pixel and
+//! pass): the scalar four-tap gather of bilinear interpolation (~20, bounds-checked loads
+//! without `unsafe`) and the `SD^T r` dot products; warping, masks and interpolation
+//! arithmetic are vectorized (SSE2 baseline). A solve is 3 passes from 0.5 px: the second
+//! Gauss–Newton step is still 0.03–0.07 px, the third below `step_tol_px`.
+//!
+//! Accuracy ([`synth`] problems, `tests/recover.rs`): noise-free corner RMS error
+//! 0.001–0.016 px; with Gaussian noise of 2/255, 0.002–0.05 px. The texture is
+//! `natural_texture` through a 1 px Gaussian PSF: `fractal_noise` has so little
+//! fine-scale contrast (RMS gradient 0.006 per px) that the Cramér–Rao bound of the
+//! affine problem at 2/255 noise is itself about 0.1 px
+//! ([`Solver::predicted_corner_rms_px`]).
+//!
+//! Basin of convergence ([`basin::measure`], 40 trials per magnitude, success = corner
+//! error < 0.1 px, largest magnitude up to which every tested one succeeds >= 95%):
+//!
+//! | warp | perturbation | single level | 3-level pyramid |
+//! | --- | --- | --- | --- |
+//! | translation 31x31 | shift | 6 px | 8 px |
+//! | affine 100x100 | shift | 12 px | 20 px |
+//! | affine | in-plane rotation | 20 deg | 20 deg |
+//! | affine | scale | 30% | 50% |
+//! | homography 256x192 | shift | 16 px | 32 px |
+//! | homography | in-plane rotation | 10 deg | 30 deg |
+//! | homography | scale | 20% | 50% |
+//! | homography | independent corner displacements | 12 px | 32 px |
+//! | rotation 320x180 | shift of the principal point | 12 px | 16 px |
+//! | rotation | 3D rotation, random axis | 4 deg | 6 deg |
 
 pub mod basin;
 mod error;
@@ -95,9 +132,7 @@ mod tracker;
 mod warp;
 
 pub use error::{Error, Result};
-pub use solver::{
-    Info, Loss, Photometric, Solver, SolverParams, Status, StepRecord, TemplateInfo,
-};
+pub use solver::{Info, Loss, Photometric, Solver, SolverParams, Status, StepRecord, TemplateInfo};
 pub use template::{GradientKind, PixelSelection, Rect};
 pub use tracker::{Tracker, TrackerParams};
 pub use warp::{

@@ -83,11 +83,7 @@ pub(crate) fn scaled_eigen_ratio(h: &Sym, n: usize) -> f64 {
     let eig = m.symmetric_eigenvalues();
     let max = eig.max();
     let min = eig.min();
-    if max > 0.0 {
-        (min / max).max(0.0)
-    } else {
-        0.0
-    }
+    if max > 0.0 { (min / max).max(0.0) } else { 0.0 }
 }
 
 #[cfg(test)]

@@ -123,7 +123,10 @@ impl SolverParams {
             if v.is_finite() && v >= 0.0 {
                 Ok(())
             } else {
-                Err(Error::invalid(name, format!("must be finite and >= 0, got {v}")))
+                Err(Error::invalid(
+                    name,
+                    format!("must be finite and >= 0, got {v}"),
+                ))
             }
         };
         pos("step_tol_px", self.step_tol_px)?;
@@ -281,7 +284,6 @@ impl Eval {
     }
 }
 
-
 /// Photometric normalization and loss of one evaluation.
 #[derive(Clone, Copy, Debug)]
 struct PixelModel {
@@ -373,7 +375,11 @@ fn dot_block(a: &[f32], b: &[f32]) -> f32 {
 #[inline(always)]
 fn dot3_block(a: &[f32], b: &[f32], w: &[f32; SD_BLOCK]) -> f32 {
     let mut acc = [0.0f32; 8];
-    for ((ca, cb), cw) in a.chunks_exact(8).zip(b.chunks_exact(8)).zip(w.chunks_exact(8)) {
+    for ((ca, cb), cw) in a
+        .chunks_exact(8)
+        .zip(b.chunks_exact(8))
+        .zip(w.chunks_exact(8))
+    {
         for l in 0..8 {
             acc[l] += ca[l] * cb[l] * cw[l];
         }
@@ -519,8 +525,16 @@ fn pass<W: Warp, const C: usize, const ROBUST: bool>(
                 let r = r_buf[k];
                 let ar = r.abs();
                 let small = ar <= huber_k;
-                let wgt = if small { 1.0 } else { huber_k / ar.max(f32::MIN_POSITIVE) };
-                let rho = if small { 0.5 * r * r } else { huber_k * (ar - 0.5 * huber_k) };
+                let wgt = if small {
+                    1.0
+                } else {
+                    huber_k / ar.max(f32::MIN_POSITIVE)
+                };
+                let rho = if small {
+                    0.5 * r * r
+                } else {
+                    huber_k * (ar - 0.5 * huber_k)
+                };
                 w_buf[k] = wgt * mask[k];
                 wr_buf[k] = wgt * r;
                 rho_lanes[lane] += rho * mask[k];

@@ -73,7 +73,14 @@ impl Scene {
     /// # Errors
     /// As [`Scene::new`].
     pub fn natural(width: usize, height: usize, margin: usize, seed: u64) -> Result<Self> {
-        Self::new(Texture::Natural, width, height, margin, DEFAULT_PSF_SIGMA, seed)
+        Self::new(
+            Texture::Natural,
+            width,
+            height,
+            margin,
+            DEFAULT_PSF_SIGMA,
+            seed,
+        )
     }
 
     /// A scene from a texture `base`; the template is `base` without `margin` pixels on
@@ -127,18 +134,24 @@ impl Scene {
 /// [`Error::InvalidParameter`] unless `sigma` is finite and `>= 0`.
 pub fn gaussian_blur(img: &GrayImage, sigma: f64) -> Result<GrayImage> {
     if !(sigma.is_finite() && sigma >= 0.0) {
-        return Err(Error::invalid("sigma", format!("must be finite and >= 0, got {sigma}")));
+        return Err(Error::invalid(
+            "sigma",
+            format!("must be finite and >= 0, got {sigma}"),
+        ));
     }
     if sigma == 0.0 {
         return Ok(img.clone());
     }
     let r = (3.0 * sigma).ceil() as isize;
-    let mut k: Vec<f64> = (-r..=r).map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp()).collect();
+    let mut k: Vec<f64> = (-r..=r)
+        .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp())
+        .collect();
     let sum: f64 = k.iter().sum();
     k.iter_mut().for_each(|v| *v /= sum);
     let (w, h) = (img.width() as isize, img.height() as isize);
     let at = |im: &GrayImage, x: isize, y: isize| {
-        im.get(x.clamp(0, w - 1) as usize, y.clamp(0, h - 1) as usize).unwrap_or(0.0)
+        im.get(x.clamp(0, w - 1) as usize, y.clamp(0, h - 1) as usize)
+            .unwrap_or(0.0)
     };
     let tmp = GrayImage::from_fn(img.width(), img.height(), |x, y| {
         k.iter()

@@ -419,9 +419,11 @@ impl TemplateData {
         self.xs.resize(padded, f32::NAN);
         self.ys.resize(padded, f32::NAN);
         self.t.resize(padded, 0.0);
-        self.t_range = self.t[..n].iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
-            (lo.min(f64::from(v)), hi.max(f64::from(v)))
-        });
+        self.t_range = self.t[..n]
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
+                (lo.min(f64::from(v)), hi.max(f64::from(v)))
+            });
         self.hessian_ratio = scaled_eigen_ratio(&hessian, n_cols);
         self.chol = Cholesky::factor(&hessian, n_cols);
         let corners = rect.corners();

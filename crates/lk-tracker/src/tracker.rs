@@ -43,7 +43,7 @@ const MIN_LEVEL_SIDE: usize = 4;
 /// template is `estimate.compose(tracker.template_from_first())`.
 ///
 /// Warm start: each solve starts from the last *usable* estimate (and gain/bias); a solve
-/// that fails ([`Status::is_usable`] false) leaves the estimate unchanged.
+/// that fails ([`Status::is_usable`](crate::Status::is_usable) false) leaves the estimate unchanged.
 #[derive(Clone, Debug)]
 pub struct Tracker<W: Warp> {
     params: TrackerParams,

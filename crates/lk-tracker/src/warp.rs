@@ -114,6 +114,15 @@ pub trait Warp: Clone + Debug + Send + Sync + 'static {
         Ok(())
     }
 
+    /// The corners of `rect` ([`Rect::corners`](crate::Rect::corners) order) mapped by the
+    /// warp, in image pixels (`lk-track`'s `corners`).
+    fn warp_corners(&self, rect: &crate::Rect) -> [[f64; 2]; 4] {
+        rect.corners().map(|c| {
+            let (x, y) = self.apply_f64(c[0], c[1]);
+            [x, y]
+        })
+    }
+
     /// Replaces the parameters, keeping the geometry.
     ///
     /// # Errors
@@ -626,14 +635,13 @@ impl HomographyGeometry {
 fn normalize_homography(h: &Matrix3<f64>) -> Result<Matrix3<f64>> {
     let n = h.norm();
     if !(n.is_finite() && n > 0.0) {
-        return Err(Error::degenerate("homography", "matrix is zero or non-finite"));
+        return Err(Error::degenerate(
+            "homography",
+            "matrix is zero or non-finite",
+        ));
     }
     let h33 = h[(2, 2)];
-    let out = if h33.abs() > 1e-9 * n {
-        h / h33
-    } else {
-        h / n
-    };
+    let out = if h33.abs() > 1e-9 * n { h / h33 } else { h / n };
     let det = out.determinant();
     if !(det.is_finite() && det.abs() > 1e-15 * out.norm().powi(3)) {
         return Err(Error::degenerate(

@@ -20,7 +20,10 @@ fn translation_basin_succeeds_near_and_fails_far() {
     assert!(c.points[1].success_rate < 0.5, "{c:?}");
     assert_eq!(c.reach_95, Some(1.0));
     // Deterministic in the seed.
-    assert_eq!(c, measure(WarpKind::Translation, Perturbation::Shift, &config).unwrap());
+    assert_eq!(
+        c,
+        measure(WarpKind::Translation, Perturbation::Shift, &config).unwrap()
+    );
 }
 
 #[test]

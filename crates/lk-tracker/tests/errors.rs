@@ -4,8 +4,8 @@
 use embodied_core::image::GrayImage;
 use lk_tracker::synth;
 use lk_tracker::{
-    Affine, Error, Homography, HomographyGeometry, Loss, PixelSelection, Rect, Rotation,
-    Solver, SolverParams, Tracker, TrackerParams, Translation, Warp,
+    Affine, Error, Homography, HomographyGeometry, Loss, PixelSelection, Rect, Rotation, Solver,
+    SolverParams, Tracker, TrackerParams, Translation, Warp,
 };
 
 fn texture() -> GrayImage {
@@ -19,13 +19,25 @@ fn solver_err(rect: Rect, params: SolverParams) -> Error {
 #[test]
 fn empty_rectangle() {
     let e = solver_err(Rect::new(10, 10, 0, 5), SolverParams::default());
-    assert!(matches!(e, Error::EmptyRect { width: 0, height: 5 }), "{e}");
+    assert!(
+        matches!(
+            e,
+            Error::EmptyRect {
+                width: 0,
+                height: 5
+            }
+        ),
+        "{e}"
+    );
 }
 
 #[test]
 fn rectangle_outside_the_template() {
     let e = solver_err(Rect::new(150, 10, 60, 20), SolverParams::default());
-    assert!(matches!(e, Error::RectOutsideTemplate { x: 150, .. }), "{e}");
+    assert!(
+        matches!(e, Error::RectOutsideTemplate { x: 150, .. }),
+        "{e}"
+    );
     let e = solver_err(Rect::new(usize::MAX, 0, 2, 2), SolverParams::default());
     assert!(matches!(e, Error::RectOutsideTemplate { .. }), "{e}");
 }
@@ -34,7 +46,11 @@ fn rectangle_outside_the_template() {
 fn wrong_parameter_count() {
     assert!(matches!(
         Affine::from_params(&(), &[0.0; 5]),
-        Err(Error::ParamCount { expected: 6, got: 5, .. })
+        Err(Error::ParamCount {
+            expected: 6,
+            got: 5,
+            ..
+        })
     ));
     let g = HomographyGeometry::from_rect(&Rect::new(0, 0, 10, 10)).unwrap();
     assert!(matches!(
@@ -59,7 +75,10 @@ fn too_few_pixels_and_zero_selection() {
         ..SolverParams::default()
     };
     let e = solver_err(Rect::new(10, 10, 50, 50), p);
-    assert!(matches!(e, Error::TooFewPixels { needed: 6, got: 4 }), "{e}");
+    assert!(
+        matches!(e, Error::TooFewPixels { needed: 6, got: 4 }),
+        "{e}"
+    );
     let p = SolverParams {
         selection: PixelSelection::LargestGradient(0),
         ..SolverParams::default()
@@ -93,9 +112,13 @@ fn invalid_solver_parameters() {
 
 #[test]
 fn image_too_small() {
-    let mut s =
-        Solver::<Affine>::new(&texture(), Rect::new(10, 10, 50, 50), (), SolverParams::default())
-            .unwrap();
+    let mut s = Solver::<Affine>::new(
+        &texture(),
+        Rect::new(10, 10, 50, 50),
+        (),
+        SolverParams::default(),
+    )
+    .unwrap();
     let tiny = GrayImage::new(1, 40, 0.5).unwrap();
     assert!(matches!(
         s.solve(&tiny, &Affine::identity(&())),
@@ -109,15 +132,31 @@ fn non_finite_template_and_image() {
     t[(30, 30)] = f32::NAN;
     let e = Solver::<Affine>::new(&t, Rect::new(10, 10, 50, 50), (), SolverParams::default())
         .unwrap_err();
-    assert!(matches!(e, Error::NonFinite { what: "template image", .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            Error::NonFinite {
+                what: "template image",
+                ..
+            }
+        ),
+        "{e}"
+    );
 
-    let mut s =
-        Solver::<Affine>::new(&texture(), Rect::new(10, 10, 50, 50), (), SolverParams::default())
-            .unwrap();
+    let mut s = Solver::<Affine>::new(
+        &texture(),
+        Rect::new(10, 10, 50, 50),
+        (),
+        SolverParams::default(),
+    )
+    .unwrap();
     let mut img = texture();
     img[(20, 20)] = f32::INFINITY;
     let e = s.solve(&img, &Affine::identity(&())).unwrap_err();
-    assert!(matches!(e, Error::NonFinite { what: "image", index } if index == 20 * 200 + 20), "{e}");
+    assert!(
+        matches!(e, Error::NonFinite { what: "image", index } if index == 20 * 200 + 20),
+        "{e}"
+    );
     assert!(matches!(
         Affine::from_params(&(), &[0.0, 0.0, 0.0, 0.0, f64::NAN, 0.0]),
         Err(Error::NonFinite { .. })
@@ -151,15 +190,36 @@ fn tracker_parameters() {
             },
         )
     };
-    assert!(matches!(mk(0, None), Err(Error::InvalidParameter { name: "pyramid_levels", .. })));
-    assert!(matches!(mk(6, None), Err(Error::InvalidParameter { name: "pyramid_levels", .. })));
-    assert!(matches!(mk(1, Some(0)), Err(Error::InvalidParameter { name: "reset_every", .. })));
+    assert!(matches!(
+        mk(0, None),
+        Err(Error::InvalidParameter {
+            name: "pyramid_levels",
+            ..
+        })
+    ));
+    assert!(matches!(
+        mk(6, None),
+        Err(Error::InvalidParameter {
+            name: "pyramid_levels",
+            ..
+        })
+    ));
+    assert!(matches!(
+        mk(1, Some(0)),
+        Err(Error::InvalidParameter {
+            name: "reset_every",
+            ..
+        })
+    ));
     assert!(mk(4, Some(5)).is_ok());
 }
 
 #[test]
 fn margins_and_centring() {
-    assert_eq!(Rect::with_margins(320, 240, 0.1).unwrap(), Rect::new(32, 24, 256, 192));
+    assert_eq!(
+        Rect::with_margins(320, 240, 0.1).unwrap(),
+        Rect::new(32, 24, 256, 192)
+    );
     assert!(matches!(
         Rect::with_margins(320, 240, 0.5),
         Err(Error::InvalidParameter { .. })

@@ -38,9 +38,11 @@ fn homography() -> &'static Fixture<Homography> {
     static F: OnceLock<Fixture<Homography>> = OnceLock::new();
     F.get_or_init(|| {
         let problem = synth::homography_problem(13).unwrap();
-        let truth =
-            Homography::from_params(&problem.geometry, &[2.0, 1.0, -1.0, 2.5, 0.5, -2.0, -1.5, 0.0])
-                .unwrap();
+        let truth = Homography::from_params(
+            &problem.geometry,
+            &[2.0, 1.0, -1.0, 2.5, 0.5, -2.0, -1.5, 0.0],
+        )
+        .unwrap();
         let image = problem.render(&truth).unwrap();
         Fixture { problem, image }
     })
@@ -64,7 +66,11 @@ fn check_monotone<W: Warp>(f: &Fixture<W>, start: &W, loss: Loss) -> Result<(), 
     // Without pixels entering or leaving, the whole recorded sequence is monotone.
     if s.step_history().iter().all(|st| st.valid_fraction == 1.0) && info.dropped == 0 {
         for w in s.loss_history().windows(2) {
-            prop_assert!(w[1] <= w[0], "loss history increased: {:?}", s.loss_history());
+            prop_assert!(
+                w[1] <= w[0],
+                "loss history increased: {:?}",
+                s.loss_history()
+            );
         }
     }
     prop_assert_eq!(s.loss_history().len(), s.step_history().len() + 1);

@@ -124,8 +124,7 @@ fn flat_template_is_insufficient_texture() {
 fn stripes_are_insufficient_texture_for_translation() {
     // Texture along x only: the y translation is not observable (rank-1 Hessian), though
     // the gradients are strong.
-    let stripes =
-        GrayImage::from_fn(64, 64, |x, _| 0.5 + 0.4 * (x as f32 * 0.7).sin()).unwrap();
+    let stripes = GrayImage::from_fn(64, 64, |x, _| 0.5 + 0.4 * (x as f32 * 0.7).sin()).unwrap();
     let s = Solver::<Translation>::new(
         &stripes,
         Rect::new(8, 8, 48, 48),
@@ -177,7 +176,10 @@ fn pyramid_recovers_a_shift_the_single_level_cannot() {
     let p = synth::affine_problem(7).unwrap();
     let truth = Affine::from_params(&(), &[0.0, 0.0, 0.0, 0.0, 14.0, -9.0]).unwrap();
     let (err, _) = recover(&p, &truth, 0.0);
-    assert!(err > 1.0, "single level unexpectedly recovered ({err:.3} px)");
+    assert!(
+        err > 1.0,
+        "single level unexpectedly recovered ({err:.3} px)"
+    );
     let image = p.render(&truth).unwrap();
     let mut t = Tracker::new(
         p.template(),
@@ -213,8 +215,16 @@ fn gain_and_bias_are_estimated() {
     // Exact on an unwarped pair.
     let (_, info) = s.solve(&brighten(p.template()), &id).unwrap();
     assert_eq!(info.status, Status::Converged);
-    assert!((info.photometric.gain - 0.25).abs() < 1e-6, "{:?}", info.photometric);
-    assert!((info.photometric.bias + 0.08).abs() < 1e-6, "{:?}", info.photometric);
+    assert!(
+        (info.photometric.gain - 0.25).abs() < 1e-6,
+        "{:?}",
+        info.photometric
+    );
+    assert!(
+        (info.photometric.bias + 0.08).abs() < 1e-6,
+        "{:?}",
+        info.photometric
+    );
 
     // On a warped pair, double bilinear interpolation lowers the contrast a little, which
     // the photometric parameters absorb: brightening the image must scale them exactly.

@@ -40,19 +40,37 @@ fn check_warp<W: Warp>(a: &W, b: &W, delta: &[f64]) {
 
     // Identity.
     let id = W::identity(g);
-    assert!(id.params().iter().all(|p| p.abs() < 1e-12), "identity params");
+    assert!(
+        id.params().iter().all(|p| p.abs() < 1e-12),
+        "identity params"
+    );
     for &(x, y) in &POINTS {
-        assert!(close(id.apply_f64(x, y), (x, y), 1e-9), "identity moves ({x}, {y})");
+        assert!(
+            close(id.apply_f64(x, y), (x, y), 1e-9),
+            "identity moves ({x}, {y})"
+        );
     }
 
     // apply_f64 == the matrix; apply (f32) close to it.
     for &(x, y) in &POINTS {
         let e = dehomog(&ma, x, y);
-        assert!(close(a.apply_f64(x, y), e, tol), "apply_f64 vs matrix at ({x}, {y})");
+        assert!(
+            close(a.apply_f64(x, y), e, tol),
+            "apply_f64 vs matrix at ({x}, {y})"
+        );
         let (u, v) = a.apply(x as f32, y as f32);
         assert!(
             close((f64::from(u), f64::from(v)), e, 2e-3),
             "f32 apply {u}, {v} vs {e:?}"
+        );
+    }
+
+    // Corners of a rectangle, mapped.
+    let r = Rect::new(10, 20, 100, 50);
+    for (m, c) in a.warp_corners(&r).iter().zip(r.corners()) {
+        assert!(
+            close((m[0], m[1]), dehomog(&ma, c[0], c[1]), tol),
+            "warp_corners"
         );
     }
 
@@ -61,7 +79,10 @@ fn check_warp<W: Warp>(a: &W, b: &W, delta: &[f64]) {
     assert_eq!(p.len(), W::NUM_PARAMS);
     let a2 = W::from_params(g, &p).unwrap();
     for (u, v) in a2.params().iter().zip(&p) {
-        assert!((u - v).abs() < 1e-8 * (1.0 + v.abs()), "round trip {u} vs {v}");
+        assert!(
+            (u - v).abs() < 1e-8 * (1.0 + v.abs()),
+            "round trip {u} vs {v}"
+        );
     }
 
     // Composition: (a o b)(x) = a(b(x)) = (Ma Mb) x.
@@ -69,8 +90,14 @@ fn check_warp<W: Warp>(a: &W, b: &W, delta: &[f64]) {
     let mab = ma * mb;
     for &(x, y) in &POINTS {
         let (bx, by) = b.apply_f64(x, y);
-        assert!(close(ab.apply_f64(x, y), a.apply_f64(bx, by), 1e-6), "compose");
-        assert!(close(ab.apply_f64(x, y), dehomog(&mab, x, y), 1e-6), "compose vs matrix");
+        assert!(
+            close(ab.apply_f64(x, y), a.apply_f64(bx, by), 1e-6),
+            "compose"
+        );
+        assert!(
+            close(ab.apply_f64(x, y), dehomog(&mab, x, y), 1e-6),
+            "compose vs matrix"
+        );
     }
 
     // Inverse: a o a^-1 = identity, and a^-1 ~ Ma^-1.
@@ -79,7 +106,10 @@ fn check_warp<W: Warp>(a: &W, b: &W, delta: &[f64]) {
     let aai = a.compose(&ai).unwrap();
     for &(x, y) in &POINTS {
         assert!(close(aai.apply_f64(x, y), (x, y), 1e-6), "a o a^-1");
-        assert!(close(ai.apply_f64(x, y), dehomog(&mai, x, y), 1e-6), "inverse vs matrix");
+        assert!(
+            close(ai.apply_f64(x, y), dehomog(&mai, x, y), 1e-6),
+            "inverse vs matrix"
+        );
     }
 
     // Inverse-compositional update: W <- W o W(delta)^-1.
@@ -88,7 +118,10 @@ fn check_warp<W: Warp>(a: &W, b: &W, delta: &[f64]) {
     let mut c = a.clone();
     c.compose_inverse_increment(delta).unwrap();
     for &(x, y) in &POINTS {
-        assert!(close(c.apply_f64(x, y), dehomog(&expected, x, y), 1e-6), "IC update");
+        assert!(
+            close(c.apply_f64(x, y), dehomog(&expected, x, y), 1e-6),
+            "IC update"
+        );
     }
 
     // Jacobian at identity vs central finite differences of from_params.
@@ -111,7 +144,11 @@ fn check_warp<W: Warp>(a: &W, b: &W, delta: &[f64]) {
             );
         }
         for k in W::NUM_PARAMS..lk_tracker::MAX_WARP_PARAMS {
-            assert_eq!((j[(0, k)], j[(1, k)]), (0.0, 0.0), "unused Jacobian column {k}");
+            assert_eq!(
+                (j[(0, k)], j[(1, k)]),
+                (0.0, 0.0),
+                "unused Jacobian column {k}"
+            );
         }
     }
 
@@ -120,28 +157,34 @@ fn check_warp<W: Warp>(a: &W, b: &W, delta: &[f64]) {
         let s = a.scaled(f).unwrap();
         for &(x, y) in &POINTS {
             let (u, v) = a.apply_f64(x, y);
-            assert!(close(s.apply_f64(f * x, f * y), (f * u, f * v), 1e-6), "scaled({f})");
+            assert!(
+                close(s.apply_f64(f * x, f * y), (f * u, f * v), 1e-6),
+                "scaled({f})"
+            );
         }
         let back = s.scaled(1.0 / f).unwrap();
         for (u, v) in back.params().iter().zip(&p) {
             assert!((u - v).abs() < 1e-8 * (1.0 + v.abs()), "scale round trip");
         }
     }
-    assert!(matches!(
-        a.scaled(0.0),
-        Err(Error::InvalidParameter { .. })
-    ));
+    assert!(matches!(a.scaled(0.0), Err(Error::InvalidParameter { .. })));
 
     // Wrong parameter counts and NaN are errors, not panics.
     let long = vec![0.0; W::NUM_PARAMS + 1];
-    assert!(matches!(W::from_params(g, &long), Err(Error::ParamCount { .. })));
+    assert!(matches!(
+        W::from_params(g, &long),
+        Err(Error::ParamCount { .. })
+    ));
     assert!(matches!(
         a.clone().compose_inverse_increment(&long),
         Err(Error::ParamCount { .. })
     ));
     let mut nan = vec![0.0; W::NUM_PARAMS];
     nan[0] = f64::NAN;
-    assert!(matches!(W::from_params(g, &nan), Err(Error::NonFinite { .. })));
+    assert!(matches!(
+        W::from_params(g, &nan),
+        Err(Error::NonFinite { .. })
+    ));
 }
 
 fn rect() -> Rect {
