@@ -1,46 +1,12 @@
 //! Solves and tracking steps allocate nothing once the solver exists (the scratch is
-//! allocated per template): a counting global allocator checks it.
-//!
-//! `unsafe` is allowed in this test file only, for the `GlobalAlloc` impl that forwards to
-//! the system allocator (the standard way to count allocations).
-#![allow(unsafe_code)]
+//! allocated per template): the `allocation-counter` crate's counting allocator checks it.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use lk_tracker::synth::{self, Problem};
 use lk_tracker::{Loss, Solver, Tracker, TrackerParams, Warp};
 
-struct Counting;
-
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: forwards every call to `System` unchanged; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations_during(f: impl FnOnce()) -> usize {
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
-    f();
-    ALLOCATIONS.load(Ordering::Relaxed) - before
+fn allocations_during(f: impl FnOnce()) -> u64 {
+    allocation_counter::measure(f).count_total
 }
 
 fn check<W: Warp>(p: &Problem<W>, truth: &W, start: &W) {
@@ -97,4 +63,14 @@ fn solves_and_tracking_allocate_nothing() {
     let p = synth::translation_problem(34).unwrap();
     let truth = lk_tracker::Translation::new(1.0, 0.5).unwrap();
     check(&p, &truth, &lk_tracker::Translation::identity(&()));
+}
+
+/// The counter itself sees allocations, so the zero above is not vacuous.
+#[test]
+fn counter_sees_an_allocation() {
+    let n = allocations_during(|| {
+        let v = std::hint::black_box(vec![1u8; 64]);
+        drop(v);
+    });
+    assert!(n >= 1, "the counting allocator saw {n} allocations");
 }
