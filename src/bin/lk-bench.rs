@@ -42,7 +42,7 @@ struct Args {
     /// Time spent timing each pair (seconds).
     #[arg(long, default_value_t = 0.25)]
     seconds_per_pair: f64,
-    /// Also measure the basin of convergence (slower: about a minute in release mode).
+    /// Also measure the basin of convergence (slower: a few minutes in release mode).
     #[arg(long)]
     basin: bool,
     /// Trials per basin magnitude.
@@ -256,16 +256,7 @@ fn run() -> Result<()> {
                 b.warp.to_string(),
                 b.perturbation.to_string(),
                 b.pyramid_levels.to_string(),
-                b.reach_95.map_or_else(
-                    || "< smallest".to_string(),
-                    |r| {
-                        if b.unit == "rad" {
-                            format!("{:.1} deg", r.to_degrees())
-                        } else {
-                            format!("{r} {}", b.unit)
-                        }
-                    },
-                ),
+                format_reach(b),
             ]);
         }
         println!();
@@ -292,6 +283,20 @@ fn run() -> Result<()> {
         eprintln!("lk-bench: wrote {}", path.display());
     }
     Ok(())
+}
+
+/// "6 px", "20.0 deg", "30%", with ">=" when the largest magnitude tried still succeeded.
+fn format_reach(b: &BasinReport) -> String {
+    let Some(r) = b.reach_95 else {
+        return "< smallest tried".to_string();
+    };
+    let at_top = b.magnitudes.last().is_some_and(|&m| m <= r);
+    let value = match b.unit {
+        "rad" => format!("{:.1} deg", r.to_degrees()),
+        "ratio-1" => format!("{:.0}% scale", r * 100.0),
+        unit => format!("{r} {unit}"),
+    };
+    if at_top { format!(">= {value}") } else { value }
 }
 
 fn bar(len: u64, msg: &'static str) -> ProgressBar {
