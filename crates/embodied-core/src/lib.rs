@@ -5,6 +5,7 @@
 //!
 //! | module | what |
 //! | --- | --- |
+//! | [`align`] | Umeyama alignment, stamp association and ATE (2.10), as `evo_ape --align` |
 //! | [`so3`] | rotations: exp/log, hat/vee, Jacobians, quaternions, Euler angles (f64, with f32 glam mirrors) |
 //! | [`camera`] | pinhole and Kannala–Brandt fisheye: project, unproject, Jacobians, undistortion maps |
 //! | [`image`] | `Image<T>`, PNG I/O, bilinear sampling, gradients, pyramids, downsampling |
@@ -18,6 +19,7 @@
 //! integer coordinates (OpenCV's convention). No function panics on caller input: every
 //! fallible call returns [`Result`] with an [`Error`] that says what was wrong.
 
+pub mod align;
 pub mod camera;
 mod error;
 pub mod image;
