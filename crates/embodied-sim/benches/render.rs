@@ -55,7 +55,7 @@ fn render(c: &mut Criterion) {
     group.sample_size(10);
     for ss in [1usize, 2, 3] {
         let renderer = Renderer::new(
-            camera.clone(),
+            camera,
             RenderParams {
                 supersample: ss,
                 ..RenderParams::default()
