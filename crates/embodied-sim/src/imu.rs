@@ -20,8 +20,6 @@
 //! (`imu0/sensor.yaml`: 1.9393e-5 rad/s^2/sqrt(Hz) and 3.0e-3 m/s^3/sqrt(Hz)), the values
 //! VIO systems are usually run with for a MEMS IMU of this class.
 
-use std::sync::Arc;
-
 use hal::msg::ImuSample;
 use nalgebra::Vector3;
 use rand::SeedableRng;
@@ -330,20 +328,5 @@ impl<T: Trajectory> hal::Imu for SimImu<T> {
         let now = self.now_ns;
         self.samples_until(now, out);
         Ok(())
-    }
-}
-
-impl<T: Trajectory + ?Sized> Trajectory for Arc<T> {
-    fn world_from_body(&self, t_s: f64) -> nalgebra::Isometry3<f64> {
-        (**self).world_from_body(t_s)
-    }
-    fn velocity_mps(&self, t_s: f64) -> Vector3<f64> {
-        (**self).velocity_mps(t_s)
-    }
-    fn acceleration_mps2(&self, t_s: f64) -> Vector3<f64> {
-        (**self).acceleration_mps2(t_s)
-    }
-    fn angular_velocity_rps(&self, t_s: f64) -> Vector3<f64> {
-        (**self).angular_velocity_rps(t_s)
     }
 }

@@ -46,35 +46,27 @@ pub trait Trajectory {
     }
 }
 
-impl<T: Trajectory + ?Sized> Trajectory for Box<T> {
-    fn world_from_body(&self, t_s: f64) -> Isometry3<f64> {
-        (**self).world_from_body(t_s)
-    }
-    fn velocity_mps(&self, t_s: f64) -> Vector3<f64> {
-        (**self).velocity_mps(t_s)
-    }
-    fn acceleration_mps2(&self, t_s: f64) -> Vector3<f64> {
-        (**self).acceleration_mps2(t_s)
-    }
-    fn angular_velocity_rps(&self, t_s: f64) -> Vector3<f64> {
-        (**self).angular_velocity_rps(t_s)
-    }
+/// Forwards [`Trajectory`] through the smart pointers a rig or robot may hold it by.
+macro_rules! forward_trajectory {
+    ($($ptr:ty),*) => {$(
+        impl<T: Trajectory + ?Sized> Trajectory for $ptr {
+            fn world_from_body(&self, t_s: f64) -> Isometry3<f64> {
+                (**self).world_from_body(t_s)
+            }
+            fn velocity_mps(&self, t_s: f64) -> Vector3<f64> {
+                (**self).velocity_mps(t_s)
+            }
+            fn acceleration_mps2(&self, t_s: f64) -> Vector3<f64> {
+                (**self).acceleration_mps2(t_s)
+            }
+            fn angular_velocity_rps(&self, t_s: f64) -> Vector3<f64> {
+                (**self).angular_velocity_rps(t_s)
+            }
+        }
+    )*};
 }
 
-impl<T: Trajectory + ?Sized> Trajectory for &T {
-    fn world_from_body(&self, t_s: f64) -> Isometry3<f64> {
-        (**self).world_from_body(t_s)
-    }
-    fn velocity_mps(&self, t_s: f64) -> Vector3<f64> {
-        (**self).velocity_mps(t_s)
-    }
-    fn acceleration_mps2(&self, t_s: f64) -> Vector3<f64> {
-        (**self).acceleration_mps2(t_s)
-    }
-    fn angular_velocity_rps(&self, t_s: f64) -> Vector3<f64> {
-        (**self).angular_velocity_rps(t_s)
-    }
-}
+forward_trajectory!(Box<T>, &T, std::sync::Arc<T>);
 
 /// One vector sinusoid `amplitude sin(2 pi freq_hz t + phase_rad)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
