@@ -1,0 +1,374 @@
+//! Figures for the experiment binaries: line charts written as PNG and SVG with
+//! [`plotters`], text drawn with the bundled DejaVu Sans (no system font library needed).
+//!
+//! A [`Figure`] is a grid of [`Panel`]s; a panel holds [`Series`] of `(x, y)` points drawn
+//! as lines (or as points). Axis ranges follow the data unless a panel fixes them.
+//!
+//! ```no_run
+//! use embodied::plot::{Figure, Panel, Series};
+//! let t: Vec<f64> = (0..100).map(|i| i as f64 * 0.1).collect();
+//! let err = Series::line("error", t.iter().map(|&t| (t, (-t).exp())).collect());
+//! Figure::new("Error over time", 1)
+//!     .panel(Panel::new("", "t (s)", "error (m)").series(err))
+//!     .write_png("error.png", (800, 400))
+//!     .unwrap();
+//! ```
+
+use std::path::Path;
+use std::sync::Once;
+
+use anyhow::{Context, Result, anyhow};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+static FONT: &[u8] = include_bytes!("../fixtures/fonts/DejaVuSans.ttf");
+static REGISTER: Once = Once::new();
+
+fn register_font() {
+    REGISTER.call_once(|| {
+        // The font is bundled and known to parse; a failure would only lose text.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+/// The colours of successive series (Tableau 10, as matplotlib's default cycle).
+pub const PALETTE: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+/// How a series is drawn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Style {
+    /// A polyline through the points.
+    Line,
+    /// A dashed polyline (e.g. ground truth or a reference).
+    Dashed,
+    /// Small filled circles.
+    Points,
+}
+
+/// One named data series.
+#[derive(Debug, Clone)]
+pub struct Series {
+    /// Legend label (empty: no legend entry).
+    pub name: String,
+    /// `(x, y)` points; non-finite points are skipped.
+    pub points: Vec<(f64, f64)>,
+    /// Drawing style.
+    pub style: Style,
+    /// Colour index into [`PALETTE`] (`None`: the series' position in its panel).
+    pub colour: Option<usize>,
+}
+
+impl Series {
+    /// A solid line.
+    pub fn line(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Self {
+            name: name.into(),
+            points,
+            style: Style::Line,
+            colour: None,
+        }
+    }
+
+    /// A dashed line.
+    pub fn dashed(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Self {
+            style: Style::Dashed,
+            ..Self::line(name, points)
+        }
+    }
+
+    /// Points.
+    pub fn points(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+        Self {
+            style: Style::Points,
+            ..Self::line(name, points)
+        }
+    }
+
+    /// The same series in colour `index` of [`PALETTE`].
+    pub fn colour(mut self, index: usize) -> Self {
+        self.colour = Some(index);
+        self
+    }
+}
+
+/// One chart: title, axis labels, series, optional fixed ranges.
+#[derive(Debug, Clone)]
+pub struct Panel {
+    title: String,
+    x_label: String,
+    y_label: String,
+    series: Vec<Series>,
+    x_range: Option<(f64, f64)>,
+    y_range: Option<(f64, f64)>,
+    equal_aspect: bool,
+}
+
+impl Panel {
+    /// An empty panel.
+    pub fn new(
+        title: impl Into<String>,
+        x_label: impl Into<String>,
+        y_label: impl Into<String>,
+    ) -> Self {
+        Self {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            series: Vec::new(),
+            x_range: None,
+            y_range: None,
+            equal_aspect: false,
+        }
+    }
+
+    /// Adds a series.
+    pub fn series(mut self, s: Series) -> Self {
+        self.series.push(s);
+        self
+    }
+
+    /// Fixes the x range.
+    pub fn x_range(mut self, lo: f64, hi: f64) -> Self {
+        self.x_range = Some((lo, hi));
+        self
+    }
+
+    /// Fixes the y range.
+    pub fn y_range(mut self, lo: f64, hi: f64) -> Self {
+        self.y_range = Some((lo, hi));
+        self
+    }
+
+    /// Widens the data ranges so one unit is as long on both axes (trajectories seen from
+    /// above).
+    pub fn equal_aspect(mut self) -> Self {
+        self.equal_aspect = true;
+        self
+    }
+
+    fn data_range(&self, pick: impl Fn(&(f64, f64)) -> f64) -> (f64, f64) {
+        let mut lo = f64::INFINITY;
+        let mut hi = f64::NEG_INFINITY;
+        for s in &self.series {
+            for p in &s.points {
+                let v = pick(p);
+                if v.is_finite() {
+                    lo = lo.min(v);
+                    hi = hi.max(v);
+                }
+            }
+        }
+        if !lo.is_finite() {
+            return (0.0, 1.0);
+        }
+        if hi - lo < 1e-12 {
+            let pad = if lo.abs() > 1e-12 {
+                lo.abs() * 0.1
+            } else {
+                1.0
+            };
+            return (lo - pad, hi + pad);
+        }
+        let pad = 0.05 * (hi - lo);
+        (lo - pad, hi + pad)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>) -> Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        let (mut x, mut y) = (
+            self.x_range.unwrap_or_else(|| self.data_range(|p| p.0)),
+            self.y_range.unwrap_or_else(|| self.data_range(|p| p.1)),
+        );
+        if self.equal_aspect {
+            let (w, h) = area.dim_in_pixel();
+            let (w, h) = (
+                (w.max(1) as f64 - 80.0).max(1.0),
+                (h.max(1) as f64 - 60.0).max(1.0),
+            );
+            let sx = (x.1 - x.0) / w;
+            let sy = (y.1 - y.0) / h;
+            let s = sx.max(sy);
+            let (cx, cy) = (0.5 * (x.0 + x.1), 0.5 * (y.0 + y.1));
+            x = (cx - 0.5 * s * w, cx + 0.5 * s * w);
+            y = (cy - 0.5 * s * h, cy + 0.5 * s * h);
+        }
+        let mut chart = ChartBuilder::on(area)
+            .caption(&self.title, ("sans-serif", 18))
+            .margin(8)
+            .x_label_area_size(36)
+            .y_label_area_size(56)
+            .build_cartesian_2d(x.0..x.1, y.0..y.1)
+            .map_err(|e| anyhow!("plot: {e}"))?;
+        chart
+            .configure_mesh()
+            .x_desc(&self.x_label)
+            .y_desc(&self.y_label)
+            .label_style(("sans-serif", 13))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(|e| anyhow!("plot: {e}"))?;
+        let mut any_legend = false;
+        for (i, s) in self.series.iter().enumerate() {
+            let colour = PALETTE[s.colour.unwrap_or(i) % PALETTE.len()];
+            let pts: Vec<(f64, f64)> = s
+                .points
+                .iter()
+                .copied()
+                .filter(|p| p.0.is_finite() && p.1.is_finite())
+                .collect();
+            let style = ShapeStyle::from(colour).stroke_width(2);
+            let anno = match s.style {
+                Style::Line => chart
+                    .draw_series(LineSeries::new(pts, style))
+                    .map_err(|e| anyhow!("plot: {e}"))?,
+                Style::Dashed => chart
+                    .draw_series(DashedLineSeries::new(pts, 6, 4, style))
+                    .map_err(|e| anyhow!("plot: {e}"))?,
+                Style::Points => chart
+                    .draw_series(pts.into_iter().map(|p| Circle::new(p, 3, colour.filled())))
+                    .map_err(|e| anyhow!("plot: {e}"))?,
+            };
+            if !s.name.is_empty() {
+                any_legend = true;
+                anno.label(s.name.clone()).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
+                });
+            }
+        }
+        if any_legend {
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(RGBColor(200, 200, 200))
+                .label_font(("sans-serif", 13))
+                .position(SeriesLabelPosition::UpperRight)
+                .draw()
+                .map_err(|e| anyhow!("plot: {e}"))?;
+        }
+        Ok(())
+    }
+}
+
+/// A titled grid of panels, `columns` wide.
+#[derive(Debug, Clone)]
+pub struct Figure {
+    title: String,
+    columns: usize,
+    panels: Vec<Panel>,
+}
+
+impl Figure {
+    /// An empty figure laid out `columns` panels wide (at least 1).
+    pub fn new(title: impl Into<String>, columns: usize) -> Self {
+        Self {
+            title: title.into(),
+            columns: columns.max(1),
+            panels: Vec::new(),
+        }
+    }
+
+    /// Adds a panel (left to right, then top to bottom).
+    pub fn panel(mut self, p: Panel) -> Self {
+        self.panels.push(p);
+        self
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        root.fill(&WHITE).map_err(|e| anyhow!("plot: {e}"))?;
+        let body = if self.title.is_empty() {
+            root.clone()
+        } else {
+            root.titled(&self.title, ("sans-serif", 22))
+                .map_err(|e| anyhow!("plot: {e}"))?
+        };
+        let n = self.panels.len().max(1);
+        let cols = self.columns.min(n);
+        let rows = n.div_ceil(cols);
+        let areas = body.split_evenly((rows, cols));
+        for (panel, area) in self.panels.iter().zip(areas.iter()) {
+            panel.draw(area)?;
+        }
+        root.present().map_err(|e| anyhow!("plot: {e}"))?;
+        Ok(())
+    }
+
+    /// Writes the figure as a PNG of `size` pixels.
+    ///
+    /// # Errors
+    /// When the file cannot be written.
+    pub fn write_png(&self, path: impl AsRef<Path>, size: (u32, u32)) -> Result<()> {
+        register_font();
+        let path = path.as_ref();
+        let root = BitMapBackend::new(path, size).into_drawing_area();
+        self.draw(root)
+            .with_context(|| format!("writing the figure {}", path.display()))
+    }
+
+    /// Writes the figure as an SVG of `size` (nominal pixels).
+    ///
+    /// # Errors
+    /// When the file cannot be written.
+    pub fn write_svg(&self, path: impl AsRef<Path>, size: (u32, u32)) -> Result<()> {
+        register_font();
+        let path = path.as_ref();
+        let root = SVGBackend::new(path, size).into_drawing_area();
+        self.draw(root)
+            .with_context(|| format!("writing the figure {}", path.display()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    #[test]
+    fn writes_a_png_with_drawn_pixels() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("f.png");
+        let t: Vec<f64> = (0..50).map(|i| i as f64 * 0.1).collect();
+        Figure::new("test", 2)
+            .panel(
+                Panel::new("a", "t (s)", "y")
+                    .series(Series::line(
+                        "sin",
+                        t.iter().map(|&t| (t, t.sin())).collect(),
+                    ))
+                    .series(Series::dashed(
+                        "cos",
+                        t.iter().map(|&t| (t, t.cos())).collect(),
+                    )),
+            )
+            .panel(
+                Panel::new("b", "x", "y")
+                    .equal_aspect()
+                    .series(Series::points("", vec![(0.0, 0.0), (1.0, 2.0)])),
+            )
+            .write_png(&path, (640, 300))
+            .unwrap();
+        let img = image::open(&path).unwrap().to_rgb8();
+        assert_eq!(img.dimensions(), (640, 300));
+        // A white background with lines and text drawn on it: many non-white pixels, and
+        // the series' blue among them.
+        let non_white = img.pixels().filter(|p| p.0 != [255, 255, 255]).count();
+        assert!(non_white > 2000, "only {non_white} non-white pixels");
+        assert!(img.pixels().any(|p| p.0 == [31, 119, 180]));
+    }
+}
