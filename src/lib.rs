@@ -4,5 +4,6 @@
 //! they share ([`report`]: result tables and `results.json` writing) so that each binary
 //! stays a thin wiring of the library crates, and [`plot`]: PNG/SVG figures).
 
+pub mod experiments;
 pub mod plot;
 pub mod report;

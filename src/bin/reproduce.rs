@@ -1,0 +1,170 @@
+//! `reproduce`: runs every experiment of the dissertation that exists, with its default
+//! settings, and prints one summary table of ours against the dissertation's headline
+//! figures.
+//!
+//! ```text
+//! cargo run --release --bin reproduce -- [--quick] [--seed N] [--out DIR] [--only NAME]
+//! ```
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Result;
+use clap::Parser;
+use embodied::experiments::{ALL, Headline, Settings};
+use embodied::report::{Table, machine_description, write_json};
+use serde::Serialize;
+
+/// Run every experiment of "Fundamentals of Embodied Representation" in simulation and
+/// summarize ours against the dissertation's figures.
+///
+/// Each experiment writes its own `results.json`, plots and logs into `OUT/<name>/`;
+/// `OUT/summary.json` collects the headline figures. An experiment that fails is reported
+/// and the others still run. The same experiments run alone, with all their options, as
+/// their own binaries (`ttcdist-trajectory --help`, ...).
+#[derive(Parser, Debug)]
+#[command(name = "reproduce", version, about, long_about)]
+struct Args {
+    /// Small settings (each experiment's `--quick`): a smoke run in minutes.
+    #[arg(long)]
+    quick: bool,
+    /// Seed passed to every experiment.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output folder.
+    #[arg(long, default_value = "results")]
+    out: PathBuf,
+    /// Run only the experiments whose name contains this (repeatable).
+    #[arg(long)]
+    only: Vec<String>,
+    /// List the experiments and exit.
+    #[arg(long)]
+    list: bool,
+}
+
+#[derive(Debug, Serialize)]
+struct ExperimentOutcome {
+    name: &'static str,
+    reproduces: &'static str,
+    seconds: f64,
+    /// `None` when it ran; the error otherwise.
+    error: Option<String>,
+    headlines: Vec<Headline>,
+}
+
+#[derive(Debug, Serialize)]
+struct Summary {
+    quick: bool,
+    seed: u64,
+    machine: String,
+    experiments: Vec<ExperimentOutcome>,
+}
+
+fn fmt_value(v: Option<f64>) -> String {
+    match v {
+        Some(v) if v.abs() >= 1000.0 => format!("{v:.0}"),
+        Some(v) if v.abs() >= 10.0 => format!("{v:.1}"),
+        Some(v) => format!("{v:.2}"),
+        None => "-".into(),
+    }
+}
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    if args.list {
+        for e in ALL {
+            println!("{:<22} {}", e.name, e.reproduces);
+        }
+        return Ok(());
+    }
+    let selected: Vec<_> = ALL
+        .iter()
+        .filter(|e| args.only.is_empty() || args.only.iter().any(|o| e.name.contains(o.as_str())))
+        .collect();
+    if selected.is_empty() {
+        anyhow::bail!(
+            "no experiment matches --only {:?}; `reproduce --list` lists them",
+            args.only
+        );
+    }
+    std::fs::create_dir_all(&args.out)?;
+    let mut outcomes = Vec::new();
+    for e in selected {
+        eprintln!("== {} ({})", e.name, e.reproduces);
+        let settings = Settings {
+            quick: args.quick,
+            seed: args.seed,
+            out: args.out.join(e.name),
+        };
+        let start = Instant::now();
+        let result = (e.run)(&settings);
+        let seconds = start.elapsed().as_secs_f64();
+        let (error, headlines) = match result {
+            Ok(h) => (None, h),
+            Err(err) => {
+                eprintln!("   {} failed: {err:#}", e.name);
+                (Some(format!("{err:#}")), Vec::new())
+            }
+        };
+        outcomes.push(ExperimentOutcome {
+            name: e.name,
+            reproduces: e.reproduces,
+            seconds,
+            error,
+            headlines,
+        });
+    }
+
+    let mut table = Table::new([
+        "experiment",
+        "figure",
+        "ours",
+        "dissertation",
+        "goal",
+        "met",
+    ])
+    .left_aligned(2);
+    for o in &outcomes {
+        if let Some(err) = &o.error {
+            table.row([o.name.to_string(), format!("not run: {err}")]);
+            continue;
+        }
+        for h in &o.headlines {
+            let met = match h.met {
+                Some(true) => "yes",
+                Some(false) => "NO",
+                None => "",
+            };
+            let figure = if h.note.is_empty() {
+                h.figure.clone()
+            } else {
+                format!("{} [{}]", h.figure, h.note)
+            };
+            table.row([
+                o.name.to_string(),
+                figure,
+                fmt_value(h.ours),
+                fmt_value(h.dissertation),
+                h.goal.clone(),
+                met.to_string(),
+            ]);
+        }
+    }
+    println!(
+        "Summary{} (seed {}; {})",
+        if args.quick { ", quick settings" } else { "" },
+        args.seed,
+        machine_description()
+    );
+    print!("{}", table.render());
+    let summary = Summary {
+        quick: args.quick,
+        seed: args.seed,
+        machine: machine_description(),
+        experiments: outcomes,
+    };
+    let path = args.out.join("summary.json");
+    write_json(&path, &summary)?;
+    eprintln!("wrote {}", path.display());
+    Ok(())
+}
