@@ -1,3 +1,59 @@
 //! # amc-stabilize — Artificial Microsaccade Compensation (chapter 5)
 //!
-//! Work in progress; see issue 7 and `docs/amc-stabilize.md`.
+//! Real-time, optical-only stabilization of violently shaking video: the camera's rotation
+//! is estimated directly from pixels by inverse-compositional Lucas–Kanade on SO(3), a
+//! stable view follows it through a low-pass filter on SO(3) (or holds still and saccades),
+//! and the last `N_avg` frames are warped to the view and averaged (Algorithm 1).
+//!
+//! ```no_run
+//! use amc_stabilize::{Stabilizer, StabilizerParams};
+//! # fn demo(camera: embodied_core::camera::Camera, frames: &[embodied_core::image::RgbImage]) -> amc_stabilize::Result<()> {
+//! let mut stab = Stabilizer::new(camera, 60.0, StabilizerParams::default())?;
+//! for frame in frames {
+//!     if let Some(out) = stab.push(frame)? {
+//!         println!("{}: valid {:.3}, view {:?}", out.index, out.valid_fraction, out.view_wxyz);
+//!     }
+//! }
+//! # Ok(()) }
+//! ```
+//!
+//! ## Equations and where they live
+//!
+//! | equation | code |
+//! | --- | --- |
+//! | (5.3)/(5.4) `p_k ~ K R_kj K^-1 p_j` | [`warp::source_from_output_matrix`], `lk_tracker::Rotation` |
+//! | (5.5)/(5.6) IC Lucas–Kanade on SO(3) with line search | `lk_tracker::Tracker<Rotation>` in [`Stabilizer::push_into`] |
+//! | Algorithm 1: template reset every `N_track`, `R_0j = R_0k R_kj` | [`Stabilizer::push_into`] (`TrackerParams::reset_every`) |
+//! | (5.7) `R^stab_{j,j} = R_view^T R_0j`, (5.11) `R_view <- R_view exp(alpha(|w|) w)`, `alpha = a + b|w|` | [`view_filter::ViewFilter`] |
+//! | (5.12) `R^stab_{j,i} = R_view_j^T R_0i`, (5.13) `I^stab_{j,i}(p) = I_i(R^stab_{i,j} p)` | `map_for` in [`stabilizer`], [`warp::warp_rgb_into`] |
+//! | (5.14) mean of the last `N_avg` warped frames | [`averaging::direct_into`] |
+//! | (5.15) recursive add/subtract while the view is fixed; saccade below 90% valid | [`averaging::RecursiveAverage`], [`Mode::Saccade`] |
+//! | (5.16) normal flow and the 5.4.2 metrics | [`metrics`] |
+//!
+//! ## Choices (see `docs/amc-stabilize.md`)
+//!
+//! - Averaging window: frames `j - N_avg + 1 ..= j` (`N_avg` frames, as the text and
+//!   (5.14)'s `1/N_avg`; Algorithm 1's loop `j - N_avg ..= j` would be `N_avg + 1`).
+//!   The first frames average the `j + 1` frames available. Latency is zero frames.
+//! - Distorted cameras (fisheye): each frame is undistorted once to the pinhole virtual
+//!   camera with the same `fx, fy, cx, cy` (precomputed `UndistortMap`), so the rotation
+//!   warp is exactly `K R K^-1` for both estimation and rendering.
+//! - Output size: `Processing` crops `round(margin w)` and `round(margin h)` pixels per
+//!   side of the processing frame (240 x 134 for 320 x 180 at 12.5%).
+//! - Saccade: the view starts at `R_00 = I`; when the recursive average leaves fewer than
+//!   `recenter_valid_fraction` of pixels covered by every averaged frame, the view jumps to
+//!   `R_0j` and the frame is re-rendered from the buffered frames.
+
+pub mod averaging;
+mod error;
+pub mod metrics;
+pub mod stabilizer;
+pub mod synth;
+pub mod view_filter;
+pub mod warp;
+
+pub use error::{Error, Result};
+pub use stabilizer::{
+    LkSelection, Mode, OutputSize, StabilizedFrame, Stabilizer, StabilizerParams,
+};
+pub use view_filter::ViewFilter;

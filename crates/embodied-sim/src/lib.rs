@@ -18,12 +18,15 @@
 //! [`Result`] with an [`Error`].
 
 mod error;
+pub mod evr_world;
+pub mod flight_benchmark;
 pub mod imu;
 pub mod render;
 pub mod rig;
 pub mod robot;
 pub mod scene;
 pub mod trajectory;
+pub mod ttc_sequences;
 
 pub use error::{Error, Result};
 pub use imu::{ImuNoise, ImuParams, SimImu};

@@ -1,0 +1,732 @@
+//! The streaming stabilizer: Algorithm 1 of chapter 5.
+//!
+//! Per pushed frame `j`:
+//! 1. box-downsample to the processing resolution, grey levels (and, for a distorted
+//!    camera, undistortion to the pinhole virtual camera of the processing resolution);
+//! 2. `R_kj` by inverse-compositional Lucas–Kanade on SO(3) against the template `I_k`,
+//!    warm-started from the previous `R_kj` (5.5, 5.6); `R_0j = R_0k R_kj`; the template is
+//!    replaced by the current frame every `N_track` frames (`R_0k <- R_0j`);
+//! 3. the view: smooth mode `R_view <- R_view exp(alpha(|w|) w)`, `w = log(R_view^T R_0j)`
+//!    (5.11); saccade mode: `R_view` fixed;
+//! 4. the output: the last `N_avg` frames warped to the current view through the
+//!    stabilizing rotations `R^stab_{j,i} = R_view^T R_0i` (5.12, 5.13) and averaged (5.14);
+//!    in saccade mode by the recursive update (5.15), and when fewer than
+//!    `recenter_valid_fraction` of the output pixels are covered by every averaged frame,
+//!    the view jumps to `R_0j` (a saccade) and the frame is re-rendered directly.
+//!
+//! The output of frame `j` uses frames up to `j` only: the latency is zero frames.
+
+use embodied_core::camera::{Camera, CameraModel, KannalaBrandt, Pinhole, RadTan, UndistortMap};
+use embodied_core::image::{GrayImage, Image, RgbImage};
+use embodied_core::so3;
+use lk_tracker::{PixelSelection, Rect, Rotation, SolverParams, Status, Tracker, TrackerParams};
+use nalgebra::Rotation3;
+use serde::{Deserialize, Serialize};
+
+use crate::averaging::{RecursiveAverage, direct_into};
+use crate::view_filter::ViewFilter;
+use crate::warp::{
+    PackedFrame, PixelMap, ensure_size, remap_rgb_into, source_from_output_matrix,
+};
+use crate::{Error, Result};
+
+/// How the stable view is chosen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Mode {
+    /// The view follows the orientation through the SO(3) low-pass filter (5.11): a video
+    /// that looks as if the camera rotated smoothly (for people).
+    Smooth,
+    /// The view is held fixed and jumps to the current orientation when the output's valid
+    /// pixels fall below `recenter_valid_fraction` (5.15): least image motion (for robots).
+    Saccade,
+}
+
+/// The size and field of view of the output.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum OutputSize {
+    /// The processing resolution with the margins cropped, e.g. 240 x 134 for 320 x 180
+    /// with 12.5% margins (the dissertation reports 240 x 152; see the crate docs).
+    Processing,
+    /// The input resolution, showing the same (margin-cropped) field of view as
+    /// `Processing`: the crop is zoomed by `1 / (1 - 2 margin)` about the image centre and
+    /// rendered from the full-resolution frames with the low-resolution rotation estimates.
+    Full,
+    /// The margin crop at full resolution, no zoom (e.g. 960 x 540 for 1280 x 720).
+    FullCrop,
+}
+
+/// Which template pixels the rotation solver uses (serializable mirror of
+/// [`lk_tracker::PixelSelection`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum LkSelection {
+    /// Every pixel of the processing frame.
+    All,
+    /// `n` pixels spread evenly (R2 sequence).
+    Subsample(usize),
+    /// The `n` pixels of largest gradient.
+    LargestGradient(usize),
+}
+
+impl From<LkSelection> for PixelSelection {
+    fn from(s: LkSelection) -> Self {
+        match s {
+            LkSelection::All => PixelSelection::All,
+            LkSelection::Subsample(n) => PixelSelection::Subsample(n),
+            LkSelection::LargestGradient(n) => PixelSelection::LargestGradient(n),
+        }
+    }
+}
+
+/// Parameters of [`Stabilizer`]; `Default` gives the dissertation's values.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StabilizerParams {
+    /// Smooth view or saccades (default [`Mode::Smooth`]).
+    pub mode: Mode,
+    /// Replace the template every this many frames (`N_track`, default 5).
+    pub n_track: usize,
+    /// Average this many frames (`N_avg`, default 6): frames `j - N_avg + 1 ..= j`.
+    pub n_avg: usize,
+    /// `a = alpha_a_per_dt dt` of `alpha(|w|) = a + b |w|` (5.11), default 2.
+    pub alpha_a_per_dt: f64,
+    /// `b = alpha_b_per_dt dt` (per radian), default 40.
+    pub alpha_b_per_dt: f64,
+    /// Processing resolution = input resolution / `downsample` (box filter), default 4.
+    pub downsample: usize,
+    /// Margin cropped on each side, as a fraction of the processing width and height
+    /// (default 0.125).
+    pub margin: f64,
+    /// Saccade mode: re-centre the view when fewer than this fraction of output pixels are
+    /// covered by every averaged frame (default 0.9).
+    pub recenter_valid_fraction: f64,
+    /// Output size (default [`OutputSize::Processing`]).
+    pub output: OutputSize,
+    /// Rotation solver pixel selection (default `All`, as the dissertation).
+    pub lk_selection: LkSelection,
+    /// Rotation solver pyramid levels (1 = none, as Algorithm 1; default 1).
+    pub lk_pyramid_levels: usize,
+    /// Rotation solver iteration cap per frame (default 30).
+    pub lk_max_iterations: usize,
+    /// Rotation solver stopping tolerance: stop when the next Gauss–Newton step moves no
+    /// frame corner by more than this (processing pixels).
+    pub lk_step_tol_px: f64,
+    /// Render outputs of at least [`crate::warp::PARALLEL_MIN_PIXELS`] pixels with rows in
+    /// parallel on the current rayon pool (default true). The processing-resolution path
+    /// (rotation estimation, 240 x 134 output) is always single-threaded.
+    pub parallel: bool,
+}
+
+impl Default for StabilizerParams {
+    fn default() -> Self {
+        Self {
+            mode: Mode::Smooth,
+            n_track: 5,
+            n_avg: 6,
+            alpha_a_per_dt: 2.0,
+            alpha_b_per_dt: 40.0,
+            downsample: 4,
+            margin: 0.125,
+            recenter_valid_fraction: 0.9,
+            output: OutputSize::Processing,
+            lk_selection: LkSelection::All,
+            lk_pyramid_levels: 1,
+            lk_max_iterations: 30,
+            lk_step_tol_px: 2e-3,
+            parallel: true,
+        }
+    }
+}
+
+impl StabilizerParams {
+    fn check(&self) -> Result<()> {
+        if self.n_track == 0 {
+            return Err(Error::invalid("n_track", "at least 1 frame"));
+        }
+        if self.n_avg == 0 || self.n_avg > crate::averaging::MAX_FRAMES {
+            return Err(Error::invalid(
+                "n_avg",
+                format!(
+                    "1 to {} frames, got {}",
+                    crate::averaging::MAX_FRAMES,
+                    self.n_avg
+                ),
+            ));
+        }
+        if self.downsample == 0 {
+            return Err(Error::invalid(
+                "downsample",
+                "at least 1 (1 = no downsampling)",
+            ));
+        }
+        for (name, v) in [
+            ("alpha_a_per_dt", self.alpha_a_per_dt),
+            ("alpha_b_per_dt", self.alpha_b_per_dt),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(Error::invalid(
+                    name,
+                    format!("must be finite and >= 0, got {v}"),
+                ));
+            }
+        }
+        if !(self.margin.is_finite() && (0.0..0.5).contains(&self.margin)) {
+            return Err(Error::invalid(
+                "margin",
+                format!(
+                    "a fraction in [0, 0.5) of the width per side, got {}",
+                    self.margin
+                ),
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.recenter_valid_fraction) {
+            return Err(Error::invalid(
+                "recenter_valid_fraction",
+                format!("must be in [0, 1], got {}", self.recenter_valid_fraction),
+            ));
+        }
+        if self.lk_pyramid_levels == 0 {
+            return Err(Error::invalid("lk_pyramid_levels", "at least 1 (1 = none)"));
+        }
+        if !(self.lk_step_tol_px.is_finite() && self.lk_step_tol_px > 0.0) {
+            return Err(Error::invalid(
+                "lk_step_tol_px",
+                format!("must be positive, got {}", self.lk_step_tol_px),
+            ));
+        }
+        if self.lk_max_iterations == 0 {
+            return Err(Error::invalid("lk_max_iterations", "at least 1"));
+        }
+        Ok(())
+    }
+}
+
+/// One stabilized output frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StabilizedFrame {
+    /// Index of the input frame this output corresponds to (0 = first pushed frame).
+    pub index: usize,
+    /// The stabilized image (output size; black where no averaged frame covers a pixel).
+    pub image: RgbImage,
+    /// 1 where every averaged frame covered the pixel, else 0.
+    pub valid: Image<u8>,
+    /// Fraction of pixels with `valid == 1`.
+    pub valid_fraction: f64,
+    /// `R_0j`, the estimated camera orientation of frame `j` relative to frame 0 (maps
+    /// camera-`j` directions to camera-0 directions; x right, y down, z forward),
+    /// quaternion `[w, x, y, z]`.
+    pub orientation_wxyz: [f64; 4],
+    /// `R^view_{0,j}`, the view the output is rendered from, quaternion `[w, x, y, z]`.
+    pub view_wxyz: [f64; 4],
+    /// How the rotation solve of this frame ended (`Converged` for frame 0, the first
+    /// template). On a failed solve the orientation holds the last usable estimate.
+    pub track: Status,
+    /// RMS photometric residual of the solve (intensity units; 0 for frame 0).
+    pub track_rms: f64,
+    /// Gauss–Newton iterations of the solve.
+    pub track_iterations: usize,
+    /// Whether the view saccaded (jumped to `R_0j`) at this frame (saccade mode).
+    pub saccade: bool,
+    /// Number of frames averaged (`min(j + 1, N_avg)`).
+    pub n_averaged: usize,
+}
+
+/// The two pinhole cameras of one rendering path and its undistortion.
+#[derive(Debug, Clone)]
+struct RenderPath {
+    /// Camera of the buffered source frames.
+    source: Pinhole,
+    source_size: (usize, usize),
+    /// Camera of the output.
+    output: Pinhole,
+    output_size: (usize, usize),
+}
+
+/// The streaming Artificial Microsaccade Compensation stabilizer (Algorithm 1).
+#[derive(Debug)]
+pub struct Stabilizer {
+    params: StabilizerParams,
+    fps: f64,
+    input_size: (usize, usize),
+    processing_size: (usize, usize),
+    processing_camera: Pinhole,
+    undistort_processing: Option<UndistortMap>,
+    undistort_full: Option<UndistortMap>,
+    render: RenderPath,
+    full_output: bool,
+    tracker: Option<Tracker<Rotation>>,
+    tracker_params: TrackerParams,
+    filter: ViewFilter,
+    orientation: Rotation3<f64>,
+    small_rgb: RgbImage,
+    gray: GrayImage,
+    gray_undist: GrayImage,
+    ring: Vec<RgbImage>,
+    packed: Vec<PackedFrame>,
+    ring_orientation: Vec<Rotation3<f64>>,
+    ring_next: usize,
+    ring_len: usize,
+    maps: Vec<PixelMap>,
+    recursive: Option<RecursiveAverage>,
+    blank: StabilizedFrame,
+    index: usize,
+}
+
+fn pinhole_part(model: &CameraModel) -> Result<Pinhole> {
+    let k = model.k_matrix();
+    Ok(Pinhole::new(k[(0, 0)], k[(1, 1)], k[(0, 2)], k[(1, 2)])?)
+}
+
+/// The model of the box-downsampled image: `x1 = (x0 - (f - 1) / 2) / f`.
+fn scale_model(model: &CameraModel, f: usize) -> Result<CameraModel> {
+    let s = 1.0 / f as f64;
+    let off = (f as f64 - 1.0) / 2.0;
+    let k = model.k_matrix();
+    let (fx, fy, cx, cy) = (
+        k[(0, 0)] * s,
+        k[(1, 1)] * s,
+        (k[(0, 2)] - off) * s,
+        (k[(1, 2)] - off) * s,
+    );
+    Ok(match model {
+        CameraModel::Pinhole(_) => CameraModel::Pinhole(Pinhole::new(fx, fy, cx, cy)?),
+        CameraModel::KannalaBrandt(m) => {
+            CameraModel::KannalaBrandt(KannalaBrandt::new(fx, fy, cx, cy, m.k())?)
+        }
+        CameraModel::RadTan(m) => {
+            CameraModel::RadTan(RadTan::new(fx, fy, cx, cy, m.coefficients())?)
+        }
+    })
+}
+
+fn margin_px(size: usize, margin: f64) -> usize {
+    (margin * size as f64).round() as usize
+}
+
+fn undistort_map(source: &Camera, target: &Camera) -> Result<UndistortMap> {
+    let map = UndistortMap::new(source, target, None)?;
+    let n = target.width() * target.height();
+    if map.valid_count() * 2 < n {
+        return Err(Error::Camera(format!(
+            "only {} of {} pixels of the pinhole virtual camera see the {:?} image",
+            map.valid_count(),
+            n,
+            source.model()
+        )));
+    }
+    Ok(map)
+}
+
+impl Stabilizer {
+    /// A stabilizer for frames of `camera` (intrinsics of the FULL-resolution input, pinhole
+    /// or distorted: [`embodied_core::camera::Camera`]) at `fps` frames per second
+    /// (`dt = 1 / fps`).
+    ///
+    /// A distorted camera (fisheye, radial-tangential) is undistorted once per frame to
+    /// the pinhole virtual camera with the same `fx, fy, cx, cy` (at processing resolution
+    /// for the rotation estimate, and at full resolution for full-resolution output).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] on a non-positive `fps`, invalid parameters, a
+    /// `downsample` that leaves fewer than 16 x 16 processing pixels, or margins that
+    /// leave fewer than 8 x 8 output pixels; [`Error::Camera`] when the virtual camera
+    /// sees less than half of a distorted image.
+    pub fn new(camera: Camera, fps: f64, params: StabilizerParams) -> Result<Self> {
+        if !(fps.is_finite() && fps > 0.0) {
+            return Err(Error::invalid(
+                "fps",
+                format!("the frame rate must be positive, got {fps}"),
+            ));
+        }
+        params.check()?;
+        let (w, h) = (camera.width(), camera.height());
+        let ds = params.downsample;
+        let (pw, ph) = (w / ds, h / ds);
+        if pw < 16 || ph < 16 {
+            return Err(Error::invalid(
+                "downsample",
+                format!(
+                    "{ds} leaves {pw} x {ph} processing pixels from {w} x {h}; at least 16 x 16 are needed"
+                ),
+            ));
+        }
+        let distorted = camera.model().as_pinhole().is_none();
+        let small_model = scale_model(camera.model(), ds)?;
+        let processing_camera = pinhole_part(&small_model)?;
+        let undistort_processing = if distorted {
+            Some(undistort_map(
+                &Camera::new(pw, ph, small_model)?,
+                &Camera::new(pw, ph, processing_camera)?,
+            )?)
+        } else {
+            None
+        };
+        let (mx, my) = (margin_px(pw, params.margin), margin_px(ph, params.margin));
+        let (ow, oh) = (pw - 2 * mx.min(pw / 2), ph - 2 * my.min(ph / 2));
+        if ow < 8 || oh < 8 {
+            return Err(Error::invalid(
+                "margin",
+                format!(
+                    "margins of {} leave {ow} x {oh} output pixels of {pw} x {ph}; at least 8 x 8 are needed",
+                    params.margin
+                ),
+            ));
+        }
+        let full_pinhole = pinhole_part(camera.model())?;
+        let (render, undistort_full, full_output) = match params.output {
+            OutputSize::Processing => {
+                let p = &processing_camera;
+                let out = Pinhole::new(p.fx(), p.fy(), p.cx() - mx as f64, p.cy() - my as f64)?;
+                (
+                    RenderPath {
+                        source: processing_camera,
+                        source_size: (pw, ph),
+                        output: out,
+                        output_size: (ow, oh),
+                    },
+                    None,
+                    false,
+                )
+            }
+            OutputSize::Full | OutputSize::FullCrop => {
+                let p = &full_pinhole;
+                let (out, size) = if params.output == OutputSize::Full {
+                    let z = pw as f64 / ow as f64;
+                    let (ccx, ccy) = ((w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0);
+                    (
+                        Pinhole::new(
+                            p.fx() * z,
+                            p.fy() * z,
+                            ccx + z * (p.cx() - ccx),
+                            ccy + z * (p.cy() - ccy),
+                        )?,
+                        (w, h),
+                    )
+                } else {
+                    let (fx, fy) = (margin_px(w, params.margin), margin_px(h, params.margin));
+                    let (fw, fh) = (w - 2 * fx.min(w / 2), h - 2 * fy.min(h / 2));
+                    (
+                        Pinhole::new(p.fx(), p.fy(), p.cx() - fx as f64, p.cy() - fy as f64)?,
+                        (fw, fh),
+                    )
+                };
+                let undist = if distorted {
+                    Some(undistort_map(&camera, &Camera::new(w, h, full_pinhole)?)?)
+                } else {
+                    None
+                };
+                (
+                    RenderPath {
+                        source: full_pinhole,
+                        source_size: (w, h),
+                        output: out,
+                        output_size: size,
+                    },
+                    undist,
+                    true,
+                )
+            }
+        };
+        let tracker_params = TrackerParams {
+            solver: SolverParams {
+                selection: params.lk_selection.into(),
+                max_iterations: params.lk_max_iterations,
+                step_tol_px: params.lk_step_tol_px,
+                ..SolverParams::default()
+            },
+            pyramid_levels: params.lk_pyramid_levels,
+            reset_every: Some(params.n_track),
+        };
+        let dt = 1.0 / fps;
+        let filter = ViewFilter::for_frame_period(dt, params.alpha_a_per_dt, params.alpha_b_per_dt)
+            .map_err(|e| match e {
+                Error::InvalidParameter { reason, .. } => Error::invalid("alpha_a_per_dt", reason),
+                other => other,
+            })?;
+        let (sw, sh) = render.source_size;
+        let ring = vec![RgbImage::new(sw, sh, [0; 3])?; params.n_avg];
+        let packed = vec![PackedFrame::from_rgb(&ring[0]); params.n_avg];
+        let recursive = match params.mode {
+            Mode::Saccade => Some(RecursiveAverage::new(
+                render.output_size.0,
+                render.output_size.1,
+                params.n_avg,
+            )?),
+            Mode::Smooth => None,
+        };
+        let blank = StabilizedFrame {
+            index: 0,
+            image: RgbImage::new(render.output_size.0, render.output_size.1, [0; 3])?,
+            valid: Image::new(render.output_size.0, render.output_size.1, 0u8)?,
+            valid_fraction: 0.0,
+            orientation_wxyz: [1.0, 0.0, 0.0, 0.0],
+            view_wxyz: [1.0, 0.0, 0.0, 0.0],
+            track: Status::Converged,
+            track_rms: 0.0,
+            track_iterations: 0,
+            saccade: false,
+            n_averaged: 0,
+        };
+        Ok(Self {
+            blank,
+            fps,
+            input_size: (w, h),
+            processing_size: (pw, ph),
+            processing_camera,
+            undistort_processing,
+            undistort_full,
+            render,
+            full_output,
+            tracker: None,
+            tracker_params,
+            filter,
+            orientation: Rotation3::identity(),
+            small_rgb: RgbImage::new(pw, ph, [0; 3])?,
+            gray: GrayImage::new(pw, ph, 0.0)?,
+            gray_undist: GrayImage::new(pw, ph, 0.0)?,
+            ring,
+            packed,
+            ring_orientation: vec![Rotation3::identity(); params.n_avg],
+            ring_next: 0,
+            ring_len: 0,
+            maps: Vec::with_capacity(params.n_avg),
+            recursive,
+            index: 0,
+            params,
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &StabilizerParams {
+        &self.params
+    }
+
+    /// The frame rate (frames per second).
+    pub fn fps(&self) -> f64 {
+        self.fps
+    }
+
+    /// Frames between pushing a frame and receiving its output: 0 (Algorithm 1 is causal;
+    /// the output of frame `j` averages frames `j - N_avg + 1 ..= j`).
+    pub fn latency_frames(&self) -> usize {
+        0
+    }
+
+    /// Input size `(width, height)`.
+    pub fn input_size(&self) -> (usize, usize) {
+        self.input_size
+    }
+
+    /// Processing size `(width, height)` (input / `downsample`).
+    pub fn processing_size(&self) -> (usize, usize) {
+        self.processing_size
+    }
+
+    /// The pinhole camera of the processing resolution the rotation is estimated in.
+    pub fn processing_camera(&self) -> &Pinhole {
+        &self.processing_camera
+    }
+
+    /// Output size `(width, height)`.
+    pub fn output_size(&self) -> (usize, usize) {
+        self.render.output_size
+    }
+
+    /// The pinhole camera of the output view.
+    pub fn output_camera(&self) -> &Pinhole {
+        &self.render.output
+    }
+
+    /// The current estimate `R_0j` of the last pushed frame.
+    pub fn orientation(&self) -> &Rotation3<f64> {
+        &self.orientation
+    }
+
+    /// The current view `R^view_{0,j}`.
+    pub fn view(&self) -> &Rotation3<f64> {
+        self.filter.view()
+    }
+
+    /// Number of frames pushed so far.
+    pub fn frames_pushed(&self) -> usize {
+        self.index
+    }
+
+    /// An output buffer of the right size for [`Stabilizer::push_into`].
+    pub fn output_buffer(&self) -> StabilizedFrame {
+        self.blank.clone()
+    }
+
+    /// Pushes the next input frame (8-bit RGB, full input resolution) and returns its
+    /// stabilized frame (never `None`: the latency is zero frames).
+    ///
+    /// # Errors
+    /// [`Error::FrameSize`] when the frame is not the camera's size; solver errors on
+    /// non-finite data.
+    pub fn push(&mut self, frame: &RgbImage) -> Result<Option<StabilizedFrame>> {
+        let mut out = self.output_buffer();
+        if self.push_into(frame, &mut out)? {
+            Ok(Some(out))
+        } else {
+            Ok(None)
+        }
+    }
+
+    /// Frames still buffered at the end of a stream: none (zero latency).
+    ///
+    /// # Errors
+    /// None; the signature leaves room for a delayed (non-causal) view.
+    pub fn finish(&mut self) -> Result<Vec<StabilizedFrame>> {
+        Ok(Vec::new())
+    }
+
+    /// [`Stabilizer::push`] into a reused output (resized if needed): after warm-up,
+    /// allocates nothing. Returns whether `out` holds a new frame (always `true`).
+    ///
+    /// # Errors
+    /// As [`Stabilizer::push`].
+    pub fn push_into(&mut self, frame: &RgbImage, out: &mut StabilizedFrame) -> Result<bool> {
+        Error::check_size("input frame", self.input_size, frame.dimensions())?;
+        let j = self.index;
+        let slot = self.ring_next;
+        let parallel = self.params.parallel;
+        // 1. Processing-resolution grey image (and the buffered render source).
+        if self.full_output {
+            frame.downsample_box_into(self.params.downsample, &mut self.small_rgb)?;
+            match &self.undistort_full {
+                Some(map) => remap_rgb_into(frame, map, &mut self.ring[slot], parallel)?,
+                None => self.ring[slot]
+                    .as_mut_slice()
+                    .copy_from_slice(frame.as_slice()),
+            }
+        } else if self.undistort_processing.is_some() {
+            frame.downsample_box_into(self.params.downsample, &mut self.small_rgb)?;
+            if let Some(map) = &self.undistort_processing {
+                remap_rgb_into(&self.small_rgb, map, &mut self.ring[slot], false)?;
+            }
+        } else {
+            frame.downsample_box_into(self.params.downsample, &mut self.ring[slot])?;
+        }
+        let lk_gray = match &self.undistort_processing {
+            Some(map) => {
+                self.small_rgb.to_gray_into(&mut self.gray);
+                map.apply_into(&self.gray, 0.0, &mut self.gray_undist)?;
+                &self.gray_undist
+            }
+            None => {
+                let src = if self.full_output {
+                    &self.small_rgb
+                } else {
+                    &self.ring[slot]
+                };
+                src.to_gray_into(&mut self.gray);
+                &self.gray
+            }
+        };
+        self.packed[slot].pack_from(&self.ring[slot]);
+        // 2. Orientation estimate (5.5, 5.6) with template resets every N_track frames.
+        let (track, track_rms, track_iterations) = match &mut self.tracker {
+            None => {
+                let (pw, ph) = self.processing_size;
+                self.tracker = Some(Tracker::new(
+                    lk_gray,
+                    Rect::new(0, 0, pw, ph),
+                    self.processing_camera,
+                    self.tracker_params.clone(),
+                )?);
+                self.orientation = Rotation3::identity();
+                (Status::Converged, 0.0, 0)
+            }
+            Some(t) => {
+                let (_, info) = t.track(lk_gray)?;
+                // estimate = R_jk (identity right after a rebase), template_from_first = R_k0.
+                let r_j0 = t.estimate().rotation() * t.template_from_first().rotation();
+                let mut r = r_j0.inverse();
+                r.renormalize();
+                self.orientation = r;
+                (info.status, info.rms, info.iterations)
+            }
+        };
+        // 3. The view.
+        if self.params.mode == Mode::Smooth {
+            self.filter.update(&self.orientation);
+        }
+        // Buffers.
+        self.ring_orientation[slot] = self.orientation;
+        self.ring_next = (slot + 1) % self.params.n_avg;
+        self.ring_len = (self.ring_len + 1).min(self.params.n_avg);
+        // 4. Render.
+        let (ow, oh) = self.render.output_size;
+        ensure_size(&mut out.image, ow, oh, [0; 3]);
+        ensure_size(&mut out.valid, ow, oh, 0);
+        let n_pix = (ow * oh) as f64;
+        let mut saccade = false;
+        let nvalid = match self.params.mode {
+            Mode::Smooth => {
+                self.fill_maps();
+                direct_into(
+                    &self.packed[..self.ring_len],
+                    &self.maps,
+                    &mut out.image,
+                    &mut out.valid,
+                    parallel,
+                )?
+            }
+            Mode::Saccade => {
+                let map = self.map_for(&self.ring_orientation[slot]);
+                let Some(rec) = self.recursive.as_mut() else {
+                    return Err(Error::invalid("mode", "saccade state missing"));
+                };
+                rec.push(&self.packed[slot], &map, parallel)?;
+                let mut n = rec.render_into(&mut out.image, &mut out.valid);
+                if (n as f64) < self.params.recenter_valid_fraction * n_pix {
+                    // A saccade: the view jumps to the current orientation, and the window
+                    // is rebuilt for the new view (the direct average, 5.14).
+                    saccade = true;
+                    self.filter.set_view(self.orientation);
+                    rec.clear();
+                    for k in 0..self.ring_len {
+                        let i = (self.ring_next + self.params.n_avg - self.ring_len + k)
+                            % self.params.n_avg;
+                        let map =
+                            map_for(&self.render, self.filter.view(), &self.ring_orientation[i]);
+                        rec.push(&self.packed[i], &map, parallel)?;
+                    }
+                    n = rec.render_into(&mut out.image, &mut out.valid);
+                }
+                n
+            }
+        };
+        out.index = j;
+        out.valid_fraction = nvalid as f64 / n_pix;
+        out.orientation_wxyz = so3::quat_to_wxyz(&so3::rotation_to_quat(&self.orientation));
+        out.view_wxyz = so3::quat_to_wxyz(&so3::rotation_to_quat(self.filter.view()));
+        out.track = track;
+        out.track_rms = track_rms;
+        out.track_iterations = track_iterations;
+        out.saccade = saccade;
+        out.n_averaged = self.ring_len;
+        self.index += 1;
+        Ok(true)
+    }
+
+    fn map_for(&self, r_0i: &Rotation3<f64>) -> PixelMap {
+        map_for(&self.render, self.filter.view(), r_0i)
+    }
+
+    /// The maps of the buffered frames to the current view (ring order).
+    fn fill_maps(&mut self) {
+        self.maps.clear();
+        for r in &self.ring_orientation[..self.ring_len] {
+            self.maps.push(map_for(&self.render, self.filter.view(), r));
+        }
+    }
+}
+
+/// `p_src ~ K_src R^stab_{i,j} K_out^-1 p_out` with `R^stab_{i,j} = R_0i^T R_view` (5.12, 5.13).
+fn map_for(render: &RenderPath, view: &Rotation3<f64>, r_0i: &Rotation3<f64>) -> PixelMap {
+    let source_from_output = r_0i.inverse() * view;
+    PixelMap::new(&source_from_output_matrix(
+        &render.source,
+        &source_from_output,
+        &render.output,
+    ))
+}

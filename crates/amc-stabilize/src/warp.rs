@@ -1,0 +1,310 @@
+//! Rendering a frame through a rotation (5.13): `I^stab_{j,i}(p_j) = I_i(R^stab_{i,j} p_j)`.
+//!
+//! Both the buffered source frames and the output view are pinhole cameras (a distorted
+//! input is undistorted once per frame to a pinhole virtual camera, see the crate
+//! documentation), so the map from an output pixel to a source pixel is the homography
+//! `p_src ~ K_src R_src_from_out K_out^-1 p_out` (5.3, 5.4) and a frame is warped by one
+//! 3x3 matrix, [`PixelMap`].
+//!
+//! Sampling is bilinear with pixel centres on integer coordinates (`embodied_core::image`
+//! convention); a source position outside `[0, w - 1] x [0, h - 1]` does not cover the
+//! output pixel. Warped samples are rounded to bytes, so that sums of warped frames are
+//! exact integers and the recursive average (5.15) equals the direct one (5.14) bit for
+//! bit.
+
+use embodied_core::camera::{Pinhole, UndistortMap};
+use embodied_core::image::{Image, RgbImage};
+use nalgebra::{Matrix3, Rotation3};
+use rayon::prelude::*;
+
+use crate::{Error, Result};
+
+/// Output images with at least this many pixels are rendered with rows in parallel (on
+/// the current rayon pool) when parallelism is requested.
+pub const PARALLEL_MIN_PIXELS: usize = 65_536;
+
+/// `K_src R_src_from_out K_out^-1`: the homography from output pixels to source pixels for
+/// a pure rotation between two pinhole cameras.
+pub fn source_from_output_matrix(
+    source: &Pinhole,
+    source_from_output: &Rotation3<f64>,
+    output: &Pinhole,
+) -> Matrix3<f64> {
+    source.k_matrix() * source_from_output.matrix() * output.k_inv_matrix()
+}
+
+/// A homography from output pixels to source pixels, in `f32` for the pixel loop.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PixelMap {
+    m: [f32; 9],
+}
+
+impl PixelMap {
+    /// The map of the matrix `m` (row-major `p_src ~ m p_out`).
+    pub fn new(m: &Matrix3<f64>) -> Self {
+        let mut a = [0.0f32; 9];
+        for r in 0..3 {
+            for c in 0..3 {
+                a[3 * r + c] = m[(r, c)] as f32;
+            }
+        }
+        Self { m: a }
+    }
+
+    /// The identity map.
+    pub fn identity() -> Self {
+        Self::new(&Matrix3::identity())
+    }
+
+    /// The source position of output pixel `(x, y)` (NaN or infinite behind the camera).
+    #[inline(always)]
+    pub fn apply(&self, x: f32, y: f32) -> (f32, f32) {
+        let m = &self.m;
+        let hz = m[6] * x + m[7] * y + m[8];
+        if hz <= 0.0 {
+            return (f32::NAN, f32::NAN);
+        }
+        let iz = 1.0 / hz;
+        (
+            (m[0] * x + m[1] * y + m[2]) * iz,
+            (m[3] * x + m[4] * y + m[5]) * iz,
+        )
+    }
+}
+
+/// Lane layout of a packed pixel: red in bits 0–15, green in 16–31, blue in 32–47, each
+/// lane holding one byte value (so products with 8-bit weights never carry into the next
+/// lane).
+const LANE_MASK: u64 = 0x0000_00FF_00FF_00FF;
+const LANE_HALF: u64 = 0x0000_0080_0080_0080;
+
+/// Packs an RGB pixel into 16-bit lanes.
+#[inline(always)]
+pub fn pack(p: [u8; 3]) -> u64 {
+    u64::from(p[0]) | (u64::from(p[1]) << 16) | (u64::from(p[2]) << 32)
+}
+
+/// Unpacks lanes (each `<= 255`) into an RGB pixel.
+#[inline(always)]
+pub fn unpack(l: u64) -> [u8; 3] {
+    [(l & 0xFF) as u8, ((l >> 16) & 0xFF) as u8, ((l >> 32) & 0xFF) as u8]
+}
+
+/// Lane sums (each `< 65536`) as `[r, g, b]`.
+#[inline(always)]
+pub(crate) fn lanes(l: u64) -> [u32; 3] {
+    [
+        (l & 0xFFFF) as u32,
+        ((l >> 16) & 0xFFFF) as u32,
+        ((l >> 32) & 0xFFFF) as u32,
+    ]
+}
+
+/// A frame that can be sampled by the warps: an [`RgbImage`] or a [`PackedFrame`] (the
+/// same values, faster).
+pub trait WarpSource: Sync {
+    /// `(width, height)`.
+    fn size(&self) -> (usize, usize);
+    /// The packed pixel at row-major index `i` (`i < width * height`).
+    fn tap(&self, i: usize) -> u64;
+}
+
+impl WarpSource for RgbImage {
+    fn size(&self) -> (usize, usize) {
+        self.dimensions()
+    }
+    #[inline(always)]
+    fn tap(&self, i: usize) -> u64 {
+        pack(self.as_slice()[i])
+    }
+}
+
+impl<T: WarpSource + ?Sized> WarpSource for &T {
+    fn size(&self) -> (usize, usize) {
+        (**self).size()
+    }
+    #[inline(always)]
+    fn tap(&self, i: usize) -> u64 {
+        (**self).tap(i)
+    }
+}
+
+/// An RGB frame with its pixels packed into 16-bit lanes of a `u64` ([`pack`]), so that
+/// bilinear interpolation of the three channels is four multiplies (SWAR).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PackedFrame {
+    width: usize,
+    height: usize,
+    data: Vec<u64>,
+}
+
+impl PackedFrame {
+    /// The packed copy of `img`.
+    pub fn from_rgb(img: &RgbImage) -> Self {
+        Self {
+            width: img.width(),
+            height: img.height(),
+            data: img.as_slice().iter().map(|&p| pack(p)).collect(),
+        }
+    }
+
+    /// Repacks `img` into this frame (reallocating only when the size grows).
+    pub fn pack_from(&mut self, img: &RgbImage) {
+        self.width = img.width();
+        self.height = img.height();
+        self.data.clear();
+        self.data.extend(img.as_slice().iter().map(|&p| pack(p)));
+    }
+
+    /// `(width, height)`.
+    pub fn dimensions(&self) -> (usize, usize) {
+        (self.width, self.height)
+    }
+}
+
+impl WarpSource for PackedFrame {
+    fn size(&self) -> (usize, usize) {
+        (self.width, self.height)
+    }
+    #[inline(always)]
+    fn tap(&self, i: usize) -> u64 {
+        self.data[i]
+    }
+}
+
+/// Bilinear sample of the three channels at `(u, v)` in packed lanes, each rounded to a
+/// byte (weights quantized to 1/256, rounding after each direction); `None` outside
+/// `[0, w - 1] x [0, h - 1]` (and for NaN).
+#[inline(always)]
+pub fn sample_packed<S: WarpSource + ?Sized>(src: &S, u: f32, v: f32) -> Option<u64> {
+    let (w, h) = src.size();
+    if !(u >= 0.0 && v >= 0.0 && u <= (w - 1) as f32 && v <= (h - 1) as f32) {
+        return None;
+    }
+    // u, v are in range: i32 conversions are exact (and cheaper than to u64).
+    let x0 = (u as i32 as usize).min(w.saturating_sub(2));
+    let y0 = (v as i32 as usize).min(h.saturating_sub(2));
+    let fx = ((u - x0 as f32) * 256.0 + 0.5) as i32 as u64;
+    let fy = ((v - y0 as f32) * 256.0 + 0.5) as i32 as u64;
+    let dx = usize::from(w > 1);
+    let dy = if h > 1 { w } else { 0 };
+    let i = y0 * w + x0;
+    let (p00, p10, p01, p11) = (src.tap(i), src.tap(i + dx), src.tap(i + dy), src.tap(i + dy + dx));
+    let top = ((p00 * (256 - fx) + p10 * fx + LANE_HALF) >> 8) & LANE_MASK;
+    let bottom = ((p01 * (256 - fx) + p11 * fx + LANE_HALF) >> 8) & LANE_MASK;
+    Some(((top * (256 - fy) + bottom * fy + LANE_HALF) >> 8) & LANE_MASK)
+}
+
+/// [`sample_packed`] as an RGB pixel.
+#[inline(always)]
+pub fn sample_rgb_u8<S: WarpSource + ?Sized>(src: &S, u: f32, v: f32) -> Option<[u8; 3]> {
+    sample_packed(src, u, v).map(unpack)
+}
+
+/// Replaces `img` by a `width x height` image when its size differs (contents unspecified).
+pub(crate) fn ensure_size<T: Copy>(img: &mut Image<T>, width: usize, height: usize, fill: T) {
+    if img.dimensions() != (width, height) {
+        if let Ok(new) = Image::new(width, height, fill) {
+            *img = new;
+        }
+    }
+}
+
+/// Whether to use rayon for an output of `pixels` pixels.
+pub(crate) fn use_parallel(parallel: bool, pixels: usize) -> bool {
+    parallel && pixels >= PARALLEL_MIN_PIXELS && rayon::current_num_threads() > 1
+}
+
+/// Warps `src` through `map` into `out` (5.13): `out(p) = src(map(p))`, black where the
+/// source does not cover the pixel; `valid(p)` is 1 where it does, else 0. `out` and `valid`
+/// must have the same size. Returns the number of covered pixels.
+///
+/// # Errors
+/// [`Error::FrameSize`] when `valid` is not the size of `out`.
+pub fn warp_rgb_into<S: WarpSource + ?Sized>(
+    src: &S,
+    map: &PixelMap,
+    out: &mut RgbImage,
+    valid: &mut Image<u8>,
+    parallel: bool,
+) -> Result<usize> {
+    Error::check_size("valid mask", out.dimensions(), valid.dimensions())?;
+    let w = out.width();
+    let row = |y: usize, o: &mut [[u8; 3]], m: &mut [u8]| -> usize {
+        let mut n = 0;
+        for (x, (op, mp)) in o.iter_mut().zip(m.iter_mut()).enumerate() {
+            let (u, v) = map.apply(x as f32, y as f32);
+            match sample_rgb_u8(src, u, v) {
+                Some(c) => {
+                    *op = c;
+                    *mp = 1;
+                    n += 1;
+                }
+                None => {
+                    *op = [0; 3];
+                    *mp = 0;
+                }
+            }
+        }
+        n
+    };
+    let n = if use_parallel(parallel, out.len()) {
+        out.as_mut_slice()
+            .par_chunks_mut(w)
+            .zip(valid.as_mut_slice().par_chunks_mut(w))
+            .enumerate()
+            .map(|(y, (o, m))| row(y, o, m))
+            .sum()
+    } else {
+        out.as_mut_slice()
+            .chunks_mut(w)
+            .zip(valid.as_mut_slice().chunks_mut(w))
+            .enumerate()
+            .map(|(y, (o, m))| row(y, o, m))
+            .sum()
+    };
+    Ok(n)
+}
+
+/// Resamples an RGB image through an [`UndistortMap`] (e.g. a fisheye frame into its
+/// pinhole virtual camera), black where the map has no source pixel or the source pixel is
+/// outside the image. Allocates nothing.
+///
+/// # Errors
+/// [`Error::FrameSize`] when `src` or `out` do not have the map's sizes.
+pub fn remap_rgb_into(
+    src: &RgbImage,
+    map: &UndistortMap,
+    out: &mut RgbImage,
+    parallel: bool,
+) -> Result<()> {
+    Error::check_size(
+        "source of the undistortion",
+        map.source_dimensions(),
+        src.dimensions(),
+    )?;
+    Error::check_size(
+        "target of the undistortion",
+        (map.width(), map.height()),
+        out.dimensions(),
+    )?;
+    let w = out.width();
+    let entries = map.map();
+    let row = |o: &mut [[u8; 3]], e: &[[f32; 2]]| {
+        for (op, &[u, v]) in o.iter_mut().zip(e) {
+            *op = sample_rgb_u8(src, u, v).unwrap_or([0; 3]);
+        }
+    };
+    if use_parallel(parallel, out.len()) {
+        out.as_mut_slice()
+            .par_chunks_mut(w)
+            .zip(entries.par_chunks(w))
+            .for_each(|(o, e)| row(o, e));
+    } else {
+        out.as_mut_slice()
+            .chunks_mut(w)
+            .zip(entries.chunks(w))
+            .for_each(|(o, e)| row(o, e));
+    }
+    Ok(())
+}

@@ -1,0 +1,843 @@
+//! The whole chapter-2 pipeline (Fig. 2.2): gyro rotation -> rotation-compensated affine
+//! patch tracking -> Phi and F -> sliding-window tau- or Phi-constraint per axis ->
+//! Luenberger observer -> 3D position `X = x Z`.
+//!
+//! [`Estimator`] is everything after the tracker (it takes affine homographies, so a
+//! caller with its own tracker or a geometric simulation can use it); [`Pipeline`] adds
+//! the tracker.
+//!
+//! Timing: the window is a uniform grid of `rate_hz` (100 Hz) samples `t_k = k / rate_hz`
+//! over the last `window_s` (2 s) seconds; every stream is linearly interpolated onto the
+//! grid (controls are held: a command applies until the next one). A grid sample is
+//! formed once frames, the frame-to-frame flow (stamped at frame midpoints) and the
+//! acceleration (or control) streams reach its time; each grid sample runs one window
+//! solve per axis (once the window is full) and one observer step. A frame between grid
+//! samples reports the last observer state propagated by Phi to the frame time.
+
+use std::collections::VecDeque;
+
+use embodied_core::camera::Pinhole;
+use embodied_core::image::GrayImage;
+use lk_tracker::{Affine, PixelSelection, Rect, SolverParams, Status, Tracker, TrackerParams};
+use nalgebra::Matrix3;
+use serde::{Deserialize, Serialize};
+
+use crate::constraints::{
+    AxisSolution, WindowParams, WindowSolver, cumulative_integral_into, tau_effect_into,
+};
+use crate::error::check_finite;
+use crate::gyro::GyroIntegrator;
+use crate::homography::{self, Affine2, SlantModel};
+use crate::observer::Luenberger;
+use crate::warp::RotatedAffine;
+use crate::{Error, Result};
+
+/// Which constraint estimates depth.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Constraint {
+    /// The Phi-constraint (Theorem 2.3.1, least squares (2.8)): Phi straight from the
+    /// affine homography; unknowns `Z0, X'0_i, g_i`.
+    Phi,
+    /// The tau-constraint (Theorem 2.3.2, least squares (2.7)): frequency of contact F
+    /// from `dA/dt A^-1`, Phi integrated from F; unknowns `Z0, g_i`.
+    Tau,
+}
+
+/// What drives the constraint's right-hand side.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Feedback {
+    /// The accelerometer (specific force, rotated to the fixed frame by the gyro).
+    MeasuredAcceleration,
+    /// Efference copies: the control input `u` (commanded camera acceleration, embodied
+    /// units) in place of the acceleration (Corollary 2.5.1).
+    EfferenceCopy,
+}
+
+/// Parameters of [`Pipeline`] and [`Estimator`]; `Default` gives the dissertation's
+/// values (section 2.6.1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PipelineParams {
+    /// Constraint: [`Constraint::Phi`].
+    pub constraint: Constraint,
+    /// Feedback: [`Feedback::MeasuredAcceleration`].
+    pub feedback: Feedback,
+    /// Pixels drawn from the patch per frame: 4000.
+    pub patch_pixels: usize,
+    /// Draw the patch pixels of largest gradient instead of an even subsample: `false`.
+    pub largest_gradient: bool,
+    /// Window length: 2 s.
+    pub window_s: f64,
+    /// Grid rate of the window: 100 Hz.
+    pub rate_hz: f64,
+    /// Excitation gate on the bias-corrected acceleration RMS: 2 m/s^2 (with efference
+    /// copies the same number in effort units).
+    pub excitation_threshold_mps2: f64,
+    /// Luenberger gains `L = diag(2, 20)` (2.9).
+    pub observer_gain: [f64; 2],
+    /// Largest condition number of a window problem (2.9.3): 1e6.
+    pub max_condition: f64,
+    /// Recovery of F from `B` (2.5): fronto-parallel by default.
+    pub slant: SlantModel,
+    /// Tracker pyramid levels: 1.
+    pub pyramid_levels: usize,
+    /// Tracker Gauss-Newton iterations per frame: 30.
+    pub max_iterations: usize,
+    /// Span of the least-squares line through `ln Phi_33` on the grid that gives the
+    /// smoothed depth rate `F_Z` used for dead reckoning and as the rate observation when
+    /// no z-axis solution exists: 0.1 s (frame-to-frame differences of a noisy `A` are
+    /// too noisy to feed the observer's rate gain of 20/s).
+    pub rate_fit_s: f64,
+}
+
+impl Default for PipelineParams {
+    fn default() -> Self {
+        Self {
+            constraint: Constraint::Phi,
+            feedback: Feedback::MeasuredAcceleration,
+            patch_pixels: 4000,
+            largest_gradient: false,
+            window_s: 2.0,
+            rate_hz: 100.0,
+            excitation_threshold_mps2: 2.0,
+            observer_gain: [2.0, 20.0],
+            max_condition: 1e6,
+            slant: SlantModel::FrontoParallel,
+            pyramid_levels: 1,
+            max_iterations: 30,
+            rate_fit_s: 0.1,
+        }
+    }
+}
+
+impl PipelineParams {
+    fn check(&self) -> Result<()> {
+        let pos = |name: &'static str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(Error::invalid(
+                    name,
+                    format!("must be positive and finite, got {v}"),
+                ))
+            }
+        };
+        pos("window_s", self.window_s)?;
+        pos("rate_hz", self.rate_hz)?;
+        pos("max_condition", self.max_condition)?;
+        pos("rate_fit_s", self.rate_fit_s)?;
+        if !(self.excitation_threshold_mps2.is_finite() && self.excitation_threshold_mps2 >= 0.0) {
+            return Err(Error::invalid(
+                "excitation_threshold_mps2",
+                format!(
+                    "must be finite and >= 0, got {}",
+                    self.excitation_threshold_mps2
+                ),
+            ));
+        }
+        let n = (self.window_s * self.rate_hz).round();
+        if n < 4.0 {
+            return Err(Error::invalid(
+                "window_s",
+                format!(
+                    "window_s * rate_hz must give at least 4 samples, got {n} ({} s at {} Hz)",
+                    self.window_s, self.rate_hz
+                ),
+            ));
+        }
+        if self.patch_pixels < 16 {
+            return Err(Error::invalid("patch_pixels", "at least 16 pixels"));
+        }
+        Ok(())
+    }
+
+    fn window_samples(&self) -> usize {
+        (self.window_s * self.rate_hz).round() as usize + 1
+    }
+}
+
+/// What the latest estimate is based on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum EstimateMode {
+    /// No depth observation yet (the window is filling, or no axis has been excited).
+    Waiting,
+    /// The latest grid step observed depth from the axes in the bitmask (x = 1, y = 2,
+    /// z = 4).
+    Observed {
+        /// Bitmask of the axes whose window solve passed the gate.
+        axes: u8,
+    },
+    /// No axis excited in the latest window: depth dead-reckoned with Phi.
+    DeadReckoning,
+}
+
+fn ser_status<S: serde::Serializer>(s: &Status, ser: S) -> std::result::Result<S::Ok, S::Error> {
+    ser.serialize_str(s.as_str())
+}
+
+/// The pipeline's output for one frame.
+#[derive(Debug, Clone, Serialize)]
+pub struct Estimate {
+    /// Frame time (s).
+    pub t_s: f64,
+    /// Camera position in the fixed frame (axes of the first frame's camera orientation,
+    /// origin at the patch centre): `-X = -x Z^` (section 2.4.2), metres (embodied
+    /// units with efference copies). `None` until the first depth observation.
+    pub camera_position: Option<[f64; 3]>,
+    /// Rotation fixed_from_camera integrated from the gyro, quaternion `[w, x, y, z]`.
+    pub fixed_from_camera_wxyz: [f64; 4],
+    /// Filtered depth `Z^` of the patch centre (same units as `camera_position`).
+    pub depth: Option<f64>,
+    /// Filtered depth rate `Z'^` (observer state).
+    pub depth_rate: Option<f64>,
+    /// What the estimate is based on.
+    pub mode: EstimateMode,
+    /// Tracker status of this frame.
+    #[serde(serialize_with = "ser_status")]
+    pub track: Status,
+    /// Phi's third column for the patch centre relative to the first frame (2.2).
+    pub phi: [f64; 3],
+    /// Latest frequency of contact F (2.1) of the patch centre (1/s).
+    pub frequency_of_contact: [f64; 3],
+    /// The patch centre in the rotation-compensated frame (normalized coordinates).
+    pub centre: [f64; 2],
+    /// The latest window solutions per axis (`None`: gated out or ill posed).
+    pub solutions: [Option<AxisSolution>; 3],
+    /// Latest gravity estimate per axis in the fixed frame (`g` of (2.8); with efference
+    /// copies a constant input bias).
+    pub gravity: [Option<f64>; 3],
+}
+
+/// A fixed-capacity FIFO (no allocation once full).
+#[derive(Debug, Clone)]
+struct Ring<T> {
+    buf: VecDeque<T>,
+    cap: usize,
+}
+
+impl<T: Copy> Ring<T> {
+    fn new(cap: usize) -> Self {
+        Self {
+            buf: VecDeque::with_capacity(cap),
+            cap,
+        }
+    }
+    fn push(&mut self, v: T) {
+        if self.buf.len() == self.cap {
+            self.buf.pop_front();
+        }
+        self.buf.push_back(v);
+    }
+    fn len(&self) -> usize {
+        self.buf.len()
+    }
+    fn back(&self) -> Option<&T> {
+        self.buf.back()
+    }
+    fn is_full(&self) -> bool {
+        self.buf.len() == self.cap
+    }
+}
+
+/// Linear interpolation of a stamped 3-vector stream at `t` (held outside its range).
+fn interp3(ring: &Ring<(f64, [f64; 3])>, t: f64) -> Option<[f64; 3]> {
+    let n = ring.len();
+    if n == 0 {
+        return None;
+    }
+    let b = &ring.buf;
+    if t >= b[n - 1].0 {
+        return Some(b[n - 1].1);
+    }
+    if t <= b[0].0 {
+        return Some(b[0].1);
+    }
+    let mut i = n - 1;
+    while i > 0 && b[i - 1].0 > t {
+        i -= 1;
+    }
+    let (t0, v0) = b[i - 1];
+    let (t1, v1) = b[i];
+    let w = if t1 > t0 { (t - t0) / (t1 - t0) } else { 1.0 };
+    Some([
+        v0[0] + w * (v1[0] - v0[0]),
+        v0[1] + w * (v1[1] - v0[1]),
+        v0[2] + w * (v1[2] - v0[2]),
+    ])
+}
+
+/// Zero-order hold: the latest value stamped at or before `t` (zero before the first).
+fn hold3(ring: &Ring<(f64, [f64; 3])>, t: f64) -> [f64; 3] {
+    ring.buf
+        .iter()
+        .rev()
+        .find(|(ts, _)| *ts <= t)
+        .map_or([0.0; 3], |(_, v)| *v)
+}
+
+#[derive(Debug, Clone, Copy)]
+struct FrameRec {
+    t: f64,
+    a: Affine2,
+    phi: [f64; 3],
+    centre: [f64; 2],
+}
+
+#[derive(Debug, Clone, Copy)]
+struct GridRec {
+    t: f64,
+    phi: [f64; 3],
+    f: [f64; 3],
+    a: [f64; 3],
+}
+
+/// The estimator after the tracker: gyro, accelerometer/control and affine homographies
+/// in, depth and position out (everything of Fig. 2.2 but the patch tracking).
+#[derive(Debug, Clone)]
+pub struct Estimator {
+    params: PipelineParams,
+    window: WindowParams,
+    h_s: f64,
+    n: usize,
+    centre0: [f64; 2],
+    gyro: GyroIntegrator,
+    accel: Ring<(f64, [f64; 3])>,
+    control: Ring<(f64, [f64; 3])>,
+    frames: Ring<FrameRec>,
+    flows: Ring<(f64, [f64; 3])>,
+    grid: Ring<GridRec>,
+    next_k: i64,
+    solver: WindowSolver,
+    cols: [Vec<f64>; 3],
+    acc: [Vec<f64>; 3],
+    fbuf: Vec<[f64; 3]>,
+    scratch: Vec<f64>,
+    observer: Luenberger,
+    /// Grid time and Phi_33 of the observer state.
+    obs_t: f64,
+    obs_phi33: f64,
+    gravity: [Option<f64>; 3],
+    solutions: [Option<AxisSolution>; 3],
+    mode: EstimateMode,
+    last_control_t: f64,
+    /// Depth and Phi_33 of the last constraint observation (the dead-reckoning anchor).
+    anchor: Option<(f64, f64)>,
+    /// Smoothed F_Z at the latest grid sample.
+    fz_smooth: f64,
+}
+
+impl Estimator {
+    /// An estimator whose fixed frame is the camera orientation at `t0_s` and whose
+    /// fixated point is the patch centre `centre0` (normalized coordinates of the first
+    /// frame).
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] for invalid parameters or non-finite inputs.
+    pub fn new(t0_s: f64, centre0: [f64; 2], params: PipelineParams) -> Result<Self> {
+        params.check()?;
+        check_finite("centre0", &centre0)?;
+        let n = params.window_samples();
+        let h_s = 1.0 / params.rate_hz;
+        let window = WindowParams {
+            excitation_threshold_mps2: params.excitation_threshold_mps2,
+            max_condition: params.max_condition,
+        };
+        let mut e = Self {
+            window,
+            h_s,
+            n,
+            centre0,
+            gyro: GyroIntegrator::new(t0_s)?,
+            accel: Ring::new(64),
+            control: Ring::new(64),
+            frames: Ring::new(8),
+            flows: Ring::new(8),
+            grid: Ring::new(n),
+            next_k: (t0_s * params.rate_hz).ceil() as i64,
+            solver: WindowSolver::new(n),
+            cols: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            acc: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+            fbuf: vec![[0.0; 3]; n],
+            scratch: vec![0.0; 2 * n],
+            observer: Luenberger::new(params.observer_gain)?,
+            obs_t: t0_s,
+            obs_phi33: 1.0,
+            gravity: [None; 3],
+            solutions: [None; 3],
+            mode: EstimateMode::Waiting,
+            last_control_t: f64::NEG_INFINITY,
+            anchor: None,
+            fz_smooth: 0.0,
+            params,
+        };
+        e.frames.push(FrameRec {
+            t: t0_s,
+            a: homography::IDENTITY,
+            phi: [0.0, 0.0, 1.0],
+            centre: centre0,
+        });
+        Ok(e)
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &PipelineParams {
+        &self.params
+    }
+
+    /// The gyro integrator (`R(t)` = fixed_from_camera).
+    pub fn gyro(&self) -> &GyroIntegrator {
+        &self.gyro
+    }
+
+    /// Gyro sample (camera frame, rad/s).
+    ///
+    /// # Errors
+    /// [`Error::TimeOrder`], [`Error::InvalidArgument`] for non-finite values.
+    pub fn push_gyro(&mut self, t_s: f64, gyro_rps: [f64; 3]) -> Result<()> {
+        self.gyro.push(t_s, gyro_rps)
+    }
+
+    /// Accelerometer sample (specific force, camera frame, m/s^2), rotated to the fixed
+    /// frame with the gyro rotation at `t_s`: `a^m = R a_c^m`.
+    ///
+    /// # Errors
+    /// [`Error::TimeOrder`], [`Error::InvalidArgument`] for non-finite values.
+    pub fn push_accel(&mut self, t_s: f64, accel_mps2: [f64; 3]) -> Result<()> {
+        check_finite(
+            "accel sample",
+            &[t_s, accel_mps2[0], accel_mps2[1], accel_mps2[2]],
+        )?;
+        if let Some((prev, _)) = self.accel.back() {
+            if t_s < *prev {
+                return Err(Error::TimeOrder {
+                    stream: "accel",
+                    t_s,
+                    previous_s: *prev,
+                });
+            }
+        }
+        let r = self.gyro.rotation_at(t_s);
+        let a = r * nalgebra::Vector3::from(accel_mps2);
+        self.accel.push((t_s, [a.x, a.y, a.z]));
+        Ok(())
+    }
+
+    /// Control input (efference copy), camera frame, embodied units; rotated like the
+    /// acceleration and held until the next one.
+    ///
+    /// # Errors
+    /// [`Error::TimeOrder`], [`Error::InvalidArgument`] for non-finite values.
+    pub fn push_control(&mut self, t_s: f64, u: [f64; 3]) -> Result<()> {
+        check_finite("control sample", &[t_s, u[0], u[1], u[2]])?;
+        if t_s < self.last_control_t {
+            return Err(Error::TimeOrder {
+                stream: "control",
+                t_s,
+                previous_s: self.last_control_t,
+            });
+        }
+        self.last_control_t = t_s;
+        let r = self.gyro.rotation_at(t_s);
+        let a = r * nalgebra::Vector3::from(u);
+        self.control.push((t_s, [a.x, a.y, a.z]));
+        Ok(())
+    }
+
+    /// A new affine homography `A` (normalized coordinates, first frame ->
+    /// rotation-compensated frame at `t_s`, (2.3)) and the tracker status it came with.
+    ///
+    /// # Errors
+    /// [`Error::TimeOrder`] for a frame not after the previous one,
+    /// [`Error::InvalidArgument`] for a degenerate homography.
+    pub fn push_affine(&mut self, t_s: f64, a: &Affine2, track: Status) -> Result<Estimate> {
+        check_finite("affine homography", a.as_flattened())?;
+        check_finite("frame time", &[t_s])?;
+        let prev = *self
+            .frames
+            .back()
+            .ok_or_else(|| Error::invalid("frames", "no first frame"))?;
+        if t_s <= prev.t {
+            return Err(Error::TimeOrder {
+                stream: "frame",
+                t_s,
+                previous_s: prev.t,
+            });
+        }
+        let phi = homography::phi_from_affine(a, self.centre0)?;
+        let b = homography::flow_matrix(&prev.a, a, t_s - prev.t)?;
+        let mid_centre = [
+            0.5 * (prev.centre[0] + phi.centre[0]),
+            0.5 * (prev.centre[1] + phi.centre[1]),
+        ];
+        let f = homography::frequency_of_contact(&b, mid_centre, self.params.slant);
+        self.flows.push((0.5 * (prev.t + t_s), f));
+        self.frames.push(FrameRec {
+            t: t_s,
+            a: *a,
+            phi: phi.column,
+            centre: phi.centre,
+        });
+        self.process_grid();
+        Ok(self.estimate_at(t_s, track, phi.column, phi.centre, f))
+    }
+
+    fn estimate_at(
+        &self,
+        t_s: f64,
+        track: Status,
+        phi: [f64; 3],
+        centre: [f64; 2],
+        f: [f64; 3],
+    ) -> Estimate {
+        let depth = self.observer.z.map(|z| z * phi[2] / self.obs_phi33);
+        let depth_rate = self.observer.z.map(|_| self.observer.dz);
+        let camera_position = depth.map(|z| [-centre[0] * z, -centre[1] * z, -z]);
+        let q = self.gyro.rotation_at(t_s);
+        Estimate {
+            t_s,
+            camera_position,
+            fixed_from_camera_wxyz: [q.w, q.i, q.j, q.k],
+            depth,
+            depth_rate,
+            mode: self.mode,
+            track,
+            phi,
+            frequency_of_contact: f,
+            centre,
+            solutions: self.solutions,
+            gravity: self.gravity,
+        }
+    }
+
+    fn frame_phi_at(&self, t: f64) -> [f64; 3] {
+        let b = &self.frames.buf;
+        let n = b.len();
+        let mut i = n - 1;
+        while i > 0 && b[i - 1].t > t {
+            i -= 1;
+        }
+        if i == 0 {
+            return b[0].phi;
+        }
+        let (f0, f1) = (&b[i - 1], &b[i]);
+        let w = ((t - f0.t) / (f1.t - f0.t)).clamp(0.0, 1.0);
+        [
+            f0.phi[0] + w * (f1.phi[0] - f0.phi[0]),
+            f0.phi[1] + w * (f1.phi[1] - f0.phi[1]),
+            f0.phi[2] + w * (f1.phi[2] - f0.phi[2]),
+        ]
+    }
+
+    fn process_grid(&mut self) {
+        loop {
+            let t = self.next_k as f64 / self.params.rate_hz;
+            let Some(last_frame) = self.frames.back() else {
+                return;
+            };
+            if t > last_frame.t {
+                return;
+            }
+            let Some((last_flow_t, _)) = self.flows.back() else {
+                return;
+            };
+            if t > *last_flow_t && self.params.constraint == Constraint::Tau {
+                return;
+            }
+            let a = match self.params.feedback {
+                Feedback::MeasuredAcceleration => {
+                    match self.accel.back() {
+                        Some((ta, _)) if *ta >= t => {}
+                        _ => return,
+                    }
+                    match interp3(&self.accel, t) {
+                        Some(a) => a,
+                        None => return,
+                    }
+                }
+                Feedback::EfferenceCopy => hold3(&self.control, t),
+            };
+            let phi = self.frame_phi_at(t);
+            let f = interp3(&self.flows, t).unwrap_or([0.0; 3]);
+            self.grid.push(GridRec { t, phi, f, a });
+            self.next_k += 1;
+            self.grid_step();
+        }
+    }
+
+    /// Slope of the least-squares line through `ln Phi_33` over the last
+    /// `rate_fit_s` of grid samples: the smoothed `F_Z = Z'/Z`.
+    fn smoothed_fz(&self) -> f64 {
+        let n = self.grid.len();
+        let m = ((self.params.rate_fit_s * self.params.rate_hz).round() as usize + 1)
+            .clamp(2, n.max(2));
+        if n < 2 {
+            return 0.0;
+        }
+        let m = m.min(n);
+        let (mut st, mut sy, mut stt, mut sty) = (0.0, 0.0, 0.0, 0.0);
+        for (j, g) in self.grid.buf.iter().skip(n - m).enumerate() {
+            let t = j as f64 * self.h_s;
+            let y = g.phi[2].ln();
+            st += t;
+            sy += y;
+            stt += t * t;
+            sty += t * y;
+        }
+        let mf = m as f64;
+        let den = mf * stt - st * st;
+        if den > 0.0 {
+            (mf * sty - st * sy) / den
+        } else {
+            0.0
+        }
+    }
+
+    fn grid_step(&mut self) {
+        let n_now = self.grid.len();
+        let Some(&cur) = self.grid.back() else {
+            return;
+        };
+        self.fz_smooth = self.smoothed_fz();
+        let mut observed = false;
+        if self.grid.is_full() {
+            observed = self.solve_window(&cur);
+        }
+        if !observed {
+            // Dead reckoning (section 2.4.2): the last observed depth carried by Phi,
+            // its rate by the smoothed F; the observer filters them like observations.
+            if let Some((z_a, phi_a)) = self.anchor {
+                let z_obs = z_a * cur.phi[2] / phi_a;
+                let dz_obs = self.fz_smooth * z_obs;
+                let (ddz0, ddz1) = self.depth_acceleration(n_now, &cur);
+                self.observer.observe(self.h_s, z_obs, dz_obs, ddz0, ddz1);
+                self.mode = EstimateMode::DeadReckoning;
+            }
+        }
+        self.obs_t = cur.t;
+        self.obs_phi33 = cur.phi[2];
+    }
+
+    /// The observer's input `Z'' = -(a_Z + g_Z)` at the previous and current grid sample
+    /// (zero while gravity along z is unknown).
+    fn depth_acceleration(&self, n_now: usize, cur: &GridRec) -> (f64, f64) {
+        let prev_a = if n_now >= 2 {
+            self.grid.buf[n_now - 2].a[2]
+        } else {
+            cur.a[2]
+        };
+        match self.gravity[2] {
+            Some(g) => (-(prev_a + g), -(cur.a[2] + g)),
+            None => (0.0, 0.0),
+        }
+    }
+
+    /// Solves the window ending at `cur`; returns whether depth was observed.
+    fn solve_window(&mut self, cur: &GridRec) -> bool {
+        let n = self.n;
+        let h = self.h_s;
+        let first = self.grid.buf[0];
+        for (k, g) in self.grid.buf.iter().enumerate() {
+            for i in 0..3 {
+                self.acc[i][k] = g.a[i];
+            }
+            self.fbuf[k] = g.f;
+        }
+        match self.params.constraint {
+            Constraint::Phi => {
+                for (k, g) in self.grid.buf.iter().enumerate() {
+                    self.cols[0][k] = (g.phi[0] - first.phi[0]) / first.phi[2];
+                    self.cols[1][k] = (g.phi[1] - first.phi[1]) / first.phi[2];
+                    self.cols[2][k] = g.phi[2] / first.phi[2] - 1.0;
+                }
+            }
+            Constraint::Tau => {
+                for i in 0..3 {
+                    tau_effect_into(
+                        &self.fbuf[..n],
+                        h,
+                        i,
+                        &mut self.scratch,
+                        &mut self.cols[i][..n],
+                    );
+                }
+            }
+        }
+        let mut mask = 0u8;
+        let mut z0_sum = 0.0;
+        let mut count = 0usize;
+        for i in 0..3 {
+            let r = match self.params.constraint {
+                Constraint::Phi => {
+                    self.solver
+                        .solve_phi(i, &self.cols[i][..n], &self.acc[i][..n], h, &self.window)
+                }
+                Constraint::Tau => self.solver.solve_tau(
+                    i,
+                    &self.cols[i][..n],
+                    first.f[i],
+                    &self.acc[i][..n],
+                    h,
+                    &self.window,
+                ),
+            };
+            match r {
+                Ok(sol) if sol.z0.is_finite() && sol.z0 > 0.0 => {
+                    mask |= 1 << i;
+                    z0_sum += sol.z0;
+                    count += 1;
+                    self.gravity[i] = Some(sol.g);
+                    self.solutions[i] = Some(sol);
+                }
+                _ => self.solutions[i] = None,
+            }
+        }
+        if count == 0 {
+            return false;
+        }
+        let z0 = z0_sum / count as f64;
+        let ratio = cur.phi[2] / first.phi[2];
+        let z_obs = z0 * ratio;
+        // Depth rate at the window end: from the z-axis solution when there is one
+        // (Z'(T) = Z'0 - g_z T - int a_z), else F_Z Z.
+        let t_end = (n - 1) as f64 * h;
+        let dz_obs = match self.solutions[2] {
+            Some(sol) => {
+                cumulative_integral_into(&self.acc[2][..n], h, &mut self.scratch[..n]);
+                sol.dz0 * (z0 / sol.z0) - sol.g * t_end - self.scratch[n - 1]
+            }
+            None => self.fz_smooth * z_obs,
+        };
+        let (ddz0, ddz1) = self.depth_acceleration(n, cur);
+        self.observer.observe(h, z_obs, dz_obs, ddz0, ddz1);
+        self.anchor = Some((z_obs, cur.phi[2]));
+        self.mode = EstimateMode::Observed { axes: mask };
+        true
+    }
+}
+
+/// The full pipeline: gyro-compensated affine patch tracking and [`Estimator`].
+#[derive(Debug, Clone)]
+pub struct Pipeline {
+    camera: Pinhole,
+    tracker: Tracker<RotatedAffine>,
+    estimator: Estimator,
+    k: Matrix3<f64>,
+    k_inv: Matrix3<f64>,
+}
+
+impl Pipeline {
+    /// `camera`: pinhole intrinsics of the (undistorted) images; `patch`: the fixated
+    /// planar patch's rectangle in `first_frame` (pixels), taken at `t_s`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] for invalid parameters, [`Error::Tracker`] when the
+    /// patch is outside the image or lacks texture.
+    pub fn new(
+        camera: Pinhole,
+        first_frame: &GrayImage,
+        t_s: f64,
+        patch: Rect,
+        params: PipelineParams,
+    ) -> Result<Self> {
+        params.check()?;
+        let selection = if params.largest_gradient {
+            PixelSelection::LargestGradient(params.patch_pixels)
+        } else {
+            PixelSelection::Subsample(params.patch_pixels)
+        };
+        let tracker_params = TrackerParams {
+            solver: SolverParams {
+                selection,
+                max_iterations: params.max_iterations,
+                ..SolverParams::default()
+            },
+            pyramid_levels: params.pyramid_levels,
+            reset_every: None,
+        };
+        let tracker = Tracker::new(first_frame, patch, (), tracker_params)?;
+        if let Some(s) = tracker.solver(0) {
+            if !s.template_info().textured {
+                return Err(Error::Tracking {
+                    t_s,
+                    status: Status::InsufficientTexture,
+                });
+            }
+        }
+        let c = patch.corners();
+        let centre_px = [
+            0.25 * (c[0][0] + c[1][0] + c[2][0] + c[3][0]),
+            0.25 * (c[0][1] + c[1][1] + c[2][1] + c[3][1]),
+        ];
+        let centre0 = [
+            (centre_px[0] - camera.cx()) / camera.fx(),
+            (centre_px[1] - camera.cy()) / camera.fy(),
+        ];
+        let estimator = Estimator::new(t_s, centre0, params)?;
+        Ok(Self {
+            camera,
+            tracker,
+            estimator,
+            k: camera.k_matrix(),
+            k_inv: camera.k_inv_matrix(),
+        })
+    }
+
+    /// The estimator behind the tracker.
+    pub fn estimator(&self) -> &Estimator {
+        &self.estimator
+    }
+
+    /// The camera.
+    pub fn camera(&self) -> &Pinhole {
+        &self.camera
+    }
+
+    /// Gyro sample, camera frame (x right, y down, z forward), rad/s. Samples arrive in
+    /// time order, interleaved with frames; a frame at `t` uses the samples up to `t`.
+    ///
+    /// # Errors
+    /// As [`Estimator::push_gyro`].
+    pub fn push_gyro(&mut self, t_s: f64, gyro_rps: [f64; 3]) -> Result<()> {
+        self.estimator.push_gyro(t_s, gyro_rps)
+    }
+
+    /// Accelerometer sample (specific force, camera frame, m/s^2, gravity included as an
+    /// IMU measures it).
+    ///
+    /// # Errors
+    /// As [`Estimator::push_accel`].
+    pub fn push_accel(&mut self, t_s: f64, accel_mps2: [f64; 3]) -> Result<()> {
+        self.estimator.push_accel(t_s, accel_mps2)
+    }
+
+    /// Control input (efference copy), same frame as acceleration, embodied units; used
+    /// when `params.feedback == EfferenceCopy`.
+    ///
+    /// # Errors
+    /// As [`Estimator::push_control`].
+    pub fn push_control(&mut self, t_s: f64, u: [f64; 3]) -> Result<()> {
+        self.estimator.push_control(t_s, u)
+    }
+
+    /// A new frame: tracks the patch (warm-started from the last affine, composed with
+    /// the gyro rotation at `t_s`) and updates the estimate.
+    ///
+    /// # Errors
+    /// [`Error::Tracking`] when the tracker loses the patch (the frame is not used; the
+    /// pipeline stays usable), [`Error::TimeOrder`], [`Error::Tracker`].
+    pub fn push_frame(&mut self, t_s: f64, image: &GrayImage) -> Result<Estimate> {
+        let q = self.estimator.gyro.rotation_at(t_s);
+        let r = q.to_rotation_matrix();
+        let h = self.k * r.matrix().transpose() * self.k_inv;
+        let affine: Affine = self.tracker.estimate().affine;
+        self.tracker.set_estimate(RotatedAffine::new(h, affine))?;
+        let (w, info) = self.tracker.track(image)?;
+        if !info.status.is_usable() {
+            return Err(Error::Tracking {
+                t_s,
+                status: info.status,
+            });
+        }
+        let a_n = homography::normalize_affine(&self.camera, &w.affine.rows());
+        self.estimator.push_affine(t_s, &a_n, info.status)
+    }
+}

@@ -1,0 +1,246 @@
+//! `amc-stabilize`: Artificial Microsaccade Compensation (chapter 5) on a video, a folder
+//! of frames or an MCAP image topic; or, without an input, the synthetic flight benchmark
+//! of Tables 5.1/5.2 with the dissertation's figures beside ours.
+//!
+//! ```text
+//! amc-stabilize INPUT [-o OUT] [--mode smooth|saccade] [--intrinsics FILE]
+//! amc-stabilize [--synthetic] [--quick] [--seed N] [-o OUT] [--compare-vidstab]
+//! ```
+
+use std::path::PathBuf;
+
+use amc_stabilize::{Mode, OutputSize};
+use anyhow::Result;
+use clap::{Parser, ValueEnum};
+use embodied::experiments::amc_stabilize::{
+    BenchmarkOptions, InputOptions, headlines_text, run_benchmark, stabilize_input, tables_text,
+};
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum ModeArg {
+    /// A smoothly rotating view, for people (5.11).
+    Smooth,
+    /// A fixed view that saccades, for robots (5.15).
+    Saccade,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum OutputArg {
+    /// The processing resolution with margins cropped (240 x 134 from 1280 x 720).
+    Processing,
+    /// The input resolution, same field of view as `processing`.
+    Full,
+    /// The margin crop at full resolution.
+    FullCrop,
+}
+
+/// Stabilize violently shaking video with Artificial Microsaccade Compensation (chapter 5):
+/// the camera's rotation is estimated directly from the pixels (inverse-compositional
+/// Lucas–Kanade on SO(3)), a stable view follows it (smooth) or holds still and saccades,
+/// and the last 6 frames are warped to the view and averaged.
+///
+/// With INPUT (a video file read through ffmpeg, a folder of PNG/JPEG frames, or an .mcap
+/// file with an image topic) it writes into OUT: the stabilized video (or PNG frames),
+/// metrics.csv, results.json, metrics.png, the estimated orientation as a TUM file
+/// (orientation_tum.txt) and as a Gyroflow gyro log (<input>.gcsv: angular velocity
+/// between consecutive frames, rad/s, camera axes x right, y down, z forward).
+///
+/// Without INPUT (or with --synthetic) it renders the synthetic flight benchmark (fifteen
+/// sequences named as the dissertation's, 1280x720 at 60 fps, fisheye, rolling shutter,
+/// 12-20 Hz flapping) and prints Tables 5.1/5.2 with the dissertation's figures beside
+/// ours, plus results.json, metrics.csv and a Fig. 5.4-style plot.
+#[derive(Parser, Debug)]
+#[command(name = "amc-stabilize", version, about, long_about)]
+struct Args {
+    /// Video file, folder of frames, or .mcap file; none = the synthetic benchmark.
+    input: Option<PathBuf>,
+    /// Output folder.
+    #[arg(short = 'o', long = "out", default_value = "amc-stabilize-out")]
+    out: PathBuf,
+    /// View mode for INPUT (the benchmark runs both).
+    #[arg(long, value_enum, default_value_t = ModeArg::Smooth)]
+    mode: ModeArg,
+    /// Camera intrinsics: ROS camera_info YAML (plumb_bob or equidistant = Kannala-Brandt)
+    /// or OpenCV YAML.
+    #[arg(long)]
+    intrinsics: Option<PathBuf>,
+    /// Horizontal field of view assumed without --intrinsics (deg, pinhole).
+    #[arg(long, default_value_t = 100.0)]
+    hfov: f64,
+    /// MCAP image topic (default: the first image topic).
+    #[arg(long)]
+    topic: Option<String>,
+    /// Frame rate of a folder of frames (Hz).
+    #[arg(long, default_value_t = 60.0)]
+    fps: f64,
+    /// Output size for INPUT.
+    #[arg(long, value_enum, default_value_t = OutputArg::Full)]
+    output: OutputArg,
+    /// Processing downsampling for INPUT (the dissertation's 4: 1280x720 -> 320x180).
+    #[arg(long, default_value_t = 4)]
+    downsample: usize,
+    /// Write PNG frames instead of a video.
+    #[arg(long)]
+    frames: bool,
+    /// Stop INPUT after this many frames.
+    #[arg(long)]
+    max_frames: Option<usize>,
+    /// Run the synthetic benchmark (also the default without INPUT).
+    #[arg(long)]
+    synthetic: bool,
+    /// Benchmark: small settings (FF2 and Hall, 2 s each, 640x360 downsampled 2x).
+    #[arg(long)]
+    quick: bool,
+    /// Benchmark: seed of scenes, flights, noise and corrupted rows.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Benchmark: sequences to run (comma separated; default all fifteen).
+    #[arg(long, value_delimiter = ',')]
+    sequences: Vec<String>,
+    /// Benchmark: sequence length (s; default 20, 2 with --quick).
+    #[arg(long)]
+    duration: Option<f64>,
+    /// Benchmark: the sequence plotted like Fig. 5.4 (default FF2).
+    #[arg(long)]
+    plot_sequence: Option<String>,
+    /// Benchmark: write the plotted sequence as a side-by-side video (none | stab | sacc).
+    #[arg(long)]
+    video: bool,
+    /// Benchmark: also run ffmpeg's vidstab on the plotted sequence and compare.
+    #[arg(long)]
+    compare_vidstab: bool,
+    /// Benchmark: fly every sequence without translation (pure rotation), to separate the
+    /// estimator's error from translation-induced drift.
+    #[arg(long)]
+    rotation_only: bool,
+    /// Benchmark: rendered width (height 9/16 of it; default 1280, 640 with --quick).
+    #[arg(long)]
+    width: Option<usize>,
+    /// Benchmark: texture coarseness factor (>= 1; larger builds scenes faster).
+    #[arg(long)]
+    texel_scale: Option<f64>,
+    /// vidstabtransform smoothing (frames).
+    #[arg(long, default_value_t = 30)]
+    vidstab_smoothing: usize,
+}
+
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("amc-stabilize: error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run() -> Result<()> {
+    let args = Args::parse();
+    if cfg!(debug_assertions) {
+        eprintln!("amc-stabilize: note: a debug build; use --release for speed figures");
+    }
+    match (&args.input, args.synthetic) {
+        (Some(input), false) => {
+            let report = stabilize_input(&InputOptions {
+                input: input.clone(),
+                out: args.out.clone(),
+                mode: match args.mode {
+                    ModeArg::Smooth => Mode::Smooth,
+                    ModeArg::Saccade => Mode::Saccade,
+                },
+                intrinsics: args.intrinsics.clone(),
+                default_hfov_deg: args.hfov,
+                topic: args.topic.clone(),
+                fps: args.fps,
+                output: match args.output {
+                    OutputArg::Processing => OutputSize::Processing,
+                    OutputArg::Full => OutputSize::Full,
+                    OutputArg::FullCrop => OutputSize::FullCrop,
+                },
+                downsample: args.downsample,
+                frames: args.frames,
+                max_frames: args.max_frames,
+                progress: true,
+            })?;
+            let mut t = embodied::report::Table::new([
+                "stream",
+                "NF RMS (px)",
+                "dI RMS",
+                "sharpness",
+                "valid (%)",
+                "w RMS (deg/s)",
+            ]);
+            let f = |v: Option<f64>, d: usize| v.map(|x| format!("{x:.d$}")).unwrap_or("-".into());
+            for r in &report.sequences {
+                t.row([
+                    r.mode.clone(),
+                    f(r.nf_rms, 3),
+                    f(r.di_rms, 4),
+                    f(r.sharpness, 4),
+                    f(r.valid_pct, 1),
+                    f(r.w_rms_dps, 0),
+                ]);
+            }
+            println!(
+                "{}: {} frames at {:.1} fps; stabilizer {:.0} fps\n{}",
+                report.input,
+                report.frames,
+                report.fps,
+                report.fps_stabilizer,
+                t.render()
+            );
+            for file in &report.files {
+                println!("wrote {file}");
+            }
+        }
+        (input, _) => {
+            if input.is_some() {
+                anyhow::bail!("give either INPUT or --synthetic, not both");
+            }
+            let report = run_benchmark(&BenchmarkOptions {
+                quick: args.quick,
+                seed: args.seed,
+                out: args.out.clone(),
+                sequences: args.sequences.clone(),
+                duration_s: args.duration,
+                plot_sequence: args.plot_sequence.clone(),
+                write_video: args.video,
+                compare_vidstab: args.compare_vidstab,
+                vidstab_smoothing: args.vidstab_smoothing,
+                progress: true,
+                rotation_only: args.rotation_only,
+                width: args.width,
+                texel_scale: args.texel_scale,
+            })?;
+            print!("{}", tables_text(&report.sequences, &report.truth));
+            println!(
+                "stabilizer speed: smooth {:.0} fps, saccade {:.0} fps (dissertation 67 / 77 fps)\n",
+                report.fps_stab, report.fps_sacc
+            );
+            print!("{}", headlines_text(&report.headlines));
+            if let Some(v) = &report.vidstab {
+                let mut t = embodied::report::Table::new([
+                    "stream",
+                    "NF RMS (px)",
+                    "dI RMS",
+                    "sharpness",
+                    "valid (%)",
+                ]);
+                let f =
+                    |v: Option<f64>, d: usize| v.map(|x| format!("{x:.d$}")).unwrap_or("-".into());
+                for r in &v.rows {
+                    t.row([
+                        r.mode.clone(),
+                        f(r.nf_rms, 3),
+                        f(r.di_rms, 4),
+                        f(r.sharpness, 4),
+                        f(r.valid_pct, 1),
+                    ]);
+                }
+                println!("\nvidstab comparison on {}:\n{}", v.sequence, t.render());
+                for c in &v.commands {
+                    println!("  {c}");
+                }
+            }
+            println!("\nwrote {}", args.out.join("results.json").display());
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,66 @@
+//! `ttcdist-invariance`: Fig. 2.4 in simulation — closed-loop control on the
+//! Phi-constraint with measured acceleration vs efference copies, actuator gain b in
+//! {1, 2}.
+//!
+//! ```text
+//! cargo run --release --bin ttcdist-invariance -- [--quick] [--seed N] [--out DIR] [--b 1 --b 2]
+//! ```
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Parser;
+use embodied::experiments::ttcdist_invariance::{
+    InvarianceParams, headlines, print_table, run_all,
+};
+
+/// Drive a simulated camera robot to unit distance from a visual target with the
+/// Phi-constraint's estimate (K = diag(2, 2), tuned for b = 1), once with measured
+/// acceleration and once with efference copies, for each actuator gain b. Prints
+/// overshoot, settling time and final error per run and writes results.json,
+/// errors.csv and errors.png (the four error curves of Fig. 2.4).
+///
+/// The robot is a double integrator behind a 0.2 s transport delay and a 0.15 s
+/// first-order lag. Phi comes from the target's projected corners with pixel noise.
+#[derive(Parser, Debug)]
+#[command(name = "ttcdist-invariance", version, about, long_about)]
+struct Args {
+    /// Shorter closed-loop time (12 s instead of 20 s).
+    #[arg(long)]
+    quick: bool,
+    /// Seed of the pixel and IMU noise.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output folder.
+    #[arg(long, default_value = "results/ttcdist-invariance")]
+    out: PathBuf,
+    /// Actuator gains to try (repeatable); default 1 and 2.
+    #[arg(long = "b")]
+    gains: Vec<f64>,
+}
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    let mut params = InvarianceParams::new(args.quick);
+    if !args.gains.is_empty() {
+        params.gains = args.gains.clone();
+    }
+    let runs = run_all(&params, args.seed, args.quick, &args.out)?;
+    print_table(&runs);
+    for h in headlines(&runs, &params) {
+        println!(
+            "{}: {} (goal {}, {}) {}",
+            h.figure,
+            h.ours.map_or("-".into(), |v| format!("{v:.3}")),
+            h.goal,
+            match h.met {
+                Some(true) => "met",
+                Some(false) => "NOT met",
+                None => "-",
+            },
+            h.note
+        );
+    }
+    println!("wrote {}", args.out.display());
+    Ok(())
+}

@@ -1,0 +1,489 @@
+//! Real recordings through the same pipeline: a EuRoC / ASL folder (`cam0` + `imu0`,
+//! ground truth from `state_groundtruth_estimate0` when present) or an MCAP log (an
+//! image topic and an IMU topic, optionally a ground-truth pose topic).
+//!
+//! The camera is undistorted to a pinhole of the same focal lengths and principal point
+//! when its calibration has distortion ([`UndistortMap`]). IMU samples are rotated into
+//! the camera frame with the calibration's `body_from_camera` (EuRoC `T_BS`) when it has
+//! one, and are otherwise taken to be in the camera frame already; the lever arm between
+//! IMU and camera is neglected. The patch is `--patch x,y,w,h`, or the
+//! [`most_textured_window`] near the image centre.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, anyhow};
+use embodied_core::camera::{Camera, CameraModel, Pinhole, UndistortMap};
+use embodied_core::image::GrayImage;
+use hal::calib::{Calibration, read_calibration, read_euroc_sensor_yaml};
+use hal::msg::{ImuSample, Message, Pose};
+use indicatif::ProgressBar;
+use lk_tracker::Rect;
+use nalgebra::{Matrix3, Rotation3, Vector3};
+use serde::Serialize;
+
+use super::{AteReport, ConstraintRun, PATCH_SIZE_PX, bar, constraint_name, evaluate_ate};
+use crate::report::write_json;
+use ttcdist::{Constraint, PipelineParams};
+
+/// Where the recording comes from.
+#[derive(Debug, Clone)]
+pub enum Source {
+    /// A EuRoC / ASL folder (the folder holding `mav0`, or `mav0`).
+    Euroc(PathBuf),
+    /// An MCAP log.
+    Mcap {
+        /// The file.
+        path: PathBuf,
+        /// Topic of the camera images.
+        image_topic: String,
+        /// Topic of the IMU samples.
+        imu_topic: String,
+        /// Topic of ground-truth camera poses, if any.
+        pose_topic: Option<String>,
+    },
+}
+
+/// Settings of a run on a recording.
+#[derive(Debug, Clone)]
+pub struct RealConfig {
+    /// Constraints to run.
+    pub constraints: Vec<Constraint>,
+    /// Pipeline settings (the constraint is set per run).
+    pub params: PipelineParams,
+    /// The tracked window in the first frame; automatic when `None`.
+    pub patch: Option<Rect>,
+    /// Intrinsics file (ROS camera_info, OpenCV YAML or EuRoC sensor.yaml); for EuRoC the
+    /// folder's `cam0/sensor.yaml` is the default.
+    pub intrinsics: Option<PathBuf>,
+    /// Output folder.
+    pub out: Option<PathBuf>,
+    /// Progress bar on stderr.
+    pub progress: bool,
+    /// Stop after this many frames.
+    pub max_frames: Option<usize>,
+}
+
+/// One constraint's outcome on a recording.
+#[derive(Debug, Clone, Serialize)]
+pub struct RealRun {
+    /// `phi` or `tau`.
+    pub constraint: &'static str,
+    /// ATE against the ground truth, when there is one.
+    pub ate: Option<AteReport>,
+    /// ATE (cm), repeated for convenience.
+    pub ate_cm: Option<f64>,
+    /// Fraction of frames with a position.
+    pub coverage: f64,
+    /// Frames whose push failed.
+    pub failed_frames: usize,
+    /// The first error.
+    pub first_error: Option<String>,
+    /// Pipeline frames per second (one thread).
+    pub fps: f64,
+    /// The TUM file written, if any.
+    pub tum: Option<PathBuf>,
+}
+
+/// Results of a run on a recording.
+#[derive(Debug, Clone, Serialize)]
+pub struct RealResults {
+    /// The binary.
+    pub binary: &'static str,
+    /// What was read.
+    pub source: String,
+    /// Frames pushed.
+    pub frames: usize,
+    /// The tracked window `[x, y, w, h]` in the first frame.
+    pub patch: [usize; 4],
+    /// Whether the window was chosen automatically.
+    pub patch_automatic: bool,
+    /// Camera frame rate of the recording (Hz).
+    pub camera_fps: f64,
+    /// Per constraint.
+    pub runs: Vec<RealRun>,
+    /// Pipeline parameters (Debug form).
+    pub pipeline_params: String,
+}
+
+/// The `w x h` window of `image` with the largest smaller eigenvalue of its gradient
+/// structure tensor (Shi–Tomasi: texture in both directions, which an affine patch
+/// tracker needs) among windows whose centres lie in the central half of the image,
+/// searched on an 8-pixel grid.
+///
+/// # Errors
+/// When the window does not fit the image.
+pub fn most_textured_window(image: &GrayImage, w: usize, h: usize) -> Result<Rect> {
+    let (iw, ih) = image.dimensions();
+    anyhow::ensure!(
+        w >= 3 && h >= 3 && w <= iw && h <= ih,
+        "a {w}x{h} window does not fit a {iw}x{ih} image"
+    );
+    let (gx, gy) = image.sobel();
+    // Integral images of gx^2, gy^2, gx gy.
+    let stride = iw + 1;
+    let mut sums = vec![[0.0f64; 3]; stride * (ih + 1)];
+    for y in 0..ih {
+        let mut row = [0.0f64; 3];
+        for x in 0..iw {
+            let a = f64::from(gx.as_slice()[y * iw + x]);
+            let b = f64::from(gy.as_slice()[y * iw + x]);
+            row[0] += a * a;
+            row[1] += b * b;
+            row[2] += a * b;
+            let above = sums[y * stride + x + 1];
+            sums[(y + 1) * stride + x + 1] =
+                [row[0] + above[0], row[1] + above[1], row[2] + above[2]];
+        }
+    }
+    let window = |x: usize, y: usize| {
+        let s = |xx: usize, yy: usize| sums[yy * stride + xx];
+        let (a, b, c, d) = (s(x, y), s(x + w, y), s(x, y + h), s(x + w, y + h));
+        [0, 1, 2].map(|k| d[k] - b[k] - c[k] + a[k])
+    };
+    let (cx_lo, cx_hi) = (iw / 4, 3 * iw / 4);
+    let (cy_lo, cy_hi) = (ih / 4, 3 * ih / 4);
+    let mut best: Option<(f64, usize, usize)> = None;
+    let mut y = 0;
+    while y + h <= ih {
+        let mut x = 0;
+        while x + w <= iw {
+            let (cx, cy) = (x + w / 2, y + h / 2);
+            if (cx_lo..=cx_hi).contains(&cx) && (cy_lo..=cy_hi).contains(&cy) {
+                let [sxx, syy, sxy] = window(x, y);
+                let tr = 0.5 * (sxx + syy);
+                let det = sxx * syy - sxy * sxy;
+                let min_eig = tr - (tr * tr - det).max(0.0).sqrt();
+                if best.is_none_or(|b| min_eig > b.0) {
+                    best = Some((min_eig, x, y));
+                }
+            }
+            x += 8;
+        }
+        y += 8;
+    }
+    let (_, x, y) = best.ok_or_else(|| anyhow!("no window centre in the central half"))?;
+    Ok(Rect::new(x, y, w, h))
+}
+
+/// Reads an intrinsics file of any supported format.
+///
+/// # Errors
+/// When the file cannot be read or parsed.
+pub fn read_intrinsics(path: &Path) -> Result<Calibration> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("reading the intrinsics {}", path.display()))?;
+    let calib = if text.contains("intrinsics:") && text.contains("resolution:") {
+        read_euroc_sensor_yaml(path)
+    } else {
+        read_calibration(path)
+    };
+    calib.map_err(|e| anyhow!("{e}"))
+}
+
+/// The pinhole the pipeline sees, and an undistortion map when the lens has distortion.
+fn pinhole_of(calib: &Calibration) -> Result<(Pinhole, Option<UndistortMap>)> {
+    let source = calib.camera().map_err(|e| anyhow!("intrinsics: {e}"))?;
+    let pinhole =
+        Pinhole::new(calib.fx, calib.fy, calib.cx, calib.cy).map_err(|e| anyhow!("{e}"))?;
+    match source.model() {
+        CameraModel::Pinhole(_) => Ok((pinhole, None)),
+        _ => {
+            let target =
+                Camera::new(calib.width, calib.height, pinhole).map_err(|e| anyhow!("{e}"))?;
+            let map = UndistortMap::new(&source, &target, None).map_err(|e| anyhow!("{e}"))?;
+            Ok((pinhole, Some(map)))
+        }
+    }
+}
+
+/// Rotation taking IMU-frame vectors to camera-frame vectors (`camera_from_body`).
+fn camera_from_body(calib: &Calibration) -> Rotation3<f64> {
+    calib
+        .body_from_camera
+        .map_or_else(Rotation3::identity, |t| {
+            let r: Matrix3<f64> = t.fixed_view::<3, 3>(0, 0).into_owned();
+            Rotation3::from_matrix(&r).inverse()
+        })
+}
+
+/// Runs the pipeline over a recording and writes `results.json` and the TUM files.
+///
+/// # Errors
+/// When the recording or the intrinsics cannot be read, there are no frames or IMU
+/// samples, or an output cannot be written.
+pub fn run_real(source: &Source, config: &RealConfig) -> Result<RealResults> {
+    match source {
+        Source::Euroc(dir) => {
+            let data = hal::euroc::Euroc::open(dir).map_err(|e| anyhow!("{e}"))?;
+            let cam = data
+                .camera("cam0")
+                .ok_or_else(|| anyhow!("{} has no cam0", dir.display()))?;
+            let calib = match (&config.intrinsics, &cam.calibration) {
+                (Some(p), _) => read_intrinsics(p)?,
+                (None, Some(c)) => c.clone(),
+                (None, None) => anyhow::bail!(
+                    "{} has no cam0/sensor.yaml: give --intrinsics FILE",
+                    dir.display()
+                ),
+            };
+            let rot = camera_from_body(&calib);
+            // Ground truth: body poses; the camera sits at body_from_camera.
+            let t_bc = calib.body_from_camera.map_or_else(Vector3::zeros, |t| {
+                Vector3::new(t[(0, 3)], t[(1, 3)], t[(2, 3)])
+            });
+            let truth: Vec<(i64, Vector3<f64>)> = data
+                .ground_truth
+                .iter()
+                .map(|p| (p.stamp_ns, p.position + p.orientation * t_bc))
+                .collect();
+            let frames = cam.frames_gray().map(|f| {
+                f.map(|f| (f.stamp_ns, f.image.to_gray()))
+                    .map_err(|e| anyhow!("{e}"))
+            });
+            run_stream(
+                &format!("euroc:{}", dir.display()),
+                &calib,
+                &rot,
+                &data.imu,
+                frames,
+                cam.frames.len(),
+                &truth,
+                config,
+            )
+        }
+        Source::Mcap {
+            path,
+            image_topic,
+            imu_topic,
+            pose_topic,
+        } => {
+            let intrinsics = config.intrinsics.as_ref().ok_or_else(|| {
+                anyhow!("an MCAP log needs --intrinsics FILE (camera_info, OpenCV or EuRoC YAML)")
+            })?;
+            let calib = read_intrinsics(intrinsics)?;
+            let rot = camera_from_body(&calib);
+            // Pass 1: the IMU samples and ground truth (small); pass 2 streams the images.
+            let mut imu = Vec::new();
+            let mut truth = Vec::new();
+            let mut images = 0usize;
+            for record in hal::mcap_log::McapReader::open(path).map_err(|e| anyhow!("{e}"))? {
+                let record = record.map_err(|e| anyhow!("{e}"))?;
+                match record.message {
+                    Message::Imu(s) if record.topic == *imu_topic => imu.push(s),
+                    Message::Pose(p) if Some(&record.topic) == pose_topic.as_ref() => {
+                        truth.push((p.stamp_ns, p.position));
+                    }
+                    Message::Image(_) if record.topic == *image_topic => images += 1,
+                    _ => {}
+                }
+            }
+            imu.sort_by_key(|s: &ImuSample| s.stamp_ns);
+            truth.sort_by_key(|p: &(i64, Vector3<f64>)| p.0);
+            let reader = hal::mcap_log::McapReader::open(path).map_err(|e| anyhow!("{e}"))?;
+            let topic = image_topic.clone();
+            let frames = reader.filter_map(move |r| match r {
+                Ok(rec) => match rec.message {
+                    Message::Image(f) if rec.topic == topic => {
+                        Some(Ok((f.stamp_ns, f.image.to_gray())))
+                    }
+                    _ => None,
+                },
+                Err(e) => Some(Err(anyhow!("{e}"))),
+            });
+            run_stream(
+                &format!("mcap:{}", path.display()),
+                &calib,
+                &rot,
+                &imu,
+                frames,
+                images,
+                &truth,
+                config,
+            )
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_stream(
+    name: &str,
+    calib: &Calibration,
+    camera_from_body: &Rotation3<f64>,
+    imu: &[ImuSample],
+    mut frames: impl Iterator<Item = Result<(i64, GrayImage)>>,
+    frame_count: usize,
+    truth: &[(i64, Vector3<f64>)],
+    config: &RealConfig,
+) -> Result<RealResults> {
+    anyhow::ensure!(!config.constraints.is_empty(), "no constraint to run");
+    anyhow::ensure!(!imu.is_empty(), "{name}: no IMU samples");
+    let (pinhole, undistort) = pinhole_of(calib)?;
+    let prepare = |img: GrayImage, out: &mut GrayImage| -> Result<()> {
+        match &undistort {
+            Some(map) => map.apply_into(&img, 0.0, out).map_err(|e| anyhow!("{e}")),
+            None => {
+                *out = img;
+                Ok(())
+            }
+        }
+    };
+    let (w, h) = (calib.width, calib.height);
+    let mut image = GrayImage::new(w, h, 0.0).map_err(|e| anyhow!("{e}"))?;
+    let (t0_ns, first) = frames
+        .next()
+        .ok_or_else(|| anyhow!("{name}: no frames"))??;
+    prepare(first, &mut image)?;
+    anyhow::ensure!(
+        image.dimensions() == (w, h),
+        "{name}: frames are {:?} but the intrinsics say {w}x{h}",
+        image.dimensions()
+    );
+    let (patch, automatic) = match config.patch {
+        Some(p) => (p, false),
+        None => (
+            most_textured_window(&image, PATCH_SIZE_PX, PATCH_SIZE_PX)?,
+            true,
+        ),
+    };
+    let rel = |ns: i64| (ns - t0_ns) as f64 * 1e-9;
+    let mut runs = config
+        .constraints
+        .iter()
+        .map(|&c| ConstraintRun::new(c, pinhole, &image, 0.0, patch, &config.params))
+        .collect::<Result<Vec<_>>>()?;
+    let limit = config.max_frames.unwrap_or(usize::MAX).min(frame_count);
+    let progress = if config.progress {
+        bar(limit as u64, true)
+    } else {
+        ProgressBar::hidden()
+    };
+    let mut next_imu = imu.partition_point(|s| s.stamp_ns < t0_ns);
+    let mut stamps = vec![t0_ns];
+    let mut pushed = 1usize;
+    progress.inc(1);
+    for item in frames {
+        if pushed >= limit {
+            break;
+        }
+        let (stamp_ns, img) = item?;
+        if stamp_ns <= *stamps.last().unwrap_or(&i64::MIN) {
+            continue;
+        }
+        while next_imu < imu.len() && imu[next_imu].stamp_ns <= stamp_ns {
+            let s = &imu[next_imu];
+            let t = rel(s.stamp_ns);
+            if let (Some(g), Some(a)) = (s.gyro_rps(), s.accel_mps2()) {
+                let g = camera_from_body * g;
+                let a = camera_from_body * a;
+                for r in &mut runs {
+                    r.push_gyro(t, [g.x, g.y, g.z]);
+                    r.push_accel(t, [a.x, a.y, a.z]);
+                }
+            }
+            next_imu += 1;
+        }
+        prepare(img, &mut image)?;
+        for r in &mut runs {
+            r.push_frame(rel(stamp_ns), &image);
+        }
+        stamps.push(stamp_ns);
+        pushed += 1;
+        progress.inc(1);
+    }
+    progress.finish_and_clear();
+    let camera_fps = if stamps.len() > 1 {
+        (stamps.len() - 1) as f64 / rel(*stamps.last().unwrap_or(&t0_ns)).max(1e-9)
+    } else {
+        0.0
+    };
+    if let Some(dir) = &config.out {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("creating the output folder {}", dir.display()))?;
+    }
+    let truth_t: Vec<f64> = truth.iter().map(|p| rel(p.0)).collect();
+    let truth_p: Vec<Vector3<f64>> = truth.iter().map(|p| p.1).collect();
+    let mut out_runs = Vec::new();
+    for run in &runs {
+        let (t, p): (Vec<f64>, Vec<Vector3<f64>>) = run
+            .estimates
+            .iter()
+            .filter_map(|e| e.position.map(|p| (e.t_s, Vector3::from(p))))
+            .unzip();
+        let ate = (truth.len() >= 3 && t.len() >= 3)
+            .then(|| evaluate_ate(&t, &p, &truth_t, &truth_p).ok())
+            .flatten();
+        let tum = match &config.out {
+            Some(dir) => {
+                let path = dir.join(format!("{}.tum", constraint_name(run.constraint)));
+                let poses: Vec<Pose> = run
+                    .tum_poses()
+                    .into_iter()
+                    .map(|mut p| {
+                        p.stamp_ns += t0_ns;
+                        p
+                    })
+                    .collect();
+                hal::tum::write_tum(&path, &poses).map_err(|e| anyhow!("{e}"))?;
+                Some(path)
+            }
+            None => None,
+        };
+        out_runs.push(RealRun {
+            constraint: constraint_name(run.constraint),
+            ate_cm: ate.as_ref().map(|a| a.ate_cm),
+            ate,
+            coverage: t.len() as f64 / (run.frames.max(2) - 1) as f64,
+            failed_frames: run.failed_frames,
+            first_error: run.first_error.clone(),
+            fps: run.fps(),
+            tum,
+        });
+    }
+    if let (Some(dir), false) = (&config.out, truth.is_empty()) {
+        let poses: Vec<Pose> = truth
+            .iter()
+            .map(|&(stamp_ns, position)| Pose {
+                stamp_ns,
+                frame_id: "world".into(),
+                position,
+                orientation: nalgebra::UnitQuaternion::identity(),
+            })
+            .collect();
+        hal::tum::write_tum(dir.join("groundtruth.tum"), &poses).map_err(|e| anyhow!("{e}"))?;
+    }
+    let results = RealResults {
+        binary: "ttcdist-trajectory",
+        source: name.to_string(),
+        frames: pushed,
+        patch: [patch.x, patch.y, patch.width, patch.height],
+        patch_automatic: automatic,
+        camera_fps,
+        runs: out_runs,
+        pipeline_params: format!("{:?}", config.params),
+    };
+    if let Some(dir) = &config.out {
+        write_json(&dir.join("results.json"), &results)?;
+    }
+    Ok(results)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_most_textured_window_is_the_textured_square() {
+        // A flat image with one textured 40x40 square centred at (120, 70): the chosen
+        // 32x32 window must lie inside it (within the 8 px search grid).
+        let mut img = GrayImage::new(200, 140, 0.5).unwrap();
+        let tex = embodied_core::texture::natural_texture(40, 40, 3).unwrap();
+        for y in 0..40 {
+            for x in 0..40 {
+                img.as_mut_slice()[(50 + y) * 200 + 100 + x] = tex.get(x, y).unwrap();
+            }
+        }
+        let r = most_textured_window(&img, 32, 32).unwrap();
+        assert!(r.x >= 100 && r.x + 32 <= 140 + 1, "{r:?}");
+        assert!(r.y >= 50 && r.y + 32 <= 90 + 1, "{r:?}");
+    }
+}

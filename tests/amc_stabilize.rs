@@ -1,0 +1,176 @@
+//! End-to-end test of `amc-stabilize` on a short synthetic sequence (tiny frames, coarse
+//! textures, so it runs in seconds in a debug build): results.json carries every field,
+//! and the stabilized streams behave as the method says against the simulator's ground
+//! truth: less normal flow than the input (saccade least), almost every pixel valid, the
+//! estimated angular velocity close to the true one, and, flown without translation, the
+//! estimated orientation within a fraction of a degree of the true one.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::Path;
+use std::process::Command;
+
+fn run(dir: &Path, extra: &[&str]) -> serde_json::Value {
+    std::fs::create_dir_all(dir).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_amc-stabilize"))
+        .args([
+            "--quick",
+            "--sequences",
+            "Hall",
+            "--duration",
+            "0.5",
+            "--width",
+            "192",
+            "--texel-scale",
+            "4",
+            "--seed",
+            "5",
+            "-o",
+            dir.to_str().unwrap(),
+        ])
+        .args(extra)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("Table 5.2") && stdout.contains("NF RMS"),
+        "{stdout}"
+    );
+    serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap()
+}
+
+fn get<'a>(json: &'a serde_json::Value, mode: &str) -> &'a serde_json::Value {
+    json["sequences"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["mode"] == mode)
+        .unwrap_or_else(|| panic!("no {mode} row"))
+}
+
+fn f(v: &serde_json::Value, key: &str) -> f64 {
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} missing in {v}"))
+}
+
+#[test]
+fn quick_run_stabilizes_against_ground_truth() {
+    let dir = std::env::temp_dir().join(format!("embodied-amc-{}", std::process::id()));
+    let json = run(&dir, &["--rotation-only"]);
+    assert_eq!(json["seed"], 5);
+    assert!(json["fps_stab"].as_f64().unwrap() > 0.0);
+    assert!(json["fps_sacc"].as_f64().unwrap() > 0.0);
+    let (none, stab, sacc) = (get(&json, "none"), get(&json, "stab"), get(&json, "sacc"));
+    for r in [none, stab, sacc] {
+        for key in ["nf_rms", "di_rms", "sharpness", "valid_pct", "w_rms_dps"] {
+            assert!(f(r, key).is_finite(), "{key} in {r}");
+        }
+        assert_eq!(r["name"], "Hall");
+        assert_eq!(r["frames"], 30);
+    }
+    assert!(f(stab, "w_view_rms_dps").is_finite());
+    assert!(f(sacc, "w_view_rms_dps").is_finite());
+    // Image motion: stabilized below the input, saccade below both.
+    let (n0, n1, n2) = (f(none, "nf_rms"), f(stab, "nf_rms"), f(sacc, "nf_rms"));
+    assert!(n1 < 0.9 * n0, "NF stab {n1} vs none {n0}");
+    assert!(n2 < 0.5 * n1, "NF sacc {n2} vs stab {n1}");
+    assert!(f(stab, "valid_pct") > 95.0 && f(sacc, "valid_pct") > 90.0);
+    // The estimate against the simulator's truth ("none" carries the true rotation).
+    let (w_true, w_est) = (f(none, "w_rms_dps"), f(stab, "w_rms_dps"));
+    assert!(w_true > 40.0, "the sequence shakes: {w_true} deg/s");
+    assert!(
+        (w_est / w_true - 1.0).abs() < 0.15,
+        "omega RMS {w_est} vs truth {w_true}"
+    );
+    let err = f(stab, "orientation_error_deg_rms");
+    assert!(
+        err < 0.5,
+        "orientation error {err} deg RMS without translation"
+    );
+    assert!(f(stab, "frame_rotation_error_deg_rms") < 0.3);
+    // The per-frame CSV has a row per frame and stream, and the plot exists.
+    let csv = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 3 * 30);
+    assert!(dir.join("fig5_4_Hall.png").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn real_input_folder_writes_video_tum_and_gcsv() {
+    // A folder of frames from the synthetic run's camera would need the renderer; a
+    // shifted texture is enough for the readers and writers (pinhole, default FOV).
+    let dir = std::env::temp_dir().join(format!("embodied-amc-in-{}", std::process::id()));
+    let frames = dir.join("frames_in");
+    std::fs::create_dir_all(&frames).unwrap();
+    let tex = embodied_core_texture(400, 240);
+    for i in 0..12 {
+        let dx = (i as f64 * 0.9).sin() * 3.0;
+        let img = image::RgbImage::from_fn(160, 96, |x, y| {
+            let (sx, sy) = ((x as f64 + 100.0 + dx) as usize, y as usize + 60);
+            let v = tex[sy * 400 + sx];
+            image::Rgb([v, v / 2 + 60, 255 - v])
+        });
+        img.save(frames.join(format!("f{i:03}.png"))).unwrap();
+    }
+    let out_dir = dir.join("out");
+    let out = Command::new(env!("CARGO_BIN_EXE_amc-stabilize"))
+        .args([
+            frames.to_str().unwrap(),
+            "-o",
+            out_dir.to_str().unwrap(),
+            "--downsample",
+            "1",
+            "--output",
+            "processing",
+            "--frames",
+            "--fps",
+            "30",
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("no --intrinsics"), "{stderr}");
+    let tum = std::fs::read_to_string(out_dir.join("orientation_tum.txt")).unwrap();
+    assert_eq!(tum.lines().count(), 12);
+    let gcsv = std::fs::read_to_string(out_dir.join("frames_in.gcsv")).unwrap();
+    let mut lines = gcsv.lines();
+    assert_eq!(lines.next(), Some("GYROFLOW IMU LOG"));
+    assert!(gcsv.contains("\nt,gx,gy,gz\n"));
+    // One angular velocity per consecutive pair; the image moves only sideways, so the
+    // rotation is about the camera y axis (gy dominates).
+    let rows: Vec<Vec<f64>> = gcsv
+        .lines()
+        .skip_while(|l| *l != "t,gx,gy,gz")
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), 11);
+    let sum = |k: usize| rows.iter().map(|r| r[k].abs()).sum::<f64>();
+    assert!(sum(2) > 3.0 * (sum(1) + sum(3)), "{rows:?}");
+    let n_frames = std::fs::read_dir(out_dir.join("frames")).unwrap().count();
+    assert_eq!(n_frames, 12);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("results.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["frames"], 12);
+    assert_eq!(json["camera_assumed"], true);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A smooth random texture (bytes), deterministic.
+fn embodied_core_texture(w: usize, h: usize) -> Vec<u8> {
+    let mut v = vec![0u8; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let (xf, yf) = (x as f64, y as f64);
+            let s = (xf * 0.21).sin() * (yf * 0.17).cos()
+                + (xf * 0.05 + yf * 0.08).sin()
+                + 0.5 * ((xf * 0.37 - yf * 0.29).sin());
+            v[y * w + x] = (128.0 + 50.0 * s).clamp(0.0, 255.0) as u8;
+        }
+    }
+    v
+}

@@ -1,0 +1,254 @@
+//! End-to-end tests of `ttcdist-trajectory`: the quick synthetic run writes results.json,
+//! TUM files and plots with finite ATEs well below what a motionless estimate would
+//! score; the EuRoC mode runs on a tiny synthetic EuRoC folder written here (camera
+//! rotated and offset from the IMU body frame by `T_BS`) and scores its ATE against the
+//! folder's ground truth.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::process::Command;
+
+use embodied_core::image::{GrayImage, save_gray};
+use embodied_sim::ttc_sequences::{Event, SequenceConfig, SequenceSpec, TtcSequence};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+
+/// Root-mean-square distance of `points` from their mean: the ATE of an estimate that
+/// stands still (after alignment a constant estimate sits at the mean).
+fn rms_excursion(points: &[Vector3<f64>]) -> f64 {
+    let mean = points.iter().sum::<Vector3<f64>>() / points.len() as f64;
+    (points
+        .iter()
+        .map(|p| (p - mean).norm_squared())
+        .sum::<f64>()
+        / points.len() as f64)
+        .sqrt()
+}
+
+fn tum_positions(path: &Path) -> Vec<(i64, Vector3<f64>)> {
+    hal::tum::read_tum(path)
+        .unwrap()
+        .into_iter()
+        .map(|p| (p.stamp_ns, p.position))
+        .collect()
+}
+
+#[test]
+fn quick_synthetic_run_writes_results_tum_files_and_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_ttcdist-trajectory"))
+        .args(["--quick", "--sequences", "1", "--seed", "3", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("seq1") && stdout.contains("frames/s"),
+        "{stdout}"
+    );
+
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("results.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["seed"], 3);
+    assert!(json["fps"].as_f64().unwrap() > 0.0);
+    let seqs = json["sequences"].as_array().unwrap();
+    assert_eq!(seqs.len(), 1);
+    let s = &seqs[0];
+    assert_eq!(s["name"], "seq1");
+    assert!((s["duration_s"].as_f64().unwrap() - 4.0).abs() < 1e-9);
+    assert!(s["length_m"].as_f64().unwrap() > 1.0);
+    for (key, mean_key, name) in [
+        ("ate_phi_cm", "mean_ate_phi_cm", "phi"),
+        ("ate_tau_cm", "mean_ate_tau_cm", "tau"),
+    ] {
+        let ate_cm = s[key].as_f64().unwrap_or_else(|| panic!("{key}: {s}"));
+        assert!(ate_cm.is_finite() && ate_cm >= 0.0);
+        assert_eq!(json[mean_key].as_f64().unwrap(), ate_cm);
+        // The estimate's stamps and the ground truth at those stamps.
+        let est = tum_positions(&dir.path().join(format!("seq1_{name}.tum")));
+        let truth = tum_positions(&dir.path().join("seq1_groundtruth.tum"));
+        assert!(est.len() > 90, "{name}: only {} positions", est.len());
+        let at_est: Vec<Vector3<f64>> = est
+            .iter()
+            .map(|(t, _)| {
+                truth
+                    .iter()
+                    .find(|(u, _)| (u - t).abs() < 1_000_000)
+                    .unwrap()
+                    .1
+            })
+            .collect();
+        // Physics bounds: an estimate that stood still would score the RMS excursion of
+        // the camera (about 20 cm here); a metric estimate must do far better than that,
+        // and stay below 20 cm in any case (a 10 % depth-scale error on this +-0.3 m
+        // motion costs about 3 cm).
+        let still = 100.0 * rms_excursion(&at_est);
+        assert!(still > 5.0, "the quick sequence barely moves: {still} cm");
+        assert!(
+            ate_cm < 0.3 * still,
+            "{name}: ATE {ate_cm} cm vs standing still {still} cm"
+        );
+        assert!(ate_cm < 20.0, "{name}: ATE {ate_cm} cm");
+    }
+    assert!(dir.path().join("seq1.png").is_file());
+}
+
+/// A EuRoC folder of a 4 s synthetic sequence: 848x480 frames at 30 fps, IMU at 200 Hz in
+/// a body frame rotated and offset from the camera by `body_from_camera`, ground truth of
+/// the body at 200 Hz.
+fn write_euroc(root: &Path, body_from_camera: &Isometry3<f64>) -> TtcSequence {
+    let mut config = SequenceConfig {
+        fps: 30.0,
+        supersample: 1,
+        ..SequenceConfig::default()
+    };
+    config.imu.gyro_rate_hz = 200.0;
+    config.imu.accel_rate_hz = 200.0;
+    let spec = SequenceSpec {
+        name: "euroc".into(),
+        duration_s: 4.0,
+        length_m: 4.0,
+        distance_m: 1.4,
+        patch_width_m: 0.55,
+        seed: 11,
+    };
+    let seq = TtcSequence::new(spec, config).unwrap();
+    let t0: i64 = 1_403_636_579_000_000_000;
+    let ns = |t_s: f64| t0 + (t_s * 1e9).round() as i64;
+    let mav = root.join("mav0");
+    let cam = mav.join("cam0");
+    std::fs::create_dir_all(cam.join("data")).unwrap();
+    std::fs::create_dir_all(mav.join("imu0")).unwrap();
+    std::fs::create_dir_all(mav.join("state_groundtruth_estimate0")).unwrap();
+    let r = body_from_camera.rotation.to_rotation_matrix();
+    let m = body_from_camera.to_homogeneous();
+    let mut yaml = String::from("sensor_type: camera\nT_BS:\n  cols: 4\n  rows: 4\n  data: [");
+    let cells: Vec<String> = (0..4)
+        .flat_map(|i| (0..4).map(move |j| (i, j)))
+        .map(|(i, j)| format!("{:.15}", m[(i, j)]))
+        .collect();
+    yaml.push_str(&cells.join(", "));
+    let p = seq.pinhole();
+    write!(
+        yaml,
+        "]\nrate_hz: 30\nresolution: [848, 480]\ncamera_model: pinhole\nintrinsics: [{}, {}, {}, {}]\n\
+         distortion_model: radial-tangential\ndistortion_coefficients: [0.0, 0.0, 0.0, 0.0]\n",
+        p.fx(),
+        p.fy(),
+        p.cx(),
+        p.cy()
+    )
+    .unwrap();
+    std::fs::write(cam.join("sensor.yaml"), yaml).unwrap();
+    let mut frames = String::from("#timestamp [ns],filename\n");
+    let mut imu = String::from(
+        "#timestamp [ns],w_RS_S_x [rad s^-1],w_RS_S_y [rad s^-1],w_RS_S_z [rad s^-1],a_RS_S_x [m s^-2],a_RS_S_y [m s^-2],a_RS_S_z [m s^-2]\n",
+    );
+    let mut image = GrayImage::new(1, 1, 0.0).unwrap();
+    let mut gyro = Vec::new();
+    let mut accel = Vec::new();
+    for e in seq.events().unwrap() {
+        match e {
+            Event::Gyro { t_s, gyro_rps } => gyro.push((t_s, r * Vector3::from(gyro_rps))),
+            Event::Accel { accel_mps2, .. } => accel.push(r * Vector3::from(accel_mps2)),
+            Event::Frame { t_s, index } => {
+                seq.render_frame_into(index, &mut image).unwrap();
+                let name = format!("{}.png", ns(t_s));
+                save_gray(cam.join("data").join(&name), &image).unwrap();
+                writeln!(frames, "{},{name}", ns(t_s)).unwrap();
+            }
+        }
+    }
+    for ((t_s, g), a) in gyro.iter().zip(&accel) {
+        writeln!(
+            imu,
+            "{},{},{},{},{},{},{}",
+            ns(*t_s),
+            g.x,
+            g.y,
+            g.z,
+            a.x,
+            a.y,
+            a.z
+        )
+        .unwrap();
+    }
+    let mut gt = String::from(
+        "#timestamp, p_RS_R_x [m], p_RS_R_y [m], p_RS_R_z [m], q_RS_w [], q_RS_x [], q_RS_y [], q_RS_z [], v_RS_R_x [m s^-1], v_RS_R_y [m s^-1], v_RS_R_z [m s^-1], b_w_RS_S_x [rad s^-1], b_w_RS_S_y [rad s^-1], b_w_RS_S_z [rad s^-1], b_a_RS_S_x [m s^-2], b_a_RS_S_y [m s^-2], b_a_RS_S_z [m s^-2]\n",
+    );
+    for k in 0..=800 {
+        let t_s = k as f64 / 200.0;
+        let body = seq.world_from_camera(t_s) * body_from_camera.inverse();
+        let (p, q) = (body.translation.vector, body.rotation);
+        writeln!(
+            gt,
+            "{},{},{},{},{},{},{},{},0,0,0,0,0,0,0,0,0",
+            ns(t_s),
+            p.x,
+            p.y,
+            p.z,
+            q.w,
+            q.i,
+            q.j,
+            q.k
+        )
+        .unwrap();
+    }
+    std::fs::write(cam.join("data.csv"), frames).unwrap();
+    std::fs::write(mav.join("imu0/data.csv"), imu).unwrap();
+    std::fs::write(mav.join("state_groundtruth_estimate0/data.csv"), gt).unwrap();
+    seq
+}
+
+#[test]
+fn euroc_mode_estimates_a_trajectory_and_scores_it_against_the_ground_truth() {
+    let data = tempfile::tempdir().unwrap();
+    // The body (IMU) frame is the camera frame turned 90 degrees about its optical axis
+    // and offset by a few centimetres, as on EuRoC's VI-Sensor.
+    let body_from_camera = Isometry3::from_parts(
+        Translation3::new(0.02, -0.06, 0.01),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2),
+    );
+    let seq = write_euroc(data.path(), &body_from_camera);
+    let (x, y, w, h) = seq.patch_window_px(100).unwrap();
+    let out_dir = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_ttcdist-trajectory"))
+        .arg("--euroc")
+        .arg(data.path())
+        .arg("--patch")
+        .arg(format!("{x},{y},{w},{h}"))
+        .arg("--out")
+        .arg(out_dir.path())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out_dir.path().join("results.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(json["frames"], 121);
+    let runs = json["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 2);
+    // The camera's excursion over the evaluated part: what standing still would score.
+    let truth: Vec<Vector3<f64>> = (60..=120)
+        .map(|k| seq.world_from_camera(k as f64 / 30.0).translation.vector)
+        .collect();
+    let still_cm = 100.0 * rms_excursion(&truth);
+    for run in runs {
+        let name = run["constraint"].as_str().unwrap();
+        let ate_cm = run["ate_cm"]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{name}: no ATE: {run}"));
+        assert!(ate_cm.is_finite());
+        assert!(
+            ate_cm < 0.3 * still_cm,
+            "{name}: {ate_cm} cm vs {still_cm} cm"
+        );
+        assert!(ate_cm < 20.0, "{name}: {ate_cm} cm");
+        assert!(out_dir.path().join(format!("{name}.tum")).is_file());
+    }
+}
