@@ -160,6 +160,63 @@ fn real_input_folder_writes_video_tum_and_gcsv() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+#[test]
+fn mcap_image_topic_is_read_at_its_stamped_rate() {
+    use embodied_core::image::RgbImage;
+    use hal::mcap_log::{McapRecorder, RecorderOptions};
+    use hal::msg::{FrameImage, ImageFrame, Message};
+    let dir = std::env::temp_dir().join(format!("embodied-amc-mcap-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("shaky.mcap");
+    let tex = embodied_core_texture(400, 240);
+    let mut rec = McapRecorder::create(&path, RecorderOptions::default()).unwrap();
+    for i in 0..10i64 {
+        let dy = (i as f64 * 1.3).sin() * 2.0;
+        let img = RgbImage::from_fn(128, 72, |x, y| {
+            let v = tex[((y as f64 + 80.0 + dy) as usize) * 400 + x + 120];
+            [v, 255 - v, v / 3]
+        })
+        .unwrap();
+        let frame = ImageFrame {
+            stamp_ns: i * 40_000_000,
+            camera_id: "cam0".into(),
+            image: FrameImage::Rgb(img),
+        };
+        rec.write("/cam0/image_raw", &Message::Image(frame))
+            .unwrap();
+    }
+    rec.finish().unwrap();
+    let out_dir = dir.join("out");
+    let out = Command::new(env!("CARGO_BIN_EXE_amc-stabilize"))
+        .args([
+            path.to_str().unwrap(),
+            "-o",
+            out_dir.to_str().unwrap(),
+            "--downsample",
+            "1",
+            "--output",
+            "processing",
+            "--frames",
+            "--mode",
+            "saccade",
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("results.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["frames"], 10);
+    // 40 ms between stamps.
+    assert!(
+        (json["fps"].as_f64().unwrap() - 25.0).abs() < 1e-6,
+        "{json}"
+    );
+    assert_eq!(json["sequences"][1]["mode"], "sacc");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// A smooth random texture (bytes), deterministic.
 fn embodied_core_texture(w: usize, h: usize) -> Vec<u8> {
     let mut v = vec![0u8; w * h];

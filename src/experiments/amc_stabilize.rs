@@ -1492,7 +1492,7 @@ pub fn compare_vidstab(
         .arg(&input)
         .arg("-vf")
         .arg(format!(
-            "vidstabdetect=shakiness=10:accuracy=15:result={}",
+            "format=yuv444p,vidstabdetect=shakiness=10:accuracy=15:result={}",
             trf.display()
         ))
         .args(["-f", "null", "-"]);
@@ -1502,7 +1502,7 @@ pub fn compare_vidstab(
         .arg(&input)
         .arg("-vf")
         .arg(format!(
-            "vidstabtransform=input={}:smoothing={}:crop=black:zoom=0:optzoom=0:interpol=bicubic",
+            "format=yuv444p,vidstabtransform=input={}:smoothing={}:crop=black:zoom=0:optzoom=0:interpol=bicubic",
             trf.display(),
             opts.vidstab_smoothing
         ))
@@ -1520,7 +1520,8 @@ pub fn compare_vidstab(
             bail!("vidstab output is not RGB");
         };
         for (m, p) in mask.as_mut_slice().iter_mut().zip(img.as_slice()) {
-            *m = u8::from(*p != [0, 0, 0]);
+            // Black (up to YUV rounding) is vidstab's fill.
+            *m = u8::from(p.iter().any(|&c| c > 3));
         }
         metrics[3].push(&img, Some(&mask), None, None)?;
         if i == snap_at {
@@ -1571,7 +1572,7 @@ pub fn compare_vidstab(
         sequence: spec.name.to_string(),
         commands,
         rows,
-        note: "vidstab runs on the unstabilized reference frames (4x downsampled, undistorted, cropped; lossless FFV1), so all four rows have the same size and field of view; vidstab's black (uncovered) pixels count as invalid".into(),
+        note: "vidstab runs on the unstabilized reference frames (4x downsampled, undistorted, cropped; lossless FFV1), so all four rows have the same size and field of view; vidstab's black (uncovered, all channels <= 3) pixels count as invalid; vidstab works in YUV 4:4:4 (format=yuv444p), its output is converted back to RGB".into(),
     })
 }
 
@@ -1606,21 +1607,23 @@ impl FrameSource {
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
         if is_mcap {
-            let topic = match topic {
-                Some(t) => t.to_string(),
-                None => {
-                    let (stats, _) = hal::mcap_log::topic_stats(input)?;
-                    stats
-                        .iter()
-                        .find(|s| s.type_name.ends_with("Image"))
-                        .map(|s| s.name.clone())
-                        .with_context(|| {
-                            format!("{} has no image topic; pass --topic", input.display())
-                        })?
-                }
+            let (stats, _) = hal::mcap_log::topic_stats(input)?;
+            let stat = match topic {
+                Some(t) => stats
+                    .iter()
+                    .find(|s| s.name == t)
+                    .with_context(|| format!("{} has no topic `{t}`", input.display()))?,
+                None => stats
+                    .iter()
+                    .find(|s| s.type_name.ends_with("Image"))
+                    .with_context(|| {
+                        format!("{} has no image topic; pass --topic", input.display())
+                    })?,
             };
+            // The frame rate from the topic's stamps (the given one without two stamps).
+            let rate = stat.rate_hz().unwrap_or(fps);
             let reader = hal::mcap_log::McapReader::open(input)?;
-            return Ok((FrameSource::Mcap(reader, topic), fps));
+            return Ok((FrameSource::Mcap(reader, stat.name.clone()), rate));
         }
         let reader = hal::video::VideoReader::open(
             input,

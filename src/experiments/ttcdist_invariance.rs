@@ -20,9 +20,12 @@
 //!
 //! The first `probe_s` seconds are an open-loop probing motion `u = -A cos(2 pi f t)`
 //! (the constraint needs acceleration before there is an estimate); the closed loop runs
-//! after it. Phi comes from the **geometry** of the target: its four corners projected by
-//! a pinhole camera with Gaussian pixel noise, an affine homography fitted to them by
-//! least squares (not from rendered images); gyro and accelerometer have white noise.
+//! after it. Phi comes from the **geometry** of the target: a 5 x 5 grid of its points
+//! projected by a pinhole camera with Gaussian pixel noise, an affine homography fitted to
+//! them by least squares (not from rendered images); gyro and accelerometer have white
+//! noise. Runs start 3 units from the target in their own units (3 m with measured
+//! acceleration, 3 effort units = 3 b metres with efference copies), so the
+//! efference-copy runs start from the same embodied state.
 
 use std::path::Path;
 
@@ -52,8 +55,10 @@ pub struct InvarianceParams {
     pub kd: f64,
     /// Target distance (m with measured acceleration, effort units with efference copies).
     pub target: f64,
-    /// Start distance from the target (m).
-    pub start_distance_m: f64,
+    /// Start distance from the target in each run's units: metres with measured
+    /// acceleration, effort units (`b` metres each) with efference copies, so that the
+    /// efference-copy runs start from the same embodied state.
+    pub start_distance: f64,
     /// Open-loop probing time before the loop closes (s).
     pub probe_s: f64,
     /// Probing amplitude `A` (effort units).
@@ -78,8 +83,10 @@ pub struct InvarianceParams {
     pub accel_noise_mps2: f64,
     /// Gyro white noise per sample (rad/s).
     pub gyro_noise_rps: f64,
-    /// Pixel noise of the target's corners (px).
+    /// Pixel noise of each target point (px).
     pub pixel_noise_px: f64,
+    /// The target's points: a `n x n` grid over the square (corners included).
+    pub target_grid: usize,
     /// Focal length (px) of the 640x480 pinhole camera.
     pub focal_px: f64,
     /// Side of the square target (m).
@@ -100,7 +107,7 @@ impl InvarianceParams {
             kp: 2.0,
             kd: 2.0,
             target: 1.0,
-            start_distance_m: 3.0,
+            start_distance: 3.0,
             probe_s: 3.0,
             probe_amplitude: 5.0,
             probe_hz: 1.0,
@@ -113,9 +120,10 @@ impl InvarianceParams {
             gyro_hz: 400.0,
             accel_noise_mps2: 0.05,
             gyro_noise_rps: 0.005,
-            pixel_noise_px: 0.3,
-            focal_px: 400.0,
-            target_side_m: 0.3,
+            pixel_noise_px: 0.2,
+            target_grid: 5,
+            focal_px: 600.0,
+            target_side_m: 0.5,
             settle_band: 0.05,
             tail_s: 4.0,
             pipeline: PipelineParams::default(),
@@ -178,7 +186,7 @@ fn feedback_name(f: Feedback) -> &'static str {
 }
 
 /// Least-squares affine `A` with `dst ~ A src` from point pairs.
-fn fit_affine(src: &[[f64; 2]; 4], dst: &[[f64; 2]; 4]) -> Result<Affine2> {
+fn fit_affine(src: &[[f64; 2]], dst: &[[f64; 2]]) -> Result<Affine2> {
     let mut n = Matrix3::zeros();
     let mut bu = Vector3::zeros();
     let mut bv = Vector3::zeros();
@@ -207,27 +215,41 @@ pub fn run_one(p: &InvarianceParams, feedback: Feedback, b: f64, seed: u64) -> R
     let acc_noise = Gaussian(p.accel_noise_mps2);
     let gyro_noise = Gaussian(p.gyro_noise_rps);
     let half = 0.5 * p.target_side_m;
-    let corners_world = [[-half, -half], [half, -half], [half, half], [-half, half]];
+    let m = p.target_grid.max(2);
+    let points_world: Vec<[f64; 2]> = (0..m * m)
+        .map(|i| {
+            let (r, c) = ((i / m) as f64, (i % m) as f64);
+            let step = p.target_side_m / (m - 1) as f64;
+            [-half + c * step, -half + r * step]
+        })
+        .collect();
     // Camera frame = fixed frame (no rotation): x right, y down, z towards the target,
     // which sits at the origin; the camera at z = -distance. Gravity is +y (down).
     let gravity_cam = [0.0, 9.81, 0.0];
-    let mut cz = -p.start_distance_m;
+    let scale = match feedback {
+        Feedback::MeasuredAcceleration => 1.0,
+        Feedback::EfferenceCopy => b,
+    };
+    let mut cz = -p.start_distance * scale;
     let mut vz = 0.0;
     let mut u_applied = 0.0;
     let mut commands: std::collections::VecDeque<(f64, f64)> = std::collections::VecDeque::new();
-    let project = |cz: f64, rng: &mut ChaCha8Rng| -> [[f64; 2]; 4] {
-        corners_world.map(|c| {
-            let z = -cz;
-            [
-                p.focal_px * c[0] / z + cam.cx() + px_noise.sample(rng),
-                p.focal_px * c[1] / z + cam.cy() + px_noise.sample(rng),
-            ]
-        })
+    let project = |cz: f64, rng: &mut ChaCha8Rng| -> Vec<[f64; 2]> {
+        points_world
+            .iter()
+            .map(|c| {
+                let z = -cz;
+                [
+                    p.focal_px * c[0] / z + cam.cx() + px_noise.sample(rng),
+                    p.focal_px * c[1] / z + cam.cy() + px_noise.sample(rng),
+                ]
+            })
+            .collect()
     };
     let first = project(cz, &mut rng);
     let centre_px = [
-        first.iter().map(|c| c[0]).sum::<f64>() / 4.0,
-        first.iter().map(|c| c[1]).sum::<f64>() / 4.0,
+        first.iter().map(|c| c[0]).sum::<f64>() / first.len() as f64,
+        first.iter().map(|c| c[1]).sum::<f64>() / first.len() as f64,
     ];
     let centre0 = [
         (centre_px[0] - cam.cx()) / cam.fx(),
@@ -243,10 +265,6 @@ pub fn run_one(p: &InvarianceParams, feedback: Feedback, b: f64, seed: u64) -> R
         kd: p.kd,
         target: [0.0, 0.0, p.target],
         axes: [false, false, true],
-    };
-    let scale = match feedback {
-        Feedback::MeasuredAcceleration => 1.0,
-        Feedback::EfferenceCopy => b,
     };
     let total_s = p.probe_s + p.closed_loop_s;
     let steps = (total_s / p.sim_dt_s).round() as i64;
@@ -446,7 +464,7 @@ fn plot(path: &Path, runs: &[Run], p: &InvarianceParams) -> Result<()> {
         panel = panel.series(
             Series::dashed(
                 "loop closes",
-                vec![(p.probe_s, -1.0), (p.probe_s, p.start_distance_m)],
+                vec![(p.probe_s, -1.0), (p.probe_s, p.start_distance)],
             )
             .colour(7),
         );
@@ -477,7 +495,7 @@ pub fn run_all(params: &InvarianceParams, seed: u64, quick: bool, out: &Path) ->
         runs: runs.iter().map(|r| r.summary.clone()).collect(),
         efference_copy_max_curve_difference: max_curve_difference(&runs, "efference_copy"),
         measured_max_curve_difference: max_curve_difference(&runs, "measured_acceleration"),
-        notes: "Phi from the projected corners of the target (pinhole, Gaussian pixel noise), not rendered images; actuator = transport delay + first-order lag + gain b; efference copy = the applied (delayed, lagged) command",
+        notes: "Phi from a 5x5 grid of target points projected by a pinhole camera with Gaussian pixel noise (affine fitted by least squares), not rendered images; actuator = transport delay + first-order lag + gain b; efference copy = the applied (delayed, lagged) command",
     };
     write_json(&out.join("results.json"), &results)?;
     write_csv(&out.join("errors.csv"), &runs)?;

@@ -748,9 +748,18 @@ pub fn plot_sequence(
     truth: &[Vector3<f64>],
     runs: &[RunSummary],
 ) -> Result<()> {
-    let mut top = Panel::new("top view (aligned, SE(3))", "x (m)", "y (m)")
-        .equal_aspect()
-        .series(Series::line("ground truth", truth.iter().map(|p| (p.x, p.y)).collect()).colour(7));
+    // The ground truth over the span the estimates cover (the first run's pairs).
+    let shown: Vec<(f64, f64)> = runs.iter().find_map(|r| r.ate.as_ref()).map_or_else(
+        || truth.iter().map(|p| (p.x, p.y)).collect(),
+        |a| a.reference.iter().map(|p| (p.x, p.y)).collect(),
+    );
+    let mut top = Panel::new(
+        "top view (world x-y; estimates aligned in SE(3))",
+        "x (m)",
+        "y (m)",
+    )
+    .equal_aspect()
+    .series(Series::line("ground truth", shown).colour(7));
     let mut err = Panel::new("instantaneous error", "t (s)", "l2 error (cm)");
     for (k, run) in runs.iter().enumerate() {
         let Some(a) = &run.ate else { continue };
@@ -976,31 +985,47 @@ mod diagnose {
     #[ignore]
     fn diagnose_seq2() {
         let cfg = SyntheticConfig::new(true, 1);
-        let spec = cfg.specs()[1].clone();
-        for (label, imu_noise, pixel_noise) in [
-            ("all noise", true, true),
-            ("no imu noise", false, true),
-            ("no pixel noise", true, false),
-            ("no noise", false, false),
-        ] {
-            let mut sc = cfg.sequence_config();
-            if !imu_noise {
-                sc.imu.noise = embodied_sim::ImuNoise::none();
+        let mut specs = table_2_1(1);
+        for s in &mut specs {
+            let speed = s.length_m / s.duration_s;
+            s.duration_s = 5.0;
+            s.length_m = speed * s.duration_s;
+        }
+        let which: usize = std::env::var("SEQ")
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(99);
+        for (i, spec) in specs.into_iter().enumerate() {
+            if which != 99 && i != which {
+                continue;
             }
-            if !pixel_noise {
-                sc.noise_sigma = 0.0;
-                sc.quantize_8bit = false;
-            }
-            let seq = TtcSequence::new(spec.clone(), sc).unwrap();
-            let (runs, truth, _) = run_sequence(&seq, &cfg, &ProgressBar::hidden()).unwrap();
-            let r = summarize(&seq, 1, &runs, &truth, None).unwrap();
-            for run in &r.runs {
-                eprintln!(
-                    "{label}: {} ATE {:?} depth ratio {:?}",
-                    run.constraint,
-                    run.ate.as_ref().map(|a| a.ate_cm),
-                    run.depth.as_ref().map(|d| d.median_ratio)
-                );
+            for (label, noise, slant) in [
+                ("all noise", true, true),
+                ("no noise, no slant", false, false),
+            ] {
+                let mut sc = cfg.sequence_config();
+                if !noise {
+                    sc.imu.noise = embodied_sim::ImuNoise::none();
+                    sc.noise_sigma = 0.0;
+                    sc.quantize_8bit = false;
+                }
+                if !slant {
+                    sc.max_slant_rad = 0.0;
+                }
+                let seq = TtcSequence::new(spec.clone(), sc).unwrap();
+                let st = seq.motion_stats();
+                let (runs, truth, _) = run_sequence(&seq, &cfg, &ProgressBar::hidden()).unwrap();
+                let r = summarize(&seq, i, &runs, &truth, None).unwrap();
+                for run in &r.runs {
+                    eprintln!(
+                        "{} {label}: {} ATE {:.2?} depth ratio {:.3?} rms acc {:.1}",
+                        spec.name,
+                        run.constraint,
+                        run.ate.as_ref().map(|a| a.ate_cm),
+                        run.depth.as_ref().map(|d| d.median_ratio),
+                        st.rms_acceleration_mps2,
+                    );
+                }
             }
         }
     }

@@ -30,6 +30,7 @@ fn main() {
     let sub: usize = arg(7, "0").parse().unwrap();
     let tol: f64 = arg(8, "0.002").parse().unwrap();
     let levels: usize = arg(9, "1").parse().unwrap();
+    let tm: f64 = arg(10, "0").parse().unwrap();
     let f = 0.578 * w as f64; // ~81 deg horizontal field of view
     let cam = Camera::new(w, h, Pinhole::new(f, f, (w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0).unwrap()).unwrap();
     let world = RotationWorld::new(w * 5 / 4 + 120, h * 5 / 4 + 140, f, 3).unwrap();
@@ -40,6 +41,7 @@ fn main() {
         lk_selection: if sub > 0 { LkSelection::Subsample(sub) } else { LkSelection::All },
         lk_step_tol_px: tol,
         lk_pyramid_levels: levels,
+        lk_template_margin: tm,
         ..StabilizerParams::default()
     };
     let mut stab = Stabilizer::new(cam, 60.0, params).unwrap();

@@ -104,6 +104,9 @@ pub struct StabilizerParams {
     pub lk_selection: LkSelection,
     /// Rotation solver pyramid levels (1 = none, as Algorithm 1; default 1).
     pub lk_pyramid_levels: usize,
+    /// Template rectangle of the rotation solver: the processing frame without this
+    /// fraction of its width and height on each side (default 0: the whole frame).
+    pub lk_template_margin: f64,
     /// Rotation solver iteration cap per frame (default 30).
     pub lk_max_iterations: usize,
     /// Rotation solver stopping tolerance: stop when the next Gauss–Newton step moves no
@@ -129,6 +132,7 @@ impl Default for StabilizerParams {
             output: OutputSize::Processing,
             lk_selection: LkSelection::All,
             lk_pyramid_levels: 1,
+            lk_template_margin: 0.0,
             lk_max_iterations: 30,
             lk_step_tol_px: 2e-3,
             parallel: true,
@@ -185,6 +189,12 @@ impl StabilizerParams {
         }
         if self.lk_pyramid_levels == 0 {
             return Err(Error::invalid("lk_pyramid_levels", "at least 1 (1 = none)"));
+        }
+        if !(self.lk_template_margin.is_finite() && (0.0..0.4).contains(&self.lk_template_margin)) {
+            return Err(Error::invalid(
+                "lk_template_margin",
+                format!("a fraction in [0, 0.4), got {}", self.lk_template_margin),
+            ));
         }
         if !(self.lk_step_tol_px.is_finite() && self.lk_step_tol_px > 0.0) {
             return Err(Error::invalid(
@@ -626,9 +636,11 @@ impl Stabilizer {
         let (track, track_rms, track_iterations) = match &mut self.tracker {
             None => {
                 let (pw, ph) = self.processing_size;
+                let m = self.params.lk_template_margin;
+                let (mx, my) = (margin_px(pw, m), margin_px(ph, m));
                 self.tracker = Some(Tracker::new(
                     lk_gray,
-                    Rect::new(0, 0, pw, ph),
+                    Rect::new(mx, my, pw - 2 * mx, ph - 2 * my),
                     self.processing_camera,
                     self.tracker_params.clone(),
                 )?);

@@ -156,6 +156,13 @@ struct RowScratch {
     prepared: Vec<Prepared>,
     candidates: Vec<u32>,
     acc: Vec<f32>,
+    /// Per ray of a segment's sub-row: nearest hit distance, plane (as f32, or
+    /// [`NO_HIT`]), lookup coordinates; shaded values.
+    best_s: Vec<f32>,
+    best_k: Vec<f32>,
+    best_u: Vec<f32>,
+    best_v: Vec<f32>,
+    values: Vec<f32>,
 }
 
 thread_local! {
@@ -354,13 +361,24 @@ impl Taps {
     }
 
     /// Index of the top-left texel and the fractions at `(u, v)`.
+    ///
+    /// The cell is found by rounding `u - 0.5` to the nearest integer with the 2^23
+    /// trick (cheaper than a saturating float-to-int conversion); at a tie this may pick
+    /// the neighbouring cell with fraction 0 or 1, which interpolates to the same value.
     #[inline]
     fn at(&self, u: f32, v: f32) -> (usize, f32, f32) {
+        const MAGIC: f32 = 8_388_608.0; // 2^23
         let u = u.max(0.0).min(self.u_max);
         let v = v.max(0.0).min(self.v_max);
-        // u, v >= 0: the i32 conversion truncates, i.e. floors.
-        let x0 = (u as i32).min(self.x0_max);
-        let y0 = (v as i32).min(self.y0_max);
+        let cell = |x: f32, max: i32| {
+            // x in [0, 2^22]: (x - 0.5) + 2^23 has unit spacing, its low mantissa bits
+            // are the rounded integer.
+            let r = ((x - 0.5 + MAGIC).to_bits() & 0x007f_ffff) as i32;
+            // -0.5 + 2^23 rounds to 2^23 (even), whose low bits are 0.
+            r.min(max).max(0)
+        };
+        let x0 = cell(u, self.x0_max);
+        let y0 = cell(v, self.y0_max);
         (
             y0 as usize * self.w + x0 as usize,
             u - x0 as f32,
@@ -383,8 +401,9 @@ impl Taps {
     /// The four texels at top-left index `i` of a texture of at least 2 x 2 texels.
     #[inline]
     fn quad_full<T: Copy + Default>(&self, d: &[T], i: usize) -> [T; 4] {
-        match (d.get(i..i + 2), d.get(i + self.w..i + self.w + 2)) {
-            (Some(top), Some(bottom)) => [top[0], top[1], bottom[0], bottom[1]],
+        let w = self.w;
+        match i.checked_add(w + 2).and_then(|end| d.get(i..end)) {
+            Some(q) if q.len() == w + 2 => [q[0], q[1], q[w], q[w + 1]],
             _ => [T::default(); 4],
         }
     }
@@ -425,7 +444,7 @@ fn shade_span<const RGB: bool>(scene: &Scene, k: f32, us: &[f32], vs: &[f32], ou
             let t = Taps::new(image.width(), image.height());
             let d = image.as_slice();
             let rays = us.iter().zip(vs).zip(out.chunks_exact_mut(ch));
-            let mut put = |o: &mut [f32], g: f32| {
+            let put = |o: &mut [f32], g: f32| {
                 if RGB {
                     o.fill(g);
                 } else {
@@ -720,6 +739,11 @@ impl Renderer {
             prepared,
             candidates,
             acc,
+            best_s,
+            best_k,
+            best_u,
+            best_v,
+            values,
             ..
         } = s;
         let ch = if RGB { 3 } else { 1 };
@@ -728,11 +752,10 @@ impl Renderer {
         let n = self.params.supersample;
         let line_len = self.camera.width() * n;
         let x_end = region.x + region.width;
-        let mut best_s = [0.0f32; MAX_SEGMENT_RAYS];
-        let mut best_k = [NO_HIT; MAX_SEGMENT_RAYS];
-        let mut best_u = [0.0f32; MAX_SEGMENT_RAYS];
-        let mut best_v = [0.0f32; MAX_SEGMENT_RAYS];
-        let mut values = [0.0f32; 3 * MAX_SEGMENT_RAYS];
+        for buf in [&mut *best_s, &mut *best_k, &mut *best_u, &mut *best_v] {
+            buf.resize(MAX_SEGMENT_RAYS, 0.0);
+        }
+        values.resize(3 * MAX_SEGMENT_RAYS, 0.0);
         let first_seg = region.x / self.segment_px;
         let last_seg = (x_end - 1) / self.segment_px;
         for seg in first_seg..=last_seg {

@@ -120,13 +120,16 @@ pub struct SequenceConfig {
     pub imu: ImuParams,
     /// Frequency range of the hand-held motion (Hz).
     pub freq_range_hz: (f64, f64),
+    /// Largest tilt of the patch away from facing the camera's rest position (rad), per
+    /// axis; the patch is not exactly fronto-parallel, as a real one is not.
+    pub max_slant_rad: f64,
 }
 
 impl Default for SequenceConfig {
     /// The D435i's left grey imager at 848x480, 90 fps (fx = fy = 427 px, about 90 degrees
     /// horizontal field of view), 2x2 supersampling, noise 2/255, 8-bit, patch region
     /// with a 24 px margin; gyro 400 Hz and accelerometer 250 Hz with consumer (BMI055)
-    /// noise and an accelerometer bias; motion at 0.3-1.1 Hz.
+    /// noise and an accelerometer bias; motion at 0.3-1.1 Hz; patch slant up to 0.15 rad.
     fn default() -> Self {
         let mut imu = ImuParams::default();
         imu.noise.accel_bias_initial_mps2 = Vector3::new(0.05, -0.04, 0.03);
@@ -142,6 +145,7 @@ impl Default for SequenceConfig {
             region: RenderRegion::Patch { margin_px: 24 },
             imu,
             freq_range_hz: (0.3, 1.1),
+            max_slant_rad: 0.15,
         }
     }
 }
@@ -282,6 +286,10 @@ impl SequenceMotion {
     }
 }
 
+/// A plane seen from one camera pose: the camera centre in plane coordinates, the rows of
+/// the rotation from camera to plane coordinates, half width and half height (m).
+type PlaneInCamera = ([f64; 3], [[f64; 3]; 3], f64, f64);
+
 /// One synthetic sequence: motion, scene, camera and IMU.
 #[derive(Debug, Clone)]
 pub struct TtcSequence {
@@ -360,11 +368,13 @@ impl TtcSequence {
         // Scene: the patch (slightly slanted), a wall 1 m behind it, a floor.
         let eye = target - view.normalize() * spec.distance_m;
         let facing = camera_looking_at(&eye, &target, &Vector3::z())?.rotation;
-        let slant = UnitQuaternion::from_scaled_axis(Vector3::new(
-            rng.random_range(-0.15..0.15),
-            rng.random_range(-0.15..0.15),
-            rng.random_range(-0.1..0.1),
-        ));
+        let tilt = config.max_slant_rad;
+        let (a, b, c) = (
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+            rng.random_range(-1.0..1.0),
+        );
+        let slant = UnitQuaternion::from_scaled_axis(Vector3::new(tilt * a, tilt * b, 0.1 * c));
         let texels = 512;
         let patch_texture = natural_texture(texels, texels, rng.random())?;
         let patch_plane = Plane::textured_gray(
@@ -588,7 +598,7 @@ impl TtcSequence {
         // taking camera-frame ray directions to plane coordinates (plain arrays: the inner
         // loop runs per ray).
         let origin = pose.translation.vector;
-        let planes: Vec<([f64; 3], [[f64; 3]; 3], f64, f64)> = self
+        let planes: Vec<PlaneInCamera> = self
             .scene
             .planes()
             .iter()

@@ -1,0 +1,65 @@
+//! `evr-clear`: uncalibrated clearing in simulation (chapter 3, Table 3.2, Fig. 3.6).
+//!
+//! ```text
+//! cargo run --release --bin evr-clear -- [--quick] [--seed N] [--trials N] [--turning-radius-cm R] [--out DIR]
+//! ```
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Parser;
+use embodied::experiments::{Settings, evr_clear};
+use embodied::report::Table;
+
+/// Uncalibrated clearing (Fig. 3.6) on a simulated RoboMaster-like base: the robot
+/// measures its width by touching, oscillates in front of an opening between two blue
+/// panels to measure the opening in embodied units (3.11), decides whether it fits
+/// (3.21), and passes through with the touching controller if it does.
+///
+/// Reproduces the opening half of Table 3.2 (12.5, 25, 37.5 cm at 150 cm, b = 0.5, 1, 2)
+/// and sweeps openings from 0.7x to 1.5x the body's width. Writes results.json and
+/// figures (Figs. 3.7, 3.8) into --out.
+#[derive(Parser, Debug)]
+#[command(name = "evr-clear", version, about, long_about)]
+struct Args {
+    /// Small settings (b = 1, one opening, two sweep points): for tests and CI.
+    #[arg(long)]
+    quick: bool,
+    /// Seed of the image noise and opening placement.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Trials per Table 3.2 cell (default 5, 1 with --quick).
+    #[arg(long)]
+    trials: Option<usize>,
+    /// Distance of the camera's optical centre from its pan axis (cm). 0 (a nodal mount)
+    /// lets the touches see the full body width; the dissertation's mount had 3.15.
+    #[arg(long, default_value_t = 0.0)]
+    turning_radius_cm: f64,
+    /// Output folder.
+    #[arg(long, default_value = "results/evr-clear")]
+    out: PathBuf,
+}
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    let settings = Settings {
+        quick: args.quick,
+        seed: args.seed,
+        out: args.out,
+    };
+    let trials = args.trials.unwrap_or(if args.quick { 1 } else { 5 });
+    let headlines = evr_clear::run(&settings, trials, args.turning_radius_cm / 100.0)?;
+    let mut t = Table::new(["figure", "ours", "dissertation", "goal", "met"]).left_aligned(1);
+    for h in &headlines {
+        t.row([
+            h.figure.clone(),
+            h.ours.map_or("-".into(), |v| format!("{v:.2}")),
+            h.dissertation.map_or("-".into(), |v| format!("{v:.2}")),
+            h.goal.clone(),
+            h.met.map_or("-".into(), |m| if m { "yes".into() } else { "no".into() }),
+        ]);
+    }
+    println!("{}", t.render());
+    println!("results in {}", settings.out.display());
+    Ok(())
+}
