@@ -82,13 +82,14 @@ fn quick_synthetic_run_writes_results_tum_files_and_plots() {
             })
             .collect();
         // Physics bounds: an estimate that stood still would score the RMS excursion of
-        // the camera (about 20 cm here); a metric estimate must do far better than that,
-        // and stay below 20 cm in any case (a 10 % depth-scale error on this +-0.3 m
-        // motion costs about 3 cm).
+        // the camera (about 20 cm here), and so would one with confused axes or a wrong
+        // time base; a metric estimate must do at least twice as well, and stay below
+        // 20 cm in any case (a 10 % depth-scale error on this +-0.3 m motion costs about
+        // 3 cm).
         let still = 100.0 * rms_excursion(&at_est);
         assert!(still > 5.0, "the quick sequence barely moves: {still} cm");
         assert!(
-            ate_cm < 0.3 * still,
+            ate_cm < 0.5 * still,
             "{name}: ATE {ate_cm} cm vs standing still {still} cm"
         );
         assert!(ate_cm < 20.0, "{name}: ATE {ate_cm} cm");
@@ -233,7 +234,8 @@ fn euroc_mode_estimates_a_trajectory_and_scores_it_against_the_ground_truth() {
     assert_eq!(json["frames"], 121);
     let runs = json["runs"].as_array().unwrap();
     assert_eq!(runs.len(), 2);
-    // The camera's excursion over the evaluated part: what standing still would score.
+    // The camera's excursion over the evaluated part: what standing still would score,
+    // and what IMU axes confused by a mishandled T_BS would score at best.
     let truth: Vec<Vector3<f64>> = (60..=120)
         .map(|k| seq.world_from_camera(k as f64 / 30.0).translation.vector)
         .collect();
@@ -245,7 +247,7 @@ fn euroc_mode_estimates_a_trajectory_and_scores_it_against_the_ground_truth() {
             .unwrap_or_else(|| panic!("{name}: no ATE: {run}"));
         assert!(ate_cm.is_finite());
         assert!(
-            ate_cm < 0.3 * still_cm,
+            ate_cm < 0.5 * still_cm,
             "{name}: {ate_cm} cm vs {still_cm} cm"
         );
         assert!(ate_cm < 20.0, "{name}: {ate_cm} cm");

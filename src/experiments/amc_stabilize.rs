@@ -1424,8 +1424,9 @@ fn cmd_string(cmd: &std::process::Command) -> String {
 /// (FFV1), vidstab is run on that video (two passes: `vidstabdetect`, then
 /// `vidstabtransform` with `smoothing`, `crop=black`, `zoom=0`, `optzoom=0` so its output
 /// keeps the frame size and marks uncovered pixels black), the result is read back and
-/// measured with the same metrics; pixels that are pure black in vidstab's output count as
-/// invalid (vidstab reports no mask).
+/// measured with the same metrics; pixels that are black in vidstab's output count as
+/// invalid (vidstab reports no mask). A second transform with `tripod=1` (a fixed view,
+/// vidstab's analogue of the saccade mode) is measured too.
 ///
 /// # Errors
 /// Without ffmpeg/vidstab, or on file errors.
@@ -1508,24 +1509,44 @@ pub fn compare_vidstab(
         ))
         .args(["-c:v", "ffv1"])
         .arg(&output);
-    let commands = vec![cmd_string(&detect), cmd_string(&transform)];
+    let output_tripod = dir.join(format!("{}_vidstab_tripod.mkv", spec.name));
+    let mut tripod = std::process::Command::new(&ffmpeg.ffmpeg);
+    tripod
+        .args(["-v", "error", "-y", "-i"])
+        .arg(&input)
+        .arg("-vf")
+        .arg(format!(
+            "format=yuv444p,vidstabtransform=input={}:tripod=1:crop=black:zoom=0:optzoom=0:interpol=bicubic",
+            trf.display()
+        ))
+        .args(["-c:v", "ffv1"])
+        .arg(&output_tripod);
+    let commands = vec![
+        cmd_string(&detect),
+        cmd_string(&transform),
+        cmd_string(&tripod),
+    ];
     run_cmd(&mut detect)?;
     run_cmd(&mut transform)?;
-    let reader = hal::video::VideoReader::open(&output, hal::video::ColorMode::Rgb, &ffmpeg)?;
+    run_cmd(&mut tripod)?;
+    metrics.push(SequenceMetrics::new(fps)?);
     let mut mask = Image::new(w, h, 1u8)?;
     let mut vid_mid: Option<RgbImage> = None;
-    for (i, frame) in reader.enumerate() {
-        let frame = frame?;
-        let FrameImage::Rgb(img) = frame.image else {
-            bail!("vidstab output is not RGB");
-        };
-        for (m, p) in mask.as_mut_slice().iter_mut().zip(img.as_slice()) {
-            // Black (up to YUV rounding) is vidstab's fill.
-            *m = u8::from(p.iter().any(|&c| c > 3));
-        }
-        metrics[3].push(&img, Some(&mask), None, None)?;
-        if i == snap_at {
-            vid_mid = Some(img);
+    for (k, path) in [(3usize, &output), (4, &output_tripod)] {
+        let reader = hal::video::VideoReader::open(path, hal::video::ColorMode::Rgb, &ffmpeg)?;
+        for (i, frame) in reader.enumerate() {
+            let frame = frame?;
+            let FrameImage::Rgb(img) = frame.image else {
+                bail!("vidstab output is not RGB");
+            };
+            for (m, p) in mask.as_mut_slice().iter_mut().zip(img.as_slice()) {
+                // Black (up to YUV rounding) is vidstab's fill.
+                *m = u8::from(p.iter().any(|&c| c > 3));
+            }
+            metrics[k].push(&img, Some(&mask), None, None)?;
+            if i == snap_at && k == 3 {
+                vid_mid = Some(img);
+            }
         }
     }
     if let (Some([a, b, c]), Some(d)) = (snapshot, vid_mid) {
@@ -1543,7 +1564,7 @@ pub fn compare_vidstab(
             &canvas,
         )?;
     }
-    let names = ["none", "stab", "sacc", "vidstab"];
+    let names = ["none", "stab", "sacc", "vidstab", "vidstab-tripod"];
     let rows = metrics
         .iter()
         .zip(names)

@@ -24,7 +24,7 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::evr_touch::{GAINS, Recorder, motion_for, trial};
+use super::evr_touch::{GAINS, Recorder, motion_for, robot_template, trial};
 use super::{Headline, Settings};
 use crate::plot::{Figure, Panel, Series};
 use crate::report::{Table, write_json};
@@ -75,7 +75,8 @@ pub struct Attempt {
     pub truth: Vec<(f64, f64, f64)>,
 }
 
-/// Attempts to clear an `opening_cm` opening with a body `body_embodied` wide.
+/// Attempts to clear an `opening_cm` opening with a body `body_embodied` wide, on a
+/// robot configured as `template` (its gain and look are replaced).
 ///
 /// # Errors
 /// When the simulation or the procedure fails.
@@ -83,7 +84,7 @@ pub fn attempt(
     opening_cm: f64,
     b: f64,
     body_embodied: f64,
-    turning_radius_m: f64,
+    template: &EvrParams,
     seed: u64,
     keep_trace: bool,
 ) -> Result<Attempt> {
@@ -92,8 +93,7 @@ pub fn attempt(
     let params = EvrParams {
         gain_b: b,
         look: Look::Forward,
-        turning_radius_m,
-        ..EvrParams::default()
+        ..template.clone()
     };
     let body_true_m = 2.0 * params.half_extents_m.y;
     let half_len = params.half_extents_m.x;
@@ -216,6 +216,10 @@ pub fn run(settings: &Settings, trials: usize, turning_radius_m: f64) -> Result<
     let gains: Vec<f64> = if settings.quick { vec![1.0] } else { GAINS.to_vec() };
     let openings: Vec<f64> = if settings.quick { vec![37.5] } else { OPENINGS_CM.to_vec() };
     let sweep: Vec<f64> = if settings.quick { vec![0.8, 1.2] } else { SWEEP.to_vec() };
+    let template = EvrParams {
+        turning_radius_m,
+        ..robot_template(settings.quick)
+    };
     let bar = ProgressBar::new((gains.len() * (1 + openings.len() * trials + sweep.len())) as u64);
     bar.set_style(
         ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} runs")
@@ -226,7 +230,7 @@ pub fn run(settings: &Settings, trials: usize, turning_radius_m: f64) -> Result<
         .par_iter()
         .map(|&b| {
             let seed = settings.seed.wrapping_mul(7_919).wrapping_add((b * 1000.0) as u64);
-            let t = trial(150.0, 15.0, b, turning_radius_m, seed, false)?;
+            let t = trial(150.0, 15.0, b, &template, seed, false)?;
             bar.inc(1);
             let w = t
                 .body_embodied
@@ -260,7 +264,7 @@ pub fn run(settings: &Settings, trials: usize, turning_radius_m: f64) -> Result<
         .map(|(i, &(cell, o, b, t))| {
             let seed = settings.seed.wrapping_mul(104_729).wrapping_add(i as u64);
             let keep = cell && t == 0 && o == 37.5;
-            let a = attempt(o, b, body_of(b), turning_radius_m, seed, keep)?;
+            let a = attempt(o, b, body_of(b), &template, seed, keep)?;
             bar.inc(1);
             Ok((cell, a))
         })
@@ -338,7 +342,11 @@ pub fn run(settings: &Settings, trials: usize, turning_radius_m: f64) -> Result<
     }
     println!("Decision sweep (3.21)\n{}", t.render());
     plots(settings, &cells, &decisions)?;
-    let note = if settings.quick { "quick settings" } else { "" };
+    let note = if settings.quick {
+        "quick settings (b = 1, one opening, two sweep points, 768x432 camera)"
+    } else {
+        ""
+    };
     let decisions_far: Vec<&Decision> = decisions
         .iter()
         .filter(|d| (d.ratio - 1.0).abs() >= 0.05)

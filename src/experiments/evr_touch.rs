@@ -140,7 +140,8 @@ pub struct TouchRun {
     pub truth: Vec<(f64, f64, f64)>,
 }
 
-/// Touches a `target_cm` target from `start_cm` with the camera looking `look`.
+/// Touches a `target_cm` target from `start_cm` with the camera looking `look`, on a
+/// robot configured as `template` (its gain and look are replaced).
 ///
 /// # Errors
 /// When the simulation or the procedure fails.
@@ -149,7 +150,7 @@ pub fn touch_once(
     start_cm: f64,
     target_cm: f64,
     b: f64,
-    turning_radius_m: f64,
+    template: &EvrParams,
     seed: u64,
     keep_trace: bool,
 ) -> Result<TouchRun> {
@@ -158,8 +159,7 @@ pub fn touch_once(
     let params = EvrParams {
         gain_b: b,
         look,
-        turning_radius_m,
-        ..EvrParams::default()
+        ..template.clone()
     };
     let scene = touch_scene(&params, target_cm / 100.0, start_cm / 100.0, lateral_m, seed)?;
     let extent_true_m = params.camera_to_body_m(look);
@@ -214,7 +214,7 @@ pub struct Trial {
     pub touches: Vec<TouchRun>,
 }
 
-/// Runs a trial (left and right touch).
+/// Runs a trial (left and right touch) on a robot configured as `template`.
 ///
 /// # Errors
 /// When a touch fails.
@@ -222,17 +222,17 @@ pub fn trial(
     start_cm: f64,
     target_cm: f64,
     b: f64,
-    turning_radius_m: f64,
+    template: &EvrParams,
     seed: u64,
     keep_trace: bool,
 ) -> Result<Trial> {
-    let l = touch_once(Look::Left, start_cm, target_cm, b, turning_radius_m, seed, keep_trace)?;
+    let l = touch_once(Look::Left, start_cm, target_cm, b, template, seed, keep_trace)?;
     let r = touch_once(
         Look::Right,
         start_cm,
         target_cm,
         b,
-        turning_radius_m,
+        template,
         seed.wrapping_add(0x51_7cc1),
         keep_trace,
     )?;
@@ -269,7 +269,7 @@ pub struct Cell {
     pub target_err_pct: f64,
     /// Mean absolute body width error (%), over trials with contact on both sides.
     pub body_err_pct: Option<f64>,
-    /// Target spans this many pixels at the start (1536 px, 120 degrees).
+    /// Target spans this many pixels at the start (120 degrees across the image width).
     pub target_px_at_start: f64,
     /// The dissertation's target error for this cell (%).
     pub dissertation_target_err_pct: Option<f64>,
@@ -279,13 +279,29 @@ pub struct Cell {
     pub trials: Vec<Trial>,
 }
 
+/// The simulated robot: the dissertation's platform ([`EvrParams::default`]), or with
+/// `quick` a 768x432 camera (same 120 degree field of view), 2 rows and 4 rays per
+/// pixel, so a quick run takes seconds even in a debug build.
+pub fn robot_template(quick: bool) -> EvrParams {
+    if quick {
+        EvrParams {
+            image_size: (768, 432),
+            roi_rows: 2,
+            subpixels: 4,
+            ..EvrParams::default()
+        }
+    } else {
+        EvrParams::default()
+    }
+}
+
 /// Whether the open-loop oscillation (`0.5 b` m toward the target) would reach it.
 pub fn oscillation_hits(start_cm: f64, b: f64, camera_to_body_m: f64) -> bool {
     start_cm / 100.0 - 0.5 * b < camera_to_body_m + 0.05
 }
 
-fn target_px(start_cm: f64, target_cm: f64) -> f64 {
-    let f = 768.0 / (60f64.to_radians()).tan();
+fn target_px(start_cm: f64, target_cm: f64, width_px: usize) -> f64 {
+    let f = 0.5 * width_px as f64 / (60f64.to_radians()).tan();
     f * target_cm / start_cm
 }
 
@@ -302,7 +318,7 @@ struct Results {
 
 #[derive(Debug, Clone, Serialize)]
 struct PlatformDescription {
-    camera: &'static str,
+    camera: String,
     roi_rows: usize,
     subpixels: usize,
     noise_sigma: f32,
@@ -349,7 +365,7 @@ fn plan(quick: bool) -> Vec<(String, f64, f64, f64, Option<f64>, Option<f64>)> {
         }
     }
     if quick {
-        cells.retain(|c| c.0 == "3.1" && c.3 == 1.0 && (c.1 == 75.0 || c.1 == 150.0));
+        cells.retain(|c| c.0 == "3.1" && c.3 == 1.0 && c.1 == 75.0);
     }
     cells
 }
@@ -370,7 +386,7 @@ pub fn run(settings: &Settings, trials: usize) -> Result<Vec<Headline>> {
         ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} trials {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let radius = EvrParams::default().turning_radius_m;
+    let template = robot_template(settings.quick);
     let results: Vec<Result<((usize, usize), Trial)>> = jobs
         .par_iter()
         .map(|&(c, t)| {
@@ -380,7 +396,7 @@ pub fn run(settings: &Settings, trials: usize) -> Result<Vec<Headline>> {
                 .wrapping_mul(1_000_003)
                 .wrapping_add((c * 101 + t) as u64);
             let keep = t == 0 && (*s == 150.0 && *tg == 15.0);
-            let r = trial(*s, *tg, *b, radius, seed, keep).map(|tr| ((c, t), tr));
+            let r = trial(*s, *tg, *b, &template, seed, keep).map(|tr| ((c, t), tr));
             bar.inc(1);
             r
         })
@@ -401,7 +417,7 @@ pub fn run(settings: &Settings, trials: usize) -> Result<Vec<Headline>> {
             b,
             target_err_pct: mean(trials_c.iter().map(|t| t.target_err_pct)).unwrap_or(f64::NAN),
             body_err_pct: mean(trials_c.iter().filter_map(|t| t.body_err_pct)),
-            target_px_at_start: target_px(s, tg),
+            target_px_at_start: target_px(s, tg, template.image_size.0),
             dissertation_target_err_pct: dt,
             dissertation_body_err_pct: db,
             trials: trials_c,
@@ -418,10 +434,13 @@ pub fn run(settings: &Settings, trials: usize) -> Result<Vec<Headline>> {
         quick: settings.quick,
         trials_per_cell: trials,
         platform: PlatformDescription {
-            camera: "pinhole 1536x864, 120 deg horizontal FOV, 30 fps, RGB",
-            roi_rows: EvrParams::default().roi_rows,
-            subpixels: EvrParams::default().subpixels,
-            noise_sigma: EvrParams::default().noise_sigma,
+            camera: format!(
+                "pinhole {}x{}, 120 deg horizontal FOV, 30 fps, RGB",
+                template.image_size.0, template.image_size.1
+            ),
+            roi_rows: template.roi_rows,
+            subpixels: template.subpixels,
+            noise_sigma: template.noise_sigma,
             leak_time_constant_s: 10.0,
             body_width_cm: 25.4,
             observable_width_cm: 100.0 * 2.0 * EvrParams::default().camera_to_body_m(Look::Left),
@@ -476,7 +495,11 @@ fn headlines(cells: &[Cell], quick: bool) -> Vec<Headline> {
         .iter()
         .filter(|c| c.target_px_at_start > 20.0)
         .all(|c| c.body_err_pct.is_some_and(|e| e <= 3.0));
-    let note = if quick { "quick settings (few cells, 1 trial)" } else { "" };
+    let note = if quick {
+        "quick settings (one cell, 1 trial, 768x432 camera)"
+    } else {
+        ""
+    };
     let t32: Vec<&Cell> = cells.iter().filter(|c| c.table == "3.2" || (c.start_cm == 150.0 && c.target_cm == 15.0)).collect();
     vec![
         Headline::new(

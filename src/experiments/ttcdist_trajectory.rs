@@ -94,8 +94,11 @@ pub struct ConstraintRun {
     /// The constraint.
     pub constraint: Constraint,
     pipeline: Pipeline,
-    /// Time spent inside `push_*` calls (tracking and estimation), one thread.
+    /// Time spent inside `push_*` calls (tracking and estimation), one thread, wall clock.
     pub busy: Duration,
+    /// Thread CPU time of the push loops, when the platform reports it (synthetic runs;
+    /// includes the loop over the buffered events).
+    pub cpu: Option<Duration>,
     /// Frames pushed (the first, given to [`Pipeline::new`], included).
     pub frames: usize,
     /// One entry per pushed frame after the first.
@@ -140,6 +143,7 @@ impl ConstraintRun {
             constraint,
             pipeline,
             busy: start.elapsed(),
+            cpu: Some(Duration::ZERO),
             frames: 1,
             estimates: Vec::new(),
             failed_frames: 0,
@@ -425,6 +429,11 @@ pub struct SyntheticResults {
     pub fps: f64,
     /// `fps` over the camera's 90 fps.
     pub x_real_time: f64,
+    /// As `fps`, from the thread's CPU time instead of the wall clock (what one core
+    /// delivers when nothing else competes for it).
+    pub fps_cpu: Option<f64>,
+    /// 1-minute load average before and after the run (the machine is shared).
+    pub load_average: [Option<f64>; 2],
     /// Per constraint frames per second.
     pub fps_phi: Option<f64>,
     /// Per constraint frames per second.
@@ -437,6 +446,23 @@ pub struct SyntheticResults {
     pub dissertation_mean_ate_tau_cm: f64,
     /// The dissertation's figures.
     pub dissertation_fps: f64,
+}
+
+/// CPU time of the calling thread (Linux `/proc/thread-self/schedstat`), `None` elsewhere.
+fn thread_cpu_time() -> Option<Duration> {
+    let text = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: u64 = text.split_whitespace().next()?.parse().ok()?;
+    Some(Duration::from_nanos(ns))
+}
+
+/// The 1-minute load average (Linux), to judge how contended a speed figure is.
+fn load_average() -> Option<f64> {
+    std::fs::read_to_string("/proc/loadavg")
+        .ok()?
+        .split_whitespace()
+        .next()?
+        .parse()
+        .ok()
 }
 
 /// Frames rendered ahead in parallel (bounded memory: this many full frames).
@@ -473,7 +499,9 @@ pub fn run_synthetic(config: &SyntheticConfig) -> Result<SyntheticResults> {
             .with_context(|| format!("creating the output folder {}", out.display()))?;
     }
     let mut results = Vec::new();
+    let load_before = load_average();
     let mut busy = vec![Duration::ZERO; config.constraints.len()];
+    let mut cpu: Option<Duration> = Some(Duration::ZERO);
     let mut frames = vec![0usize; config.constraints.len()];
     let mut render = Duration::ZERO;
     for (i, spec) in specs.into_iter().enumerate() {
@@ -485,6 +513,7 @@ pub fn run_synthetic(config: &SyntheticConfig) -> Result<SyntheticResults> {
         for (k, run) in runs.iter().enumerate() {
             busy[k] += run.busy;
             frames[k] += run.frames;
+            cpu = cpu.zip(run.cpu).map(|(a, b)| a + b);
         }
         let result = summarize(&seq, i, &runs, &truth, config.out.as_deref())?;
         results.push(result);
@@ -521,6 +550,8 @@ pub fn run_synthetic(config: &SyntheticConfig) -> Result<SyntheticResults> {
         sequences: results,
         fps,
         x_real_time: fps / seq_config.fps,
+        fps_cpu: cpu.map(|c| frames.iter().sum::<usize>() as f64 / c.as_secs_f64().max(1e-12)),
+        load_average: [load_before, load_average()],
         fps_phi: per(Constraint::Phi),
         fps_tau: per(Constraint::Tau),
         render_s: render.as_secs_f64(),
@@ -598,30 +629,49 @@ fn run_sequence(
     truth.poses.push(gt(0.0));
     truth.depth_m.push(true_depth(0.0));
     progress.inc(1);
+    // Events are gathered per chunk of rendered frames, then each pipeline consumes the
+    // chunk's events in one go, timed per call (wall clock) and per chunk (thread CPU
+    // time: insensitive to other processes taking the core).
+    let mut pending: Vec<Event> = Vec::with_capacity(RENDER_CHUNK * 16);
+    let flush = |pending: &mut Vec<Event>,
+                 buffer: &[GrayImage],
+                 chunk_start: usize,
+                 runs: &mut [ConstraintRun]| {
+        for r in runs.iter_mut() {
+            let cpu0 = thread_cpu_time();
+            for e in pending.iter() {
+                match *e {
+                    Event::Gyro { t_s, gyro_rps } => r.push_gyro(t_s, gyro_rps),
+                    Event::Accel { t_s, accel_mps2 } => r.push_accel(t_s, accel_mps2),
+                    Event::Frame { index: 0, .. } => {}
+                    Event::Frame { t_s, index } => r.push_frame(t_s, &buffer[index - chunk_start]),
+                }
+            }
+            r.cpu = match (r.cpu, cpu0, thread_cpu_time()) {
+                (Some(c), Some(a), Some(b)) => Some(c + b.saturating_sub(a)),
+                _ => None,
+            };
+        }
+        pending.clear();
+    };
     let events = seq.events().map_err(|e| anyhow!("{e}"))?;
     for event in events {
-        match event {
-            Event::Gyro { t_s, gyro_rps } => {
-                runs.iter_mut().for_each(|r| r.push_gyro(t_s, gyro_rps))
+        if let Event::Frame { t_s, index } = event {
+            if index >= chunk_start + chunk_len {
+                flush(&mut pending, &buffer, chunk_start, &mut runs);
+                chunk_start = index;
+                chunk_len = render_chunk(index, &mut buffer)?;
             }
-            Event::Accel { t_s, accel_mps2 } => {
-                runs.iter_mut().for_each(|r| r.push_accel(t_s, accel_mps2))
-            }
-            Event::Frame { index: 0, .. } => {}
-            Event::Frame { t_s, index } => {
-                if index >= chunk_start + chunk_len {
-                    chunk_start = index;
-                    chunk_len = render_chunk(index, &mut buffer)?;
-                }
-                let image = &buffer[index - chunk_start];
-                runs.iter_mut().for_each(|r| r.push_frame(t_s, image));
+            if index > 0 {
                 truth.t_s.push(t_s);
                 truth.poses.push(gt(t_s));
                 truth.depth_m.push(true_depth(t_s));
                 progress.inc(1);
             }
         }
+        pending.push(event);
     }
+    flush(&mut pending, &buffer, chunk_start, &mut runs);
     Ok((runs, truth, render))
 }
 
@@ -854,6 +904,14 @@ pub fn table(results: &SyntheticResults) -> String {
          (dissertation: {DISSERTATION_FPS:.0} frames/s = 6.5x; goal >= {GOAL_FPS:.0})\n",
         results.profile, results.fps, results.x_real_time
     ));
+    if let Some(c) = results.fps_cpu {
+        text.push_str(&format!(
+            "  by thread CPU time: {c:.0} frames/s = {:.1}x real time (load average {:?} on {})\n",
+            c / 90.0,
+            results.load_average,
+            results.machine
+        ));
+    }
     text.push_str("\ndepth of the patch centre vs truth (median ratio, RMS relative error), frames observed / dead-reckoned / waiting, unusable tracks:\n");
     for s in &results.sequences {
         for r in &s.runs {

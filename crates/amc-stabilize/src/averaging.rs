@@ -17,7 +17,7 @@ use embodied_core::image::{Image, RgbImage};
 use rayon::prelude::*;
 
 use crate::warp::{
-    PixelMap, WarpSource, ensure_size, lanes, sample_packed, use_parallel, warp_rgb_into,
+    PixelMap, WarpSource, accumulate_chunk, ensure_size, lanes, use_parallel, warp_rgb_into,
 };
 use crate::{Error, Result};
 
@@ -94,7 +94,6 @@ pub fn direct_into<S: WarpSource>(
     let recip = reciprocals();
     let recip = &recip;
     let row = |y: usize, o: &mut [[u8; 3]], m: &mut [u8]| -> usize {
-        let yf = y as f32;
         let mut nvalid = 0;
         let mut sums = [0u64; CHUNK];
         let mut counts = [0u32; CHUNK];
@@ -104,14 +103,7 @@ pub fn direct_into<S: WarpSource>(
             sums[..len].fill(0);
             counts[..len].fill(0);
             for (s, map) in sources.iter().zip(maps) {
-                for (k, (sum, cnt)) in sums[..len].iter_mut().zip(&mut counts[..len]).enumerate() {
-                    let (u, v) = map.apply((x0 + k) as f32, yf);
-                    if let Some(c) = sample_packed(s, u, v) {
-                        // Lanes of at most 255 each: MAX_FRAMES of them fit 16 bits.
-                        *sum += c;
-                        *cnt += 1;
-                    }
-                }
+                accumulate_chunk(s, map, y, x0, &mut sums[..len], &mut counts[..len]);
             }
             for (((op, mp), &sum), &cnt) in oc.iter_mut().zip(mc.iter_mut()).zip(&sums).zip(&counts) {
                 *op = mean_fast(sum, cnt, recip);

@@ -36,7 +36,7 @@ pub fn source_from_output_matrix(
 /// A homography from output pixels to source pixels, in `f32` for the pixel loop.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PixelMap {
-    m: [f32; 9],
+    pub(crate) m: [f32; 9],
 }
 
 impl PixelMap {
@@ -193,6 +193,67 @@ pub fn sample_packed<S: WarpSource + ?Sized>(src: &S, u: f32, v: f32) -> Option<
     let top = ((p00 * (256 - fx) + p10 * fx + LANE_HALF) >> 8) & LANE_MASK;
     let bottom = ((p01 * (256 - fx) + p11 * fx + LANE_HALF) >> 8) & LANE_MASK;
     Some(((top * (256 - fy) + bottom * fy + LANE_HALF) >> 8) & LANE_MASK)
+}
+
+/// Adds the packed bilinear samples of `src` at the map positions of output pixels
+/// `(x0 + k, y)`, `k < sums.len()`, to `sums[k]` and counts the covered ones in
+/// `counts[k]`: the same values as [`sample_packed`], computed in two passes per chunk
+/// (positions and weights in a branch-free, vectorizable loop; then the four-tap gathers).
+/// `src` must be at least 2 x 2 pixels (smaller sources are skipped).
+#[inline]
+pub(crate) fn accumulate_chunk<S: WarpSource + ?Sized>(
+    src: &S,
+    map: &PixelMap,
+    y: usize,
+    x0: usize,
+    sums: &mut [u64],
+    counts: &mut [u32],
+) {
+    const N: usize = 128;
+    let (w, h) = src.size();
+    if w < 2 || h < 2 {
+        return;
+    }
+    let (wm1, hm1) = ((w - 1) as f32, (h - 1) as f32);
+    let (wm2, hm2) = ((w - 2) as i32, (h - 2) as i32);
+    let m = &map.m;
+    let yf = y as f32;
+    let (c0, c1, c2) = (m[1] * yf + m[2], m[4] * yf + m[5], m[7] * yf + m[8]);
+    for (cs, (sums, counts)) in sums.chunks_mut(N).zip(counts.chunks_mut(N)).enumerate() {
+        let len = sums.len();
+        let mut idx = [0u32; N];
+        let mut wx = [0u32; N];
+        let mut wy = [0u32; N];
+        let mut ok = [false; N];
+        let base = x0 + cs * N;
+        for k in 0..len {
+            let xf = (base + k) as f32;
+            let hz = m[6] * xf + c2;
+            let iz = 1.0 / hz;
+            let u = (m[0] * xf + c0) * iz;
+            let v = (m[3] * xf + c1) * iz;
+            let inside = hz > 0.0 && u >= 0.0 && v >= 0.0 && u <= wm1 && v <= hm1;
+            let (u, v) = if inside { (u, v) } else { (0.0, 0.0) };
+            let xi = (u as i32).min(wm2);
+            let yi = (v as i32).min(hm2);
+            wx[k] = ((u - xi as f32) * 256.0 + 0.5) as i32 as u32;
+            wy[k] = ((v - yi as f32) * 256.0 + 0.5) as i32 as u32;
+            idx[k] = (yi as u32) * (w as u32) + xi as u32;
+            ok[k] = inside;
+        }
+        for k in 0..len {
+            if !ok[k] {
+                continue;
+            }
+            let i = idx[k] as usize;
+            let (fx, fy) = (u64::from(wx[k]), u64::from(wy[k]));
+            let (p00, p10, p01, p11) = (src.tap(i), src.tap(i + 1), src.tap(i + w), src.tap(i + w + 1));
+            let top = ((p00 * (256 - fx) + p10 * fx + LANE_HALF) >> 8) & LANE_MASK;
+            let bottom = ((p01 * (256 - fx) + p11 * fx + LANE_HALF) >> 8) & LANE_MASK;
+            sums[k] += ((top * (256 - fy) + bottom * fy + LANE_HALF) >> 8) & LANE_MASK;
+            counts[k] += 1;
+        }
+    }
 }
 
 /// [`sample_packed`] as an RGB pixel.

@@ -346,8 +346,10 @@ impl Taps {
         let to_i32 = |x: usize| i32::try_from(x).unwrap_or(i32::MAX);
         Self {
             w,
-            u_max: w.saturating_sub(1) as f32,
-            v_max: h.saturating_sub(1) as f32,
+            // The cell rounding of `at` needs coordinates below 2^22: textures wider or
+            // taller than 4 million texels are sampled up to texel 4 million only.
+            u_max: w.saturating_sub(1).min(4_000_000) as f32,
+            v_max: h.saturating_sub(1).min(4_000_000) as f32,
             x0_max: to_i32(w.saturating_sub(2)),
             y0_max: to_i32(h.saturating_sub(2)),
             dx: usize::from(w > 1),
@@ -362,19 +364,19 @@ impl Taps {
 
     /// Index of the top-left texel and the fractions at `(u, v)`.
     ///
-    /// The cell is found by rounding `u - 0.5` to the nearest integer with the 2^23
-    /// trick (cheaper than a saturating float-to-int conversion); at a tie this may pick
-    /// the neighbouring cell with fraction 0 or 1, which interpolates to the same value.
+    /// The cell is found by rounding `u - 0.5` to the nearest integer with the
+    /// `1.5 * 2^23` trick (cheaper than a saturating float-to-int conversion); at a tie
+    /// this may pick the neighbouring cell with fraction 0 or 1, which interpolates to the
+    /// same value.
     #[inline]
     fn at(&self, u: f32, v: f32) -> (usize, f32, f32) {
-        const MAGIC: f32 = 8_388_608.0; // 2^23
+        const MAGIC: f32 = 12_582_912.0; // 1.5 * 2^23
         let u = u.max(0.0).min(self.u_max);
         let v = v.max(0.0).min(self.v_max);
         let cell = |x: f32, max: i32| {
-            // x in [0, 2^22]: (x - 0.5) + 2^23 has unit spacing, its low mantissa bits
-            // are the rounded integer.
-            let r = ((x - 0.5 + MAGIC).to_bits() & 0x007f_ffff) as i32;
-            // -0.5 + 2^23 rounds to 2^23 (even), whose low bits are 0.
+            // For |y| < 2^22, y + 1.5 * 2^23 lies in [2^23, 2^24), where floats are the
+            // integers: its mantissa is 2^22 + round(y).
+            let r = ((x - 0.5 + MAGIC).to_bits() & 0x007f_ffff) as i32 - 0x0040_0000;
             r.min(max).max(0)
         };
         let x0 = cell(u, self.x0_max);

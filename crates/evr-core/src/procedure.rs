@@ -351,7 +351,8 @@ impl Runner {
         let t_start = robot.now_s();
         let mut last = None;
         for _ in 0..steps {
-            let t = robot.now_s() - t_start;
+            // The cosine at the middle of the hold, so the held input has no mean offset.
+            let t = robot.now_s() - t_start + 0.5 * self.params.control_period_s;
             let a = self.params.oscillation_accel * (w * t).cos();
             let touched = self.step(robot, a, 0.0)?;
             if touched {

@@ -722,6 +722,10 @@ pub struct Pipeline {
     estimator: Estimator,
     k: Matrix3<f64>,
     k_inv: Matrix3<f64>,
+    /// The last two tracked affines (pixels) with their times, for the constant-velocity
+    /// prediction of the next one.
+    last: [(f64, Affine2); 2],
+    tracked: usize,
 }
 
 impl Pipeline {
@@ -778,6 +782,8 @@ impl Pipeline {
             estimator,
             k: camera.k_matrix(),
             k_inv: camera.k_inv_matrix(),
+            last: [(t_s, homography::IDENTITY); 2],
+            tracked: 0,
         })
     }
 
@@ -818,8 +824,9 @@ impl Pipeline {
         self.estimator.push_control(t_s, u)
     }
 
-    /// A new frame: tracks the patch (warm-started from the last affine, composed with
-    /// the gyro rotation at `t_s`) and updates the estimate.
+    /// A new frame: tracks the patch (warm-started from the last two affines extrapolated
+    /// to `t_s` at constant velocity, composed with the gyro rotation at `t_s`) and
+    /// updates the estimate.
     ///
     /// # Errors
     /// [`Error::Tracking`] when the tracker loses the patch (the frame is not used; the
@@ -828,7 +835,17 @@ impl Pipeline {
         let q = self.estimator.gyro.rotation_at(t_s);
         let r = q.to_rotation_matrix();
         let h = self.k * r.matrix().transpose() * self.k_inv;
-        let affine: Affine = self.tracker.estimate().affine;
+        let [(t0, a0), (t1, a1)] = self.last;
+        let mut pred = a1;
+        if self.tracked >= 2 && t1 > t0 && t_s > t1 {
+            let w = (t_s - t1) / (t1 - t0);
+            for r in 0..2 {
+                for c in 0..3 {
+                    pred[r][c] = a1[r][c] + w * (a1[r][c] - a0[r][c]);
+                }
+            }
+        }
+        let affine = Affine::from_rows(pred).unwrap_or(self.tracker.estimate().affine);
         self.tracker.set_estimate(RotatedAffine::new(h, affine))?;
         let (w, info) = self.tracker.track(image)?;
         if !info.status.is_usable() {
@@ -837,7 +854,10 @@ impl Pipeline {
                 status: info.status,
             });
         }
-        let a_n = homography::normalize_affine(&self.camera, &w.affine.rows());
+        let rows = w.affine.rows();
+        self.last = [self.last[1], (t_s, rows)];
+        self.tracked += 1;
+        let a_n = homography::normalize_affine(&self.camera, &rows);
         self.estimator.push_affine(t_s, &a_n, info.status)
     }
 }

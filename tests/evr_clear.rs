@@ -1,0 +1,43 @@
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+//! `evr-clear --quick` runs end to end: results.json has the opening cells and the
+//! decisions, and the decisions match the simulator's truth.
+
+use std::process::Command;
+
+#[test]
+fn evr_clear_quick_runs_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_evr-clear"))
+        .args(["--quick", "--seed", "2", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("results.json")).unwrap()).unwrap();
+    let cells = json["cells"].as_array().unwrap();
+    assert!(!cells.is_empty());
+    for c in cells {
+        for key in ["opening_cm", "b", "opening_err_pct", "trials"] {
+            assert!(c.get(key).is_some(), "missing {key} in {c}");
+        }
+    }
+    let decisions = json["decisions"].as_array().unwrap();
+    assert!(!decisions.is_empty());
+    for d in decisions {
+        let fit = d["predicted_fit"].as_bool().unwrap();
+        let ratio = d["opening_cm"].as_f64().unwrap() / 25.4;
+        // The truth: the body fits iff the opening is wider than 25.4 cm.
+        assert_eq!(fit, ratio > 1.0, "{d}");
+        if fit {
+            assert_eq!(d["collided"], false, "{d}");
+            assert_eq!(d["passed"], true, "{d}");
+        } else {
+            assert_eq!(d["passed"], false, "{d}");
+        }
+    }
+}

@@ -1,0 +1,38 @@
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+//! `evr-touch --quick` runs end to end and writes a results.json with the table's cells.
+
+use std::process::Command;
+
+#[test]
+fn evr_touch_quick_runs_end_to_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_evr-touch"))
+        .args(["--quick", "--seed", "3", "--out"])
+        .arg(dir.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("Table 3.1"), "{stdout}");
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.path().join("results.json")).unwrap()).unwrap();
+    assert_eq!(json["seed"], 3);
+    let cells = json["cells"].as_array().unwrap();
+    assert!(!cells.is_empty());
+    for c in cells {
+        for key in ["table", "start_cm", "target_cm", "b", "target_err_pct", "body_err_pct", "trials"] {
+            assert!(c.get(key).is_some(), "missing {key} in {c}");
+        }
+        // An independent check on the simulator's truth: the quick cell (75 cm, 15 cm
+        // target, 384 px wide at 120 degrees) is measured to within 3%.
+        assert!(c["target_err_pct"].as_f64().unwrap() < 3.0, "{c}");
+        assert!(c["body_err_pct"].as_f64().unwrap() < 5.0, "{c}");
+    }
+    for f in ["fig3_3_measurement.png", "fig3_5_widths_vs_start.png"] {
+        assert!(dir.path().join(f).exists(), "{f} missing");
+    }
+}
