@@ -652,6 +652,16 @@ impl SideBySide {
     }
 }
 
+/// What [`run_sequence`] returns: rows, truth, plot data, push times (smooth, saccade)
+/// and frames.
+type SequenceRun = (
+    Vec<SequenceResult>,
+    SequenceTruth,
+    Option<PlotData>,
+    [Duration; 2],
+    usize,
+);
+
 /// Runs one sequence through none / smooth / saccade, appending to `csv`.
 #[allow(clippy::too_many_arguments)]
 fn run_sequence(
@@ -664,13 +674,7 @@ fn run_sequence(
     video: Option<&Path>,
     csv: &mut String,
     progress: &ProgressBar,
-) -> Result<(
-    Vec<SequenceResult>,
-    SequenceTruth,
-    Option<PlotData>,
-    [Duration; 2],
-    usize,
-)> {
+) -> Result<SequenceRun> {
     let seq = FlightSequence::new(spec, config, seed)?;
     let seq = if rotation_only {
         seq.rotation_only()
@@ -797,8 +801,8 @@ fn run_sequence(
             }
             if let Some(pd) = plot_data.as_mut() {
                 pd.t.push(f.t_s);
-                for k in 0..3 {
-                    pd.m[k].push(rows[k]);
+                for (m, r) in pd.m.iter_mut().zip(rows) {
+                    m.push(r);
                 }
                 pd.w_true.push(w_true.unwrap_or(f64::NAN));
                 pd.err_deg.push(errs[1]);
@@ -1441,7 +1445,7 @@ pub fn compare_vidstab(
     let seq = FlightSequence::new(spec, config, opts.seed)?;
     let cam = *seq.camera();
     let fps = seq.fps();
-    let mut ss = vec![
+    let mut ss = [
         Stabilizer::new(cam, fps, params_for(Mode::Smooth, downsample))?,
         Stabilizer::new(cam, fps, params_for(Mode::Saccade, downsample))?,
     ];
@@ -1600,12 +1604,12 @@ pub fn compare_vidstab(
 /// Where real frames come from.
 pub enum FrameSource {
     /// A video file through ffmpeg.
-    Video(hal::video::VideoReader),
+    Video(Box<hal::video::VideoReader>),
     /// A folder of PNG/JPEG frames.
     Folder(hal::video::FrameFolder, usize),
     /// An MCAP image topic.
     Mcap(
-        hal::mcap_log::McapReader<std::io::BufReader<std::fs::File>>,
+        Box<hal::mcap_log::McapReader<std::io::BufReader<std::fs::File>>>,
         String,
     ),
 }
@@ -1644,7 +1648,7 @@ impl FrameSource {
             // The frame rate from the topic's stamps (the given one without two stamps).
             let rate = stat.rate_hz().unwrap_or(fps);
             let reader = hal::mcap_log::McapReader::open(input)?;
-            return Ok((FrameSource::Mcap(reader, stat.name.clone()), rate));
+            return Ok((FrameSource::Mcap(Box::new(reader), stat.name.clone()), rate));
         }
         let reader = hal::video::VideoReader::open(
             input,
@@ -1653,7 +1657,7 @@ impl FrameSource {
         )
         .with_context(|| format!("cannot read {} as a video", input.display()))?;
         let fps = reader.fps_hz();
-        Ok((FrameSource::Video(reader), fps))
+        Ok((FrameSource::Video(Box::new(reader)), fps))
     }
 
     /// The next frame as RGB.

@@ -87,6 +87,8 @@ pub struct EstimatePoint {
     pub mode: EstimateMode,
     /// Whether the tracker's result was usable.
     pub track_usable: bool,
+    /// The latest window solutions' depth at the window start, per axis (diagnostics).
+    pub axis_z0: [Option<f64>; 3],
 }
 
 /// One constraint's pipeline over a stream: its outputs and the time spent in it.
@@ -191,6 +193,7 @@ impl ConstraintRun {
                 depth: est.depth,
                 mode: est.mode,
                 track_usable: est.track.is_usable(),
+                axis_z0: est.solutions.map(|s| s.map(|s| s.z0)),
             }),
             Err(e) => {
                 self.failed_frames += 1;
@@ -1032,59 +1035,5 @@ mod tests {
         // 20 ms late: nothing associates, an error rather than a number.
         let late = ref_t.map(|t| t + 0.02);
         assert!(evaluate_ate(&late, &est, &ref_t, &reference).is_err());
-    }
-}
-
-#[cfg(test)]
-mod diagnose {
-    use super::*;
-
-    #[test]
-    #[ignore]
-    fn diagnose_seq2() {
-        let cfg = SyntheticConfig::new(true, 1);
-        let mut specs = table_2_1(1);
-        for s in &mut specs {
-            let speed = s.length_m / s.duration_s;
-            s.duration_s = 5.0;
-            s.length_m = speed * s.duration_s;
-        }
-        let which: usize = std::env::var("SEQ")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(99);
-        for (i, spec) in specs.into_iter().enumerate() {
-            if which != 99 && i != which {
-                continue;
-            }
-            for (label, noise, slant) in [
-                ("all noise", true, true),
-                ("no noise, no slant", false, false),
-            ] {
-                let mut sc = cfg.sequence_config();
-                if !noise {
-                    sc.imu.noise = embodied_sim::ImuNoise::none();
-                    sc.noise_sigma = 0.0;
-                    sc.quantize_8bit = false;
-                }
-                if !slant {
-                    sc.max_slant_rad = 0.0;
-                }
-                let seq = TtcSequence::new(spec.clone(), sc).unwrap();
-                let st = seq.motion_stats();
-                let (runs, truth, _) = run_sequence(&seq, &cfg, &ProgressBar::hidden()).unwrap();
-                let r = summarize(&seq, i, &runs, &truth, None).unwrap();
-                for run in &r.runs {
-                    eprintln!(
-                        "{} {label}: {} ATE {:.2?} depth ratio {:.3?} rms acc {:.1}",
-                        spec.name,
-                        run.constraint,
-                        run.ate.as_ref().map(|a| a.ate_cm),
-                        run.depth.as_ref().map(|d| d.median_ratio),
-                        st.rms_acceleration_mps2,
-                    );
-                }
-            }
-        }
     }
 }

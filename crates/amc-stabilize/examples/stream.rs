@@ -23,22 +23,39 @@ fn main() {
     let w: usize = arg(0, "320").parse().unwrap();
     let h: usize = arg(1, "180").parse().unwrap();
     let ds: usize = arg(2, "1").parse().unwrap();
-    let mode = if arg(3, "smooth") == "saccade" { Mode::Saccade } else { Mode::Smooth };
-    let output = if arg(4, "processing") == "full" { OutputSize::Full } else { OutputSize::Processing };
+    let mode = if arg(3, "smooth") == "saccade" {
+        Mode::Saccade
+    } else {
+        Mode::Smooth
+    };
+    let output = if arg(4, "processing") == "full" {
+        OutputSize::Full
+    } else {
+        OutputSize::Processing
+    };
     let n: usize = arg(5, "300").parse().unwrap();
     let amp: f64 = arg(6, "1.5").parse().unwrap();
     let sub: usize = arg(7, "0").parse().unwrap();
     let tol: f64 = arg(8, "0.002").parse().unwrap();
-    let levels: usize = arg(9, "1").parse().unwrap();
+    let levels: usize = arg(9, "2").parse().unwrap();
     let tm: f64 = arg(10, "0").parse().unwrap();
     let f = 0.578 * w as f64; // ~81 deg horizontal field of view
-    let cam = Camera::new(w, h, Pinhole::new(f, f, (w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0).unwrap()).unwrap();
+    let cam = Camera::new(
+        w,
+        h,
+        Pinhole::new(f, f, (w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0).unwrap(),
+    )
+    .unwrap();
     let world = RotationWorld::new(w * 5 / 4 + 120, h * 5 / 4 + 140, f, 3).unwrap();
     let params = StabilizerParams {
         mode,
         output,
         downsample: ds,
-        lk_selection: if sub > 0 { LkSelection::Subsample(sub) } else { LkSelection::All },
+        lk_selection: if sub > 0 {
+            LkSelection::Subsample(sub)
+        } else {
+            LkSelection::All
+        },
         lk_step_tol_px: tol,
         lk_pyramid_levels: levels,
         lk_template_margin: tm,
@@ -59,7 +76,9 @@ fn main() {
         *status.entry(out.track.as_str()).or_insert(0usize) += 1;
         iters += out.track_iterations;
         let est = so3::quat_to_rotation(&so3::quat_from_wxyz(out.orientation_wxyz).unwrap());
-        let e = so3::log(&(est.inverse() * (r0.inverse() * truth))).norm().to_degrees();
+        let e = so3::log(&(est.inverse() * (r0.inverse() * truth)))
+            .norm()
+            .to_degrees();
         err2 += e * e;
     }
     println!(

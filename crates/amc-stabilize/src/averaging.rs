@@ -105,7 +105,8 @@ pub fn direct_into<S: WarpSource>(
             for (s, map) in sources.iter().zip(maps) {
                 accumulate_chunk(s, map, y, x0, &mut sums[..len], &mut counts[..len]);
             }
-            for (((op, mp), &sum), &cnt) in oc.iter_mut().zip(mc.iter_mut()).zip(&sums).zip(&counts) {
+            for (((op, mp), &sum), &cnt) in oc.iter_mut().zip(mc.iter_mut()).zip(&sums).zip(&counts)
+            {
                 *op = mean_fast(sum, cnt, recip);
                 let ok = cnt == total;
                 *mp = u8::from(ok);

@@ -25,9 +25,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::averaging::{RecursiveAverage, direct_into};
 use crate::view_filter::ViewFilter;
-use crate::warp::{
-    PackedFrame, PixelMap, ensure_size, remap_rgb_into, source_from_output_matrix,
-};
+use crate::warp::{PackedFrame, PixelMap, ensure_size, remap_rgb_into, source_from_output_matrix};
 use crate::{Error, Result};
 
 /// How the stable view is chosen.
@@ -102,7 +100,8 @@ pub struct StabilizerParams {
     pub output: OutputSize,
     /// Rotation solver pixel selection (default `All`, as the dissertation).
     pub lk_selection: LkSelection,
-    /// Rotation solver pyramid levels (1 = none, as Algorithm 1; default 1).
+    /// Rotation solver pyramid levels (1 = none; default 2: Algorithm 1 does not say, and
+    /// one level loses track on high-resolution texture at 4°/frame, see the docs).
     pub lk_pyramid_levels: usize,
     /// Template rectangle of the rotation solver: the processing frame without this
     /// fraction of its width and height on each side (default 0: the whole frame).
@@ -131,7 +130,7 @@ impl Default for StabilizerParams {
             recenter_valid_fraction: 0.9,
             output: OutputSize::Processing,
             lk_selection: LkSelection::All,
-            lk_pyramid_levels: 1,
+            lk_pyramid_levels: 2,
             lk_template_margin: 0.0,
             lk_max_iterations: 30,
             lk_step_tol_px: 2e-3,

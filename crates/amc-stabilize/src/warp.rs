@@ -56,18 +56,19 @@ impl PixelMap {
         Self::new(&Matrix3::identity())
     }
 
-    /// The source position of output pixel `(x, y)` (NaN or infinite behind the camera).
+    /// The source position of output pixel `(x, y)` (NaN behind the camera), in the same
+    /// floating-point operation order as the warping loops.
     #[inline(always)]
     pub fn apply(&self, x: f32, y: f32) -> (f32, f32) {
         let m = &self.m;
-        let hz = m[6] * x + m[7] * y + m[8];
+        let hz = m[6] * x + (m[7] * y + m[8]);
         if hz <= 0.0 {
             return (f32::NAN, f32::NAN);
         }
         let iz = 1.0 / hz;
         (
-            (m[0] * x + m[1] * y + m[2]) * iz,
-            (m[3] * x + m[4] * y + m[5]) * iz,
+            (m[0] * x + (m[1] * y + m[2])) * iz,
+            (m[3] * x + (m[4] * y + m[5])) * iz,
         )
     }
 }
@@ -87,7 +88,11 @@ pub fn pack(p: [u8; 3]) -> u64 {
 /// Unpacks lanes (each `<= 255`) into an RGB pixel.
 #[inline(always)]
 pub fn unpack(l: u64) -> [u8; 3] {
-    [(l & 0xFF) as u8, ((l >> 16) & 0xFF) as u8, ((l >> 32) & 0xFF) as u8]
+    [
+        (l & 0xFF) as u8,
+        ((l >> 16) & 0xFF) as u8,
+        ((l >> 32) & 0xFF) as u8,
+    ]
 }
 
 /// Lane sums (each `< 65536`) as `[r, g, b]`.
@@ -189,7 +194,12 @@ pub fn sample_packed<S: WarpSource + ?Sized>(src: &S, u: f32, v: f32) -> Option<
     let dx = usize::from(w > 1);
     let dy = if h > 1 { w } else { 0 };
     let i = y0 * w + x0;
-    let (p00, p10, p01, p11) = (src.tap(i), src.tap(i + dx), src.tap(i + dy), src.tap(i + dy + dx));
+    let (p00, p10, p01, p11) = (
+        src.tap(i),
+        src.tap(i + dx),
+        src.tap(i + dy),
+        src.tap(i + dy + dx),
+    );
     let top = ((p00 * (256 - fx) + p10 * fx + LANE_HALF) >> 8) & LANE_MASK;
     let bottom = ((p01 * (256 - fx) + p11 * fx + LANE_HALF) >> 8) & LANE_MASK;
     Some(((top * (256 - fy) + bottom * fy + LANE_HALF) >> 8) & LANE_MASK)
@@ -247,7 +257,12 @@ pub(crate) fn accumulate_chunk<S: WarpSource + ?Sized>(
             }
             let i = idx[k] as usize;
             let (fx, fy) = (u64::from(wx[k]), u64::from(wy[k]));
-            let (p00, p10, p01, p11) = (src.tap(i), src.tap(i + 1), src.tap(i + w), src.tap(i + w + 1));
+            let (p00, p10, p01, p11) = (
+                src.tap(i),
+                src.tap(i + 1),
+                src.tap(i + w),
+                src.tap(i + w + 1),
+            );
             let top = ((p00 * (256 - fx) + p10 * fx + LANE_HALF) >> 8) & LANE_MASK;
             let bottom = ((p01 * (256 - fx) + p11 * fx + LANE_HALF) >> 8) & LANE_MASK;
             sums[k] += ((top * (256 - fy) + bottom * fy + LANE_HALF) >> 8) & LANE_MASK;
@@ -292,19 +307,30 @@ pub fn warp_rgb_into<S: WarpSource + ?Sized>(
     Error::check_size("valid mask", out.dimensions(), valid.dimensions())?;
     let w = out.width();
     let row = |y: usize, o: &mut [[u8; 3]], m: &mut [u8]| -> usize {
+        const CHUNK: usize = 128;
         let mut n = 0;
-        for (x, (op, mp)) in o.iter_mut().zip(m.iter_mut()).enumerate() {
-            let (u, v) = map.apply(x as f32, y as f32);
-            match sample_rgb_u8(src, u, v) {
-                Some(c) => {
-                    *op = c;
-                    *mp = 1;
-                    n += 1;
-                }
-                None => {
-                    *op = [0; 3];
-                    *mp = 0;
-                }
+        let mut sums = [0u64; CHUNK];
+        let mut counts = [0u32; CHUNK];
+        for (ci, (oc, mc)) in o.chunks_mut(CHUNK).zip(m.chunks_mut(CHUNK)).enumerate() {
+            let len = oc.len();
+            sums[..len].fill(0);
+            counts[..len].fill(0);
+            accumulate_chunk(
+                src,
+                map,
+                y,
+                ci * CHUNK,
+                &mut sums[..len],
+                &mut counts[..len],
+            );
+            for ((op, mp), (&s, &c)) in oc
+                .iter_mut()
+                .zip(mc.iter_mut())
+                .zip(sums.iter().zip(&counts))
+            {
+                *op = unpack(s);
+                *mp = u8::from(c > 0);
+                n += c as usize;
             }
         }
         n

@@ -13,16 +13,18 @@ fn push_into_allocates_nothing_after_warm_up() {
     let frames: Vec<_> = (0..16)
         .map(|i| world.render(&cam, &periodic_shake(i, 60.0, 1.0)).unwrap())
         .collect();
-    for (mode, output) in [
-        (Mode::Smooth, OutputSize::Processing),
-        (Mode::Saccade, OutputSize::Processing),
-        (Mode::Smooth, OutputSize::Full),
+    for (mode, output, levels) in [
+        (Mode::Smooth, OutputSize::Processing, 1),
+        (Mode::Smooth, OutputSize::Processing, 2),
+        (Mode::Saccade, OutputSize::Processing, 2),
+        (Mode::Smooth, OutputSize::Full, 2),
     ] {
         let params = StabilizerParams {
             mode,
             output,
             downsample: 2,
             parallel: false,
+            lk_pyramid_levels: levels,
             ..StabilizerParams::default()
         };
         let mut stab = Stabilizer::new(cam, 60.0, params).unwrap();
@@ -37,6 +39,9 @@ fn push_into_allocates_nothing_after_warm_up() {
             }
         })
         .count_total;
-        assert_eq!(n, 0, "{mode:?} {output:?}: {n} allocations in 8 frames");
+        assert_eq!(
+            n, 0,
+            "{mode:?} {output:?} {levels} levels: {n} allocations in 8 frames"
+        );
     }
 }

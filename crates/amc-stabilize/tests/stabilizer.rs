@@ -34,7 +34,10 @@ impl World {
                 .unproject(&Vector2::new(x as f64, y as f64))
                 .and_then(|ray| self.tex_cam.project(&(r_0i * ray)))
             {
-                Ok(p) => self.tex.sample_bilinear(p.x as f32, p.y as f32).unwrap_or(0.0),
+                Ok(p) => self
+                    .tex
+                    .sample_bilinear(p.x as f32, p.y as f32)
+                    .unwrap_or(0.0),
                 Err(_) => 0.0,
             };
             let b = (v * 255.0).round().clamp(0.0, 255.0) as u8;
@@ -98,7 +101,12 @@ fn pure_rotation_shake_is_estimated_to_below_0_2_deg_rms() {
     for r in &truth {
         let frame = world.render(&cam, r);
         let out = stab.push(&frame).unwrap().expect("zero latency");
-        assert!(out.track.is_usable(), "frame {}: {:?}", out.index, out.track);
+        assert!(
+            out.track.is_usable(),
+            "frame {}: {:?}",
+            out.index,
+            out.track
+        );
         est.push(out.orientation_wxyz);
         views.push(out.view_wxyz);
         outputs.push(out);
@@ -116,7 +124,10 @@ fn pure_rotation_shake_is_estimated_to_below_0_2_deg_rms() {
     let w_view = metrics::angular_velocity_rms_dps(&views, fps).unwrap();
     eprintln!("angular velocity RMS: truth {w_in:.1}, estimate {w_est:.1}, view {w_view:.1} deg/s");
     assert!((w_est - w_in).abs() < 0.1 * w_in, "{w_est} vs {w_in}");
-    assert!(w_view < 0.5 * w_in, "view {w_view} deg/s vs input {w_in} deg/s");
+    assert!(
+        w_view < 0.5 * w_in,
+        "view {w_view} deg/s vs input {w_in} deg/s"
+    );
     // Outputs are valid almost everywhere with 12.5% margins.
     let mean_valid: f64 =
         outputs.iter().map(|o| o.valid_fraction).sum::<f64>() / outputs.len() as f64;
@@ -150,9 +161,16 @@ fn saccade_mode_holds_the_view_and_removes_image_motion() {
         }
         prev_view = out.view_wxyz;
         let small = frame.downsample_box(2).unwrap();
-        in_metrics.push(&small, None, Some(out.orientation_wxyz), None).unwrap();
+        in_metrics
+            .push(&small, None, Some(out.orientation_wxyz), None)
+            .unwrap();
         out_metrics
-            .push(&out.image, Some(&out.valid), Some(out.orientation_wxyz), Some(out.view_wxyz))
+            .push(
+                &out.image,
+                Some(&out.valid),
+                Some(out.orientation_wxyz),
+                Some(out.view_wxyz),
+            )
             .unwrap();
     }
     let si = in_metrics.summary();
@@ -160,10 +178,19 @@ fn saccade_mode_holds_the_view_and_removes_image_motion() {
     // 8 deg/s drift over 0.5 s with 12.5% margins: at most a couple of saccades.
     eprintln!("saccade: {saccades} saccades, input {si:?}, output {so:?}");
     assert!(saccades <= 3, "{saccades} saccades");
-    let (nf_in, nf_out) = (si.normal_flow_rms_px.unwrap(), so.normal_flow_rms_px.unwrap());
-    assert!(nf_out < 0.35 * nf_in, "normal flow {nf_out} px vs input {nf_in} px");
+    let (nf_in, nf_out) = (
+        si.normal_flow_rms_px.unwrap(),
+        so.normal_flow_rms_px.unwrap(),
+    );
+    assert!(
+        nf_out < 0.35 * nf_in,
+        "normal flow {nf_out} px vs input {nf_in} px"
+    );
     let (d_in, d_out) = (si.rms_difference.unwrap(), so.rms_difference.unwrap());
-    assert!(d_out < 0.35 * d_in, "RMS difference {d_out} vs input {d_in}");
+    assert!(
+        d_out < 0.35 * d_in,
+        "RMS difference {d_out} vs input {d_in}"
+    );
 }
 
 #[test]
@@ -182,7 +209,10 @@ fn saccades_recentre_the_view_when_valid_pixels_fall_below_the_threshold() {
     let mut prev_view = [1.0, 0.0, 0.0, 0.0];
     for i in 0..36 {
         let pan = so3::exp(&Vector3::new(0.0, 60f64.to_radians() * i as f64 / fps, 0.0));
-        let out = stab.push(&world.render(&cam, &(pan * shake(i, fps)))).unwrap().unwrap();
+        let out = stab
+            .push(&world.render(&cam, &(pan * shake(i, fps))))
+            .unwrap()
+            .unwrap();
         if out.saccade {
             saccades += 1;
             eprintln!("saccade at frame {i}");
@@ -191,7 +221,11 @@ fn saccades_recentre_the_view_when_valid_pixels_fall_below_the_threshold() {
         } else {
             assert_eq!(out.view_wxyz, prev_view, "frame {i}");
             // Without a saccade, the frame had enough valid pixels.
-            assert!(out.valid_fraction >= 0.9, "frame {i}: {}", out.valid_fraction);
+            assert!(
+                out.valid_fraction >= 0.9,
+                "frame {i}: {}",
+                out.valid_fraction
+            );
         }
         prev_view = out.view_wxyz;
     }
@@ -245,9 +279,15 @@ fn saccade_output_equals_the_direct_average_while_the_view_is_fixed() {
                 differing += usize::from(d > 0);
             }
         }
-        assert!(differing * 1000 < 3 * ow * oh, "frame {i}: {differing} values differ");
+        assert!(
+            differing * 1000 < 3 * ow * oh,
+            "frame {i}: {differing} values differ"
+        );
         let nv = (out.valid_fraction * (ow * oh) as f64).round() as usize;
-        assert!(nv.abs_diff(n) <= ow * oh / 1000, "frame {i}: valid {nv} vs {n}");
+        assert!(
+            nv.abs_diff(n) <= ow * oh / 1000,
+            "frame {i}: valid {nv} vs {n}"
+        );
     }
 }
 
@@ -267,7 +307,10 @@ fn full_resolution_output_follows_the_low_resolution_estimate() {
         output: OutputSize::FullCrop,
         ..StabilizerParams::default()
     };
-    assert_eq!(Stabilizer::new(cam, 60.0, crop).unwrap().output_size(), (144, 80));
+    assert_eq!(
+        Stabilizer::new(cam, 60.0, crop).unwrap().output_size(),
+        (144, 80)
+    );
     // With a static camera the output is the zoomed centre of the input.
     let frame = world.render(&cam, &Rotation3::identity());
     let out = stab.push(&frame).unwrap().unwrap();
@@ -324,15 +367,48 @@ fn bad_input_is_an_error() {
     for (name, params) in [
         ("n_avg", StabilizerParams { n_avg: 0, ..p() }),
         ("n_track", StabilizerParams { n_track: 0, ..p() }),
-        ("downsample", StabilizerParams { downsample: 0, ..p() }),
-        ("downsample", StabilizerParams { downsample: 16, ..p() }),
+        (
+            "downsample",
+            StabilizerParams {
+                downsample: 0,
+                ..p()
+            },
+        ),
+        (
+            "downsample",
+            StabilizerParams {
+                downsample: 16,
+                ..p()
+            },
+        ),
         ("margin", StabilizerParams { margin: 0.5, ..p() }),
-        ("margin", StabilizerParams { margin: -0.1, ..p() }),
-        ("margin", StabilizerParams { margin: 0.49, ..p() }),
-        ("alpha_b_per_dt", StabilizerParams { alpha_b_per_dt: -1.0, ..p() }),
+        (
+            "margin",
+            StabilizerParams {
+                margin: -0.1,
+                ..p()
+            },
+        ),
+        (
+            "margin",
+            StabilizerParams {
+                margin: 0.49,
+                ..p()
+            },
+        ),
+        (
+            "alpha_b_per_dt",
+            StabilizerParams {
+                alpha_b_per_dt: -1.0,
+                ..p()
+            },
+        ),
         (
             "recenter_valid_fraction",
-            StabilizerParams { recenter_valid_fraction: 1.5, ..p() },
+            StabilizerParams {
+                recenter_valid_fraction: 1.5,
+                ..p()
+            },
         ),
     ] {
         match Stabilizer::new(cam, 60.0, params) {

@@ -268,6 +268,8 @@ fn lsq2(
     lsq_n::<2>(n, cols, rhs, axis, params)
 }
 
+// Small dense linear algebra reads best with explicit indices.
+#[allow(clippy::needless_range_loop)]
 fn lsq_n<const M: usize>(
     n: usize,
     cols: impl Fn(usize) -> [f64; 3],
@@ -311,7 +313,7 @@ fn lsq_n<const M: usize>(
     } else {
         f64::INFINITY
     };
-    if !(condition <= params.max_condition) {
+    if condition.is_nan() || condition > params.max_condition {
         return Err(Error::IllPosed {
             axis,
             condition,
@@ -373,6 +375,7 @@ fn lsq_n<const M: usize>(
 
 /// Smallest and largest eigenvalue of the leading `M x M` block of a symmetric matrix
 /// (M = 2: closed form; M = 3: the trigonometric solution of the characteristic cubic).
+#[allow(clippy::needless_range_loop)]
 fn sym_eig_range<const M: usize>(a: &[[f64; 3]; 3]) -> (f64, f64) {
     if M == 2 {
         let (p, q, r) = (a[0][0], a[0][1], a[1][1]);

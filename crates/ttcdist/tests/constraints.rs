@@ -29,13 +29,12 @@ impl Poly {
     }
 }
 
+/// Phi columns and accelerations per axis, frequency-of-contact rows.
+type Window = ([Vec<f64>; 3], [Vec<f64>; 3], Vec<[f64; 3]>);
+
 /// Point `X = P - c(t)`, camera motion `c` per axis; returns (phi columns, accel per
 /// axis, F rows). Gravity `g` (fixed frame): `a^m = c'' - g`.
-fn simulate(
-    p: [f64; 3],
-    motion: [Poly; 3],
-    g: [f64; 3],
-) -> ([Vec<f64>; 3], [Vec<f64>; 3], Vec<[f64; 3]>) {
+fn simulate(p: [f64; 3], motion: [Poly; 3], g: [f64; 3]) -> Window {
     let z0 = p[2];
     let mut phi = [vec![0.0; N], vec![0.0; N], vec![0.0; N]];
     let mut acc = [vec![0.0; N], vec![0.0; N], vec![0.0; N]];
