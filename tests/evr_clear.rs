@@ -25,6 +25,14 @@ fn evr_clear_quick_runs_end_to_end() {
         for key in ["opening_cm", "b", "opening_err_pct", "trials"] {
             assert!(c.get(key).is_some(), "missing {key} in {c}");
         }
+        // The quick cell is the 37.5 cm opening: the 25.4 cm body fits, passes, and
+        // does not collide (simulator truth).
+        for t in c["trials"].as_array().unwrap() {
+            assert_eq!(t["predicted_fit"], true, "{t}");
+            assert_eq!(t["collided"], false, "{t}");
+            assert_eq!(t["passed"], true, "{t}");
+            assert!(t["opening_err_pct"].as_f64().unwrap() < 3.0, "{t}");
+        }
     }
     let decisions = json["decisions"].as_array().unwrap();
     assert!(!decisions.is_empty());

@@ -24,11 +24,19 @@ fn evr_touch_quick_runs_end_to_end() {
     let cells = json["cells"].as_array().unwrap();
     assert!(!cells.is_empty());
     for c in cells {
-        for key in ["table", "start_cm", "target_cm", "b", "target_err_pct", "body_err_pct", "trials"] {
+        for key in [
+            "table",
+            "start_cm",
+            "target_cm",
+            "b",
+            "target_err_pct",
+            "body_err_pct",
+            "trials",
+        ] {
             assert!(c.get(key).is_some(), "missing {key} in {c}");
         }
         // An independent check on the simulator's truth: the quick cell (75 cm, 15 cm
-        // target, 384 px wide at 120 degrees) is measured to within 3%.
+        // target, 22 px wide in the 384 px quick camera) is measured to within 3%.
         assert!(c["target_err_pct"].as_f64().unwrap() < 3.0, "{c}");
         assert!(c["body_err_pct"].as_f64().unwrap() < 5.0, "{c}");
     }

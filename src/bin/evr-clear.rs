@@ -22,7 +22,8 @@ use embodied::report::Table;
 #[derive(Parser, Debug)]
 #[command(name = "evr-clear", version, about, long_about)]
 struct Args {
-    /// Small settings (b = 1, one opening, two sweep points): for tests and CI.
+    /// Small settings (b = 1, the 37.5 cm opening, one sweep point, a 384x216 camera):
+    /// for tests and CI.
     #[arg(long)]
     quick: bool,
     /// Seed of the image noise and opening placement.
@@ -56,7 +57,8 @@ fn main() -> Result<()> {
             h.ours.map_or("-".into(), |v| format!("{v:.2}")),
             h.dissertation.map_or("-".into(), |v| format!("{v:.2}")),
             h.goal.clone(),
-            h.met.map_or("-".into(), |m| if m { "yes".into() } else { "no".into() }),
+            h.met
+                .map_or("-".into(), |m| if m { "yes".into() } else { "no".into() }),
         ]);
     }
     println!("{}", t.render());

@@ -22,7 +22,7 @@ use embodied::report::Table;
 #[derive(Parser, Debug)]
 #[command(name = "evr-touch", version, about, long_about)]
 struct Args {
-    /// Small settings (two cells, one trial): seconds, for tests and CI.
+    /// Small settings (one cell, one trial, a 384x216 camera): for tests and CI.
     #[arg(long)]
     quick: bool,
     /// Seed of the image noise and target placement.
@@ -52,7 +52,8 @@ fn main() -> Result<()> {
             h.ours.map_or("-".into(), |v| format!("{v:.2}")),
             h.dissertation.map_or("-".into(), |v| format!("{v:.2}")),
             h.goal.clone(),
-            h.met.map_or("-".into(), |m| if m { "yes".into() } else { "no".into() }),
+            h.met
+                .map_or("-".into(), |m| if m { "yes".into() } else { "no".into() }),
         ]);
     }
     println!("{}", t.render());

@@ -97,7 +97,13 @@ pub fn attempt(
     };
     let body_true_m = 2.0 * params.half_extents_m.y;
     let half_len = params.half_extents_m.x;
-    let scene = opening_scene(&params, opening_cm / 100.0, START_CM / 100.0, lateral_m, seed)?;
+    let scene = opening_scene(
+        &params,
+        opening_cm / 100.0,
+        START_CM / 100.0,
+        lateral_m,
+        seed,
+    )?;
     let cam0 = params.camera_start_world();
     let plane_m = cam0.x + START_CM / 100.0;
     let mut robot = EvrRobot::new(Arc::new(scene), params, seed ^ 0x7f4a)?;
@@ -213,9 +219,21 @@ fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
 pub fn run(settings: &Settings, trials: usize, turning_radius_m: f64) -> Result<Vec<Headline>> {
     std::fs::create_dir_all(&settings.out)
         .with_context(|| format!("creating {}", settings.out.display()))?;
-    let gains: Vec<f64> = if settings.quick { vec![1.0] } else { GAINS.to_vec() };
-    let openings: Vec<f64> = if settings.quick { vec![37.5] } else { OPENINGS_CM.to_vec() };
-    let sweep: Vec<f64> = if settings.quick { vec![0.8, 1.2] } else { SWEEP.to_vec() };
+    let gains: Vec<f64> = if settings.quick {
+        vec![1.0]
+    } else {
+        GAINS.to_vec()
+    };
+    let openings: Vec<f64> = if settings.quick {
+        vec![37.5]
+    } else {
+        OPENINGS_CM.to_vec()
+    };
+    let sweep: Vec<f64> = if settings.quick {
+        vec![0.8]
+    } else {
+        SWEEP.to_vec()
+    };
     let template = EvrParams {
         turning_radius_m,
         ..robot_template(settings.quick)
@@ -229,7 +247,10 @@ pub fn run(settings: &Settings, trials: usize, turning_radius_m: f64) -> Result<
     let bodies: Vec<Result<Body>> = gains
         .par_iter()
         .map(|&b| {
-            let seed = settings.seed.wrapping_mul(7_919).wrapping_add((b * 1000.0) as u64);
+            let seed = settings
+                .seed
+                .wrapping_mul(7_919)
+                .wrapping_add((b * 1000.0) as u64);
             let t = trial(150.0, 15.0, b, &template, seed, false)?;
             bar.inc(1);
             let w = t
@@ -244,7 +265,12 @@ pub fn run(settings: &Settings, trials: usize, turning_radius_m: f64) -> Result<
         })
         .collect();
     let bodies: Vec<Body> = bodies.into_iter().collect::<Result<_>>()?;
-    let body_of = |b: f64| bodies.iter().find(|x| x.b == b).map_or(f64::NAN, |x| x.body_embodied);
+    let body_of = |b: f64| {
+        bodies
+            .iter()
+            .find(|x| x.b == b)
+            .map_or(f64::NAN, |x| x.body_embodied)
+    };
     // 2. Table 3.2 cells and the sweep, all in parallel.
     let body_true_cm = 2.0 * EvrParams::default().half_extents_m.y * 100.0;
     let mut jobs: Vec<(bool, f64, f64, usize)> = Vec::new();
@@ -282,7 +308,10 @@ pub fn run(settings: &Settings, trials: usize, turning_radius_m: f64) -> Result<
                 c.trials.push(a);
             } else {
                 let bi = GAINS.iter().position(|&g| g == a.b).unwrap_or(1);
-                let oi = OPENINGS_CM.iter().position(|&g| g == a.opening_cm).unwrap_or(0);
+                let oi = OPENINGS_CM
+                    .iter()
+                    .position(|&g| g == a.opening_cm)
+                    .unwrap_or(0);
                 cells.push(Cell {
                     opening_cm: a.opening_cm,
                     b: a.b,
@@ -328,7 +357,15 @@ pub fn run(settings: &Settings, trials: usize, turning_radius_m: f64) -> Result<
     }
     println!("Table 3.2 (opening half)\n{}", t.render());
     let yn = |v: bool| if v { "yes" } else { "no" }.to_string();
-    let mut t = Table::new(["opening cm", "x body", "b", "predicted fit", "collided", "passed", "correct"]);
+    let mut t = Table::new([
+        "opening cm",
+        "x body",
+        "b",
+        "predicted fit",
+        "collided",
+        "passed",
+        "correct",
+    ]);
     for d in &decisions {
         t.row([
             format!("{:.1}", d.opening_cm),
@@ -343,7 +380,7 @@ pub fn run(settings: &Settings, trials: usize, turning_radius_m: f64) -> Result<
     println!("Decision sweep (3.21)\n{}", t.render());
     plots(settings, &cells, &decisions)?;
     let note = if settings.quick {
-        "quick settings (b = 1, one opening, two sweep points, 768x432 camera)"
+        "quick settings (b = 1, one opening, one sweep point, 384x216 camera)"
     } else {
         ""
     };
@@ -379,7 +416,10 @@ pub fn run(settings: &Settings, trials: usize, turning_radius_m: f64) -> Result<
         .note(note),
         Headline::new(
             "clearing decisions correct (openings >= 5% from body width, %)",
-            Some(100.0 * decisions_far.iter().filter(|d| d.correct).count() as f64 / decisions_far.len().max(1) as f64),
+            Some(
+                100.0 * decisions_far.iter().filter(|d| d.correct).count() as f64
+                    / decisions_far.len().max(1) as f64,
+            ),
             None,
             "100",
             Some(correct_far),
@@ -388,8 +428,15 @@ pub fn run(settings: &Settings, trials: usize, turning_radius_m: f64) -> Result<
         Headline::new(
             "collisions when predicting a fit",
             Some(
-                decisions.iter().filter(|d| d.predicted_fit && d.collided).count() as f64
-                    + cells.iter().flat_map(|c| &c.trials).filter(|a| a.predicted_fit && a.collided).count() as f64,
+                decisions
+                    .iter()
+                    .filter(|d| d.predicted_fit && d.collided)
+                    .count() as f64
+                    + cells
+                        .iter()
+                        .flat_map(|c| &c.trials)
+                        .filter(|a| a.predicted_fit && a.collided)
+                        .count() as f64,
             ),
             None,
             "0",
@@ -430,24 +477,44 @@ fn plots(settings: &Settings, cells: &[Cell], decisions: &[Decision]) -> Result<
         let t0 = appr.first().map_or(0.0, |r| r.t_s);
         rows[0].push(
             Panel::new(format!("distance to opening, b = {b}"), "t (s)", "distance")
-                .series(Series::line("embodied estimate", appr.iter().map(|r| (r.t_s, r.z_over_b)).collect()))
+                .series(Series::line(
+                    "embodied estimate",
+                    appr.iter().map(|r| (r.t_s, r.z_over_b)).collect(),
+                ))
                 .series(Series::dashed(
                     "truth (m)",
-                    a.truth.iter().filter(|p| p.0 >= t0).map(|&(t, d, _)| (t, d)).collect(),
+                    a.truth
+                        .iter()
+                        .filter(|p| p.0 >= t0)
+                        .map(|&(t, d, _)| (t, d))
+                        .collect(),
                 )),
         );
         rows[1].push(
             Panel::new(format!("lateral offset, b = {b}"), "t (s)", "x")
-                .series(Series::line("embodied estimate", appr.iter().map(|r| (r.t_s, r.x_over_b)).collect()))
+                .series(Series::line(
+                    "embodied estimate",
+                    appr.iter().map(|r| (r.t_s, r.x_over_b)).collect(),
+                ))
                 .series(Series::dashed(
                     "truth (m)",
-                    a.truth.iter().filter(|p| p.0 >= t0).map(|&(t, _, x)| (t, x)).collect(),
+                    a.truth
+                        .iter()
+                        .filter(|p| p.0 >= t0)
+                        .map(|&(t, _, x)| (t, x))
+                        .collect(),
                 )),
         );
         rows[2].push(
             Panel::new(format!("control u, b = {b}"), "t (s)", "u (embodied)")
-                .series(Series::line("forward", appr.iter().map(|r| (r.t_s, r.u_forward)).collect()))
-                .series(Series::line("lateral", appr.iter().map(|r| (r.t_s, r.u_lateral)).collect())),
+                .series(Series::line(
+                    "forward",
+                    appr.iter().map(|r| (r.t_s, r.u_forward)).collect(),
+                ))
+                .series(Series::line(
+                    "lateral",
+                    appr.iter().map(|r| (r.t_s, r.u_lateral)).collect(),
+                )),
         );
     }
     for row in rows {
@@ -469,29 +536,45 @@ fn plots(settings: &Settings, cells: &[Cell], decisions: &[Decision]) -> Result<
             .collect();
         p = p
             .series(Series::points(format!("b = {b} trials"), all).colour(i))
-            .series(Series::dashed(
-                format!("b = {b} truth"),
-                cs.iter().map(|c| (c.opening_cm, c.opening_cm / 100.0 / b)).collect(),
-            )
-            .colour(i));
+            .series(
+                Series::dashed(
+                    format!("b = {b} truth"),
+                    cs.iter()
+                        .map(|c| (c.opening_cm, c.opening_cm / 100.0 / b))
+                        .collect(),
+                )
+                .colour(i),
+            );
     }
-    let mut q = Panel::new("decisions (3.21)", "opening / body width", "1 = predicted fit, 0.5 = passed");
+    let mut q = Panel::new(
+        "decisions (3.21)",
+        "opening / body width",
+        "1 = predicted fit, 0.5 = passed",
+    );
     for (i, &b) in GAINS.iter().enumerate() {
         let ds: Vec<&Decision> = decisions.iter().filter(|d| d.b == b).collect();
         if ds.is_empty() {
             continue;
         }
         q = q
-            .series(Series::points(
-                format!("b = {b} predicted fit"),
-                ds.iter().map(|d| (d.ratio, if d.predicted_fit { 1.0 } else { 0.0 })).collect(),
+            .series(
+                Series::points(
+                    format!("b = {b} predicted fit"),
+                    ds.iter()
+                        .map(|d| (d.ratio, if d.predicted_fit { 1.0 } else { 0.0 }))
+                        .collect(),
+                )
+                .colour(i),
             )
-            .colour(i))
-            .series(Series::points(
-                format!("b = {b} passed"),
-                ds.iter().map(|d| (d.ratio, if d.passed { 0.5 } else { -0.5 })).collect(),
-            )
-            .colour(i));
+            .series(
+                Series::points(
+                    format!("b = {b} passed"),
+                    ds.iter()
+                        .map(|d| (d.ratio, if d.passed { 0.5 } else { -0.5 }))
+                        .collect(),
+                )
+                .colour(i),
+            );
     }
     Figure::new("Clearing: measured openings and decisions", 2)
         .panel(p)

@@ -31,14 +31,42 @@ use crate::report::{Table, write_json};
 /// Table 3.1 of the dissertation: target width error (%) by start (cm) for b = 0.5, 1, 2
 /// (`None`: not run, the oscillation would hit the target).
 pub const TABLE_3_1_TARGET: [[Option<f64>; 6]; 3] = [
-    [Some(1.00), Some(0.61), Some(1.37), Some(4.62), Some(7.42), Some(20.80)],
-    [None, Some(0.66), Some(1.17), Some(3.05), Some(5.91), Some(3.61)],
+    [
+        Some(1.00),
+        Some(0.61),
+        Some(1.37),
+        Some(4.62),
+        Some(7.42),
+        Some(20.80),
+    ],
+    [
+        None,
+        Some(0.66),
+        Some(1.17),
+        Some(3.05),
+        Some(5.91),
+        Some(3.61),
+    ],
     [None, None, None, Some(14.87), Some(7.00), Some(6.53)],
 ];
 /// Table 3.1: body width error (%).
 pub const TABLE_3_1_BODY: [[Option<f64>; 6]; 3] = [
-    [Some(4.51), Some(6.08), Some(5.33), Some(2.33), Some(7.19), Some(21.28)],
-    [None, Some(6.00), Some(6.90), Some(3.16), Some(11.52), Some(6.08)],
+    [
+        Some(4.51),
+        Some(6.08),
+        Some(5.33),
+        Some(2.33),
+        Some(7.19),
+        Some(21.28),
+    ],
+    [
+        None,
+        Some(6.00),
+        Some(6.90),
+        Some(3.16),
+        Some(11.52),
+        Some(6.08),
+    ],
     [None, None, None, Some(12.30), Some(2.01), Some(3.66)],
 ];
 /// Table 3.2 (target half): target width error (%) by target width 3.75, 7.5, 15 cm.
@@ -161,7 +189,13 @@ pub fn touch_once(
         look,
         ..template.clone()
     };
-    let scene = touch_scene(&params, target_cm / 100.0, start_cm / 100.0, lateral_m, seed)?;
+    let scene = touch_scene(
+        &params,
+        target_cm / 100.0,
+        start_cm / 100.0,
+        lateral_m,
+        seed,
+    )?;
     let extent_true_m = params.camera_to_body_m(look);
     let cam0 = params.camera_start_world();
     let d = look.direction();
@@ -180,10 +214,7 @@ pub fn touch_once(
         format!("touch from {start_cm} cm, target {target_cm} cm, b = {b}, {look:?}")
     })?;
     let truth = std::mem::take(&mut rec.truth);
-    let touched_in_sim = robot
-        .touch_events()
-        .iter()
-        .any(|e| e.solid == "target");
+    let touched_in_sim = robot.touch_events().iter().any(|e| e.solid == "target");
     Ok(TouchRun {
         look: format!("{look:?}"),
         target_embodied: out.measurement.d_over_b,
@@ -226,7 +257,15 @@ pub fn trial(
     seed: u64,
     keep_trace: bool,
 ) -> Result<Trial> {
-    let l = touch_once(Look::Left, start_cm, target_cm, b, template, seed, keep_trace)?;
+    let l = touch_once(
+        Look::Left,
+        start_cm,
+        target_cm,
+        b,
+        template,
+        seed,
+        keep_trace,
+    )?;
     let r = touch_once(
         Look::Right,
         start_cm,
@@ -280,14 +319,14 @@ pub struct Cell {
 }
 
 /// The simulated robot: the dissertation's platform ([`EvrParams::default`]), or with
-/// `quick` a 768x432 camera (same 120 degree field of view), 2 rows and 4 rays per
-/// pixel, so a quick run takes seconds even in a debug build.
+/// `quick` a 384x216 camera (same 120 degree field of view), 1 row and 2 rays per
+/// pixel, so a quick run stays short in a debug build.
 pub fn robot_template(quick: bool) -> EvrParams {
     if quick {
         EvrParams {
-            image_size: (768, 432),
-            roi_rows: 2,
-            subpixels: 4,
+            image_size: (384, 216),
+            roi_rows: 1,
+            subpixels: 2,
             ..EvrParams::default()
         }
     } else {
@@ -461,7 +500,14 @@ fn fmt(v: Option<f64>) -> String {
 
 fn table_text(cells: &[Cell]) -> String {
     let mut t = Table::new([
-        "table", "start cm", "target cm", "b", "px", "target err %", "diss.", "body err %",
+        "table",
+        "start cm",
+        "target cm",
+        "b",
+        "px",
+        "target err %",
+        "diss.",
+        "body err %",
         "diss.",
     ])
     .left_aligned(1);
@@ -496,11 +542,14 @@ fn headlines(cells: &[Cell], quick: bool) -> Vec<Headline> {
         .filter(|c| c.target_px_at_start > 20.0)
         .all(|c| c.body_err_pct.is_some_and(|e| e <= 3.0));
     let note = if quick {
-        "quick settings (one cell, 1 trial, 768x432 camera)"
+        "quick settings (one cell, 1 trial, 384x216 camera)"
     } else {
         ""
     };
-    let t32: Vec<&Cell> = cells.iter().filter(|c| c.table == "3.2" || (c.start_cm == 150.0 && c.target_cm == 15.0)).collect();
+    let t32: Vec<&Cell> = cells
+        .iter()
+        .filter(|c| c.table == "3.2" || (c.start_cm == 150.0 && c.target_cm == 15.0))
+        .collect();
     vec![
         Headline::new(
             "Table 3.1 mean target width error (%)",
@@ -521,7 +570,11 @@ fn headlines(cells: &[Cell], quick: bool) -> Vec<Headline> {
         Headline::new(
             "Table 3.2 mean target width error (%), 3.75-15 cm at 150 cm",
             mean(t32.iter().map(|c| c.target_err_pct)),
-            if quick { None } else { Some((13.00 + 11.45 + 5.45 + 5.25 + 6.91 + 1.10 + 14.79 + 36.85 + 13.15) / 9.0) },
+            if quick {
+                None
+            } else {
+                Some((13.00 + 11.45 + 5.45 + 5.25 + 6.91 + 1.10 + 14.79 + 36.85 + 13.15) / 9.0)
+            },
             "",
             None,
         )
@@ -557,47 +610,85 @@ fn plots(dir: &Path, cells: &[Cell]) -> Result<()> {
                 .map(|w| (w[1].0, (w[1].1 - w[0].1) / (w[1].0 - w[0].0)))
                 .collect();
             let t_end_meas = meas.last().map_or(10.0, |r| r.t_s);
-            let in_meas = |v: &[(f64, f64)]| v.iter().copied().filter(|p| p.0 <= t_end_meas).collect::<Vec<_>>();
-            let in_appr = |v: &[(f64, f64)]| v.iter().copied().filter(|p| p.0 > t_end_meas).collect::<Vec<_>>();
+            let in_meas = |v: &[(f64, f64)]| {
+                v.iter()
+                    .copied()
+                    .filter(|p| p.0 <= t_end_meas)
+                    .collect::<Vec<_>>()
+            };
+            let in_appr = |v: &[(f64, f64)]| {
+                v.iter()
+                    .copied()
+                    .filter(|p| p.0 > t_end_meas)
+                    .collect::<Vec<_>>()
+            };
             rows33[0].push(
                 Panel::new(format!("target width, b = {b}"), "t (s)", "width")
-                    .series(Series::line("embodied estimate", pts(&meas, &|r| r.d_over_b)))
-                    .series(Series::dashed("truth (m)", meas.iter().map(|r| (r.t_s, c.target_cm / 100.0)).collect())),
+                    .series(Series::line(
+                        "embodied estimate",
+                        pts(&meas, &|r| r.d_over_b),
+                    ))
+                    .series(Series::dashed(
+                        "truth (m)",
+                        meas.iter().map(|r| (r.t_s, c.target_cm / 100.0)).collect(),
+                    )),
             );
             rows33[1].push(
                 Panel::new(format!("distance, b = {b}"), "t (s)", "distance")
-                    .series(Series::line("embodied estimate", pts(&meas, &|r| r.z_over_b)))
+                    .series(Series::line(
+                        "embodied estimate",
+                        pts(&meas, &|r| r.z_over_b),
+                    ))
                     .series(Series::dashed("truth (m)", in_meas(&truth_d))),
             );
             rows33[2].push(
                 Panel::new(format!("velocity, b = {b}"), "t (s)", "velocity")
-                    .series(Series::line("embodied estimate", pts(&meas, &|r| r.vz_over_b)))
+                    .series(Series::line(
+                        "embodied estimate",
+                        pts(&meas, &|r| r.vz_over_b),
+                    ))
                     .series(Series::dashed("truth (m/s)", in_meas(&truth_v))),
             );
             rows33[3].push(
-                Panel::new(format!("control u, b = {b}"), "t (s)", "u (embodied)")
-                    .series(Series::line("u toward target", pts(&meas, &|r| r.u_forward))),
+                Panel::new(format!("control u, b = {b}"), "t (s)", "u (embodied)").series(
+                    Series::line("u toward target", pts(&meas, &|r| r.u_forward)),
+                ),
             );
             rows33[4].push(
-                Panel::new(format!("Phi_W, b = {b}"), "t (s)", "Phi_W")
-                    .series(Series::points("1 / width (normalized)", pts(&meas, &|r| r.phi))),
+                Panel::new(format!("Phi_W, b = {b}"), "t (s)", "Phi_W").series(Series::points(
+                    "1 / width (normalized)",
+                    pts(&meas, &|r| r.phi),
+                )),
             );
             rows34[0].push(
                 Panel::new(format!("distance, b = {b}"), "t (s)", "distance")
-                    .series(Series::line("embodied estimate", pts(&appr, &|r| r.z_over_b)))
+                    .series(Series::line(
+                        "embodied estimate",
+                        pts(&appr, &|r| r.z_over_b),
+                    ))
                     .series(Series::dashed("truth (m)", in_appr(&truth_d))),
             );
             rows34[1].push(
                 Panel::new(format!("lateral offset, b = {b}"), "t (s)", "x")
-                    .series(Series::line("embodied estimate", pts(&appr, &|r| r.x_over_b)))
+                    .series(Series::line(
+                        "embodied estimate",
+                        pts(&appr, &|r| r.x_over_b),
+                    ))
                     .series(Series::dashed(
                         "truth (m)",
-                        run.truth.iter().filter(|p| p.0 > t_end_meas).map(|&(t, _, x)| (t, -x)).collect(),
+                        run.truth
+                            .iter()
+                            .filter(|p| p.0 > t_end_meas)
+                            .map(|&(t, _, x)| (t, -x))
+                            .collect(),
                     )),
             );
             rows34[2].push(
                 Panel::new(format!("control u, b = {b}"), "t (s)", "u (embodied)")
-                    .series(Series::line("u toward target", pts(&appr, &|r| r.u_forward)))
+                    .series(Series::line(
+                        "u toward target",
+                        pts(&appr, &|r| r.u_forward),
+                    ))
                     .series(Series::line("u lateral", pts(&appr, &|r| r.u_lateral))),
             );
         }
@@ -652,22 +743,33 @@ fn plots(dir: &Path, cells: &[Cell]) -> Result<()> {
         out
     };
     let t31: Vec<&Cell> = cells.iter().filter(|c| c.table == "3.1").collect();
-    let t32: Vec<&Cell> = cells
-        .iter()
-        .filter(|c| c.start_cm == 150.0)
-        .collect();
-    let mut fig35 = Figure::new("Target and body width in embodied units vs start (Fig. 3.5)", 2);
-    let mut p1 = Panel::new("target width (15 cm)", "start distance (cm)", "embodied width");
+    let t32: Vec<&Cell> = cells.iter().filter(|c| c.start_cm == 150.0).collect();
+    let mut fig35 = Figure::new(
+        "Target and body width in embodied units vs start (Fig. 3.5)",
+        2,
+    );
+    let mut p1 = Panel::new(
+        "target width (15 cm)",
+        "start distance (cm)",
+        "embodied width",
+    );
     for s in widths(&t31, &|c| c.start_cm, false) {
         p1 = p1.series(s);
     }
-    let mut p2 = Panel::new("body width (19.1 cm observable)", "start distance (cm)", "embodied width");
+    let mut p2 = Panel::new(
+        "body width (19.1 cm observable)",
+        "start distance (cm)",
+        "embodied width",
+    );
     for s in widths(&t31, &|c| c.start_cm, true) {
         p2 = p2.series(s);
     }
     fig35 = fig35.panel(p1).panel(p2);
     fig35.write_png(dir.join("fig3_5_widths_vs_start.png"), (1400, 600))?;
-    let mut fig39 = Figure::new("Target and body width vs target width at 150 cm (Fig. 3.9)", 2);
+    let mut fig39 = Figure::new(
+        "Target and body width vs target width at 150 cm (Fig. 3.9)",
+        2,
+    );
     let mut p1 = Panel::new("target width", "target width (cm)", "embodied width");
     for s in widths(&t32, &|c| c.target_cm, false) {
         p1 = p1.series(s);

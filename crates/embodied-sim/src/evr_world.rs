@@ -193,7 +193,13 @@ fn plane_pose(centre: Vector3<f64>, x_axis: Vector3<f64>, normal: Vector3<f64>) 
 
 /// Adds the textured floor and a textured wall `wall_m` beyond `along` (world unit
 /// direction in the floor plane) from `origin`.
-fn add_room(scene: &mut Scene, origin: Vector3<f64>, along: Vector3<f64>, wall_m: f64, seed: u64) -> Result<()> {
+fn add_room(
+    scene: &mut Scene,
+    origin: Vector3<f64>,
+    along: Vector3<f64>,
+    wall_m: f64,
+    seed: u64,
+) -> Result<()> {
     let side = Vector3::new(-along.y, along.x, 0.0);
     let wall_centre = Vector3::new(origin.x, origin.y, 1.0) + along * wall_m;
     scene.add_plane(textured(
@@ -228,7 +234,10 @@ pub fn touch_scene(
     seed: u64,
 ) -> Result<Scene> {
     if !(target_width_m > 0.0 && distance_m > 0.0) {
-        return Err(Error::invalid("target_width_m/distance_m", "must be positive"));
+        return Err(Error::invalid(
+            "target_width_m/distance_m",
+            "must be positive",
+        ));
     }
     let mut scene = Scene::new();
     let d = params.look.direction();

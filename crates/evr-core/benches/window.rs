@@ -79,19 +79,22 @@ fn bench(c: &mut Criterion) {
     ];
     let inputs: [&[f64]; 1] = [&u];
     let phi: [&[f64]; 1] = [&pp];
-    c.bench_function("estimate_actuator (3.16), 3 first-order bases, 4 s at 1 ms", |bch| {
-        bch.iter(|| {
-            black_box(estimate_actuator(&ActuatorProblem {
-                input_dt_s: dt,
-                input_t0_s: 0.0,
-                inputs: &inputs,
-                phi_t_s: &tt,
-                phi: &phi,
-                basis: &basis,
-                excitation_tolerance: 0.0,
-            }))
-        })
-    });
+    c.bench_function(
+        "estimate_actuator (3.16), 3 first-order bases, 4 s at 1 ms",
+        |bch| {
+            bch.iter(|| {
+                black_box(estimate_actuator(&ActuatorProblem {
+                    input_dt_s: dt,
+                    input_t0_s: 0.0,
+                    inputs: &inputs,
+                    phi_t_s: &tt,
+                    phi: &phi,
+                    basis: &basis,
+                    excitation_tolerance: 0.0,
+                }))
+            })
+        },
+    );
 }
 
 criterion_group!(benches, bench);

@@ -177,20 +177,29 @@ pub fn estimate_actuator(problem: &ActuatorProblem<'_>) -> Result<ActuatorEstima
             BasisFunction::Delay { delay_s } => delay_s.is_finite() && delay_s >= 0.0,
         };
         if !ok {
-            return Err(Error::invalid("basis", format!("{b:?} is not a valid basis function")));
+            return Err(Error::invalid(
+                "basis",
+                format!("{b:?} is not a valid basis function"),
+            ));
         }
     }
     let n_in = pr.inputs[0].len();
     for u in pr.inputs {
         if u.len() != n_in {
-            return Err(Error::invalid("inputs", "all channels need the same length"));
+            return Err(Error::invalid(
+                "inputs",
+                "all channels need the same length",
+            ));
         }
         check_finite("inputs", u)?;
     }
     let t = pr.phi_t_s;
     for p in pr.phi {
         if p.len() != t.len() {
-            return Err(Error::invalid("phi", "need one value per stamp in each component"));
+            return Err(Error::invalid(
+                "phi",
+                "need one value per stamp in each component",
+            ));
         }
         check_finite("phi", p)?;
     }
@@ -253,7 +262,7 @@ pub fn estimate_actuator(problem: &ActuatorProblem<'_>) -> Result<ActuatorEstima
     let eig = SymmetricEigen::new(gn.clone()).eigenvalues;
     let (lo, hi) = (eig.min(), eig.max());
     let ratio = if hi > 0.0 { (lo / hi).max(0.0) } else { 0.0 };
-    if !(ratio > tol) {
+    if !(ratio > tol && ratio.is_finite()) {
         return Err(Error::NotExcited {
             ratio,
             tolerance: tol,

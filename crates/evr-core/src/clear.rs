@@ -71,10 +71,16 @@ pub struct ClearOutcome {
 /// width.
 pub fn run(robot: &mut dyn Robot, params: &ClearParams, body_width: f64) -> Result<ClearOutcome> {
     if !(body_width > 0.0 && body_width.is_finite()) {
-        return Err(Error::invalid("body_width", "must be positive (embodied units)"));
+        return Err(Error::invalid(
+            "body_width",
+            "must be positive (embodied units)",
+        ));
     }
     if !(params.margin >= 0.0 && params.pass_beyond >= 0.0 && params.timeout_factor > 0.0) {
-        return Err(Error::invalid("margin/pass_beyond/timeout_factor", "must be >= 0"));
+        return Err(Error::invalid(
+            "margin/pass_beyond/timeout_factor",
+            "must be >= 0",
+        ));
     }
     let calib = robot
         .camera()
@@ -106,7 +112,10 @@ pub fn run(robot: &mut dyn Robot, params: &ClearParams, body_width: f64) -> Resu
         })?;
         let _ = contact;
     }
-    robot.actuator().ok_or(Error::MissingDevice("actuator"))?.stop()?;
+    robot
+        .actuator()
+        .ok_or(Error::MissingDevice("actuator"))?
+        .stop()?;
     runner.rest();
     Ok(ClearOutcome {
         measurement,

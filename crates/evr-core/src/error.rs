@@ -22,7 +22,9 @@ pub enum Error {
     },
 
     /// Too few samples in the window to determine the unknowns.
-    #[error("{got} samples in the window, need at least {need}: widen the window or wait for more frames")]
+    #[error(
+        "{got} samples in the window, need at least {need}: widen the window or wait for more frames"
+    )]
     TooFewSamples {
         /// Samples found.
         got: usize,
@@ -46,7 +48,9 @@ pub enum Error {
     /// An estimated scale that must be positive is not (e.g. `b/d <= 0`), so the
     /// conversion to embodied units is meaningless: the sign convention of `u` or of
     /// `Phi_W` is wrong, or the data are mostly noise.
-    #[error("estimated `{name}` = {value:.3e} is not positive; check the sign of u and Phi_W, or excite more")]
+    #[error(
+        "estimated `{name}` = {value:.3e} is not positive; check the sign of u and Phi_W, or excite more"
+    )]
     NonPositiveScale {
         /// Which quantity.
         name: &'static str,

@@ -137,10 +137,7 @@ fn check_window(t_s: &[f64], phi: &[f64], params: &WindowParams) -> Result<()> {
         return Err(Error::invalid("t_s", "stamps must increase"));
     }
     if !(params.excitation_tolerance >= 0.0 && params.excitation_tolerance < 1.0) {
-        return Err(Error::invalid(
-            "excitation_tolerance",
-            "must lie in [0, 1)",
-        ));
+        return Err(Error::invalid("excitation_tolerance", "must lie in [0, 1)"));
     }
     Ok(())
 }
@@ -160,11 +157,13 @@ fn solve3(g: &Matrix3<f64>, rhs: &Vector3<f64>, tolerance: f64) -> Result<(Vecto
     let eig = SymmetricEigen::new(gn).eigenvalues;
     let (lo, hi) = (eig.min(), eig.max());
     let ratio = if hi > 0.0 { (lo / hi).max(0.0) } else { 0.0 };
-    if !(ratio > tolerance) {
+    if !(ratio > tolerance && ratio.is_finite()) {
         return Err(Error::NotExcited { ratio, tolerance });
     }
     let rn = rhs.component_mul(&s);
-    let chol = gn.cholesky().ok_or(Error::NotExcited { ratio, tolerance })?;
+    let chol = gn
+        .cholesky()
+        .ok_or(Error::NotExcited { ratio, tolerance })?;
     let y = chol.solve(&rn);
     Ok((y.component_mul(&s), ratio))
 }
@@ -258,9 +257,7 @@ pub fn estimate_unbiased(
     check_window(t_s, phi, params)?;
     input_integrals(input, t_s, &mut scratch.first, &mut scratch.second)?;
     let t0 = t_s[0];
-    let (g, r) = normal3(t_s, |k| {
-        Ok(([1.0, t_s[k] - t0, scratch.second[k]], phi[k]))
-    })?;
+    let (g, r) = normal3(t_s, |k| Ok(([1.0, t_s[k] - t0, scratch.second[k]], phi[k])))?;
     let (x, excitation) = solve3(&g, &r, params.excitation_tolerance)?;
     let n = t_s.len() - 1;
     let h = t_s[n] - t0;
@@ -327,7 +324,7 @@ pub fn estimate_with_scale(
         r1 += w * dt * y;
     }
     let det = s00 * s11 - s01 * s01;
-    if !(det > 1e-12 * s00 * s11.max(f64::MIN_POSITIVE)) {
+    if !(det > 1e-12 * s00 * s11.max(f64::MIN_POSITIVE) && det.is_finite()) {
         return Err(Error::invalid("t_s", "the window has no duration"));
     }
     let x0 = (s11 * r0 - s01 * r1) / det;

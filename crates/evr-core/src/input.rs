@@ -46,7 +46,11 @@ impl InputTrack {
         }
         let mut tr = Self::new();
         for k in 0..t_s.len() {
-            let t1 = if k + 1 < t_s.len() { t_s[k + 1] } else { t_end_s };
+            let t1 = if k + 1 < t_s.len() {
+                t_s[k + 1]
+            } else {
+                t_end_s
+            };
             tr.push(Segment {
                 t0_s: t_s[k],
                 t1_s: t1,

@@ -146,7 +146,11 @@ pub(crate) struct Runner {
 }
 
 impl Runner {
-    pub(crate) fn new(robot: &mut dyn Robot, params: MotionParams, feature: Feature) -> Result<Self> {
+    pub(crate) fn new(
+        robot: &mut dyn Robot,
+        params: MotionParams,
+        feature: Feature,
+    ) -> Result<Self> {
         if !(params.control_period_s > 0.0 && params.control_period_s.is_finite()) {
             return Err(Error::invalid("control_period_s", "must be positive"));
         }
@@ -232,10 +236,10 @@ impl Runner {
         let h = t1 - t0;
         // Efference copy: the acceleration the integrator effected over the step.
         let decay = leak.map_or(1.0, |tau| (-h / tau).exp());
-        for k in 0..2 {
-            self.v_cmd[k] = match leak {
-                Some(tau) => self.v_cmd[k] * decay + tau * u[k] * (1.0 - decay),
-                None => self.v_cmd[k] + u[k] * h,
+        for (v, uk) in self.v_cmd.iter_mut().zip(u) {
+            *v = match leak {
+                Some(tau) => *v * decay + tau * uk * (1.0 - decay),
+                None => *v + uk * h,
             };
         }
         // Z (distance) decreases when accelerating toward the scene.
@@ -363,7 +367,11 @@ impl Runner {
             }
             let full = robot.now_s() - t_start >= self.params.window_s;
             if full && self.trace.last().is_some_and(|r| r.phi.is_finite()) {
-                if let Ok(s) = self.z_window.estimate_unbiased().and_then(|s| s.to_embodied()) {
+                if let Ok(s) = self
+                    .z_window
+                    .estimate_unbiased()
+                    .and_then(|s| s.to_embodied())
+                {
                     last = Some(s);
                     let row = self.trace.last_mut().map(|r| {
                         r.d_over_b = s.d_over_b;

@@ -178,7 +178,8 @@ impl SlidingWindow {
     pub fn propagate(&self, state: &EmbodiedState, t_s: f64) -> Result<(f64, f64)> {
         let (mut f, mut s) = ([0.0], [0.0]);
         let t = t_s.max(state.t_end_s);
-        self.input.integrals_into(state.t_end_s, &[t], &mut f, &mut s)?;
+        self.input
+            .integrals_into(state.t_end_s, &[t], &mut f, &mut s)?;
         let h = t - state.t_end_s;
         Ok((
             state.x_end_over_b + state.v_end_over_b * h + s[0],

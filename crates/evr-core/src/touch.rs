@@ -140,7 +140,10 @@ pub(crate) fn approach(
             {
                 return Ok((z_a, Some(Contact::VisualStall)));
             }
-            let keep = history.iter().position(|(t, _)| now - t <= ss + 0.5).unwrap_or(0);
+            let keep = history
+                .iter()
+                .position(|(t, _)| now - t <= ss + 0.5)
+                .unwrap_or(0);
             history.drain(..keep);
         }
     }
@@ -157,7 +160,10 @@ pub(crate) fn approach(
 /// (start farther away) or on bad settings; errors of the robot.
 pub fn run(robot: &mut dyn Robot, params: &TouchParams) -> Result<TouchOutcome> {
     if !(params.settle_s > 0.0 && params.stall_s > 0.0 && params.timeout_factor > 0.0) {
-        return Err(Error::invalid("settle_s/stall_s/timeout_factor", "must be positive"));
+        return Err(Error::invalid(
+            "settle_s/stall_s/timeout_factor",
+            "must be positive",
+        ));
     }
     let mut runner = Runner::new(robot, params.motion.clone(), Feature::Target(params.target))?;
     let measurement = runner.measure_phase(robot)?;
@@ -165,13 +171,22 @@ pub fn run(robot: &mut dyn Robot, params: &TouchParams) -> Result<TouchOutcome> 
     let ((z0, _), _) = runner.state(d_over_b, robot.now_s())?;
     let vs = runner.params.approach_speed;
     let timeout = params.timeout_factor * z0.max(0.0) / vs + 3.0;
-    let (start_distance, contact) =
-        approach(&mut runner, robot, d_over_b, timeout, Some(params.stall_s), |_| false)?;
+    let (start_distance, contact) = approach(
+        &mut runner,
+        robot,
+        d_over_b,
+        timeout,
+        Some(params.stall_s),
+        |_| false,
+    )?;
     let t_contact_s = contact.map(|_| robot.now_s() - runner.t_start_s);
     // Rest, and measure the distance to the target from the frames at contact.
     let mut body_extent = None;
     if contact.is_some() {
-        robot.actuator().ok_or(Error::MissingDevice("actuator"))?.stop()?;
+        robot
+            .actuator()
+            .ok_or(Error::MissingDevice("actuator"))?
+            .stop()?;
         runner.rest();
         let n = (params.settle_s / runner.params.control_period_s).round() as usize;
         let mut phis = Vec::new();

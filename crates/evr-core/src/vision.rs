@@ -43,7 +43,7 @@ impl ColourClass {
         let m = (self.rgb[0] + self.rgb[1] + self.rgb[2]) / 3.0;
         let c = self.rgb.map(|v| v - m);
         let n2 = c.iter().map(|v| v * v).sum::<f32>();
-        if !(n2 > 1e-6) {
+        if !(n2 > 1e-6 && n2.is_finite()) {
             return Err(Error::invalid("rgb", "a colour class must not be grey"));
         }
         Ok(c.map(|v| v / n2))

@@ -291,7 +291,10 @@ fn actuator_estimator_recovers_a_first_order_lag() {
     .unwrap();
     let c = &est.coefficients[0][0];
     assert!((c[1] - b / d).abs() < 2e-3 * b / d, "{c:?}");
-    assert!(c[0].abs() < 2e-3 * b / d && c[2].abs() < 2e-3 * b / d, "{c:?}");
+    assert!(
+        c[0].abs() < 2e-3 * b / d && c[2].abs() < 2e-3 * b / d,
+        "{c:?}"
+    );
     // (3.17): distance in units of the actuator's DC gain: X(t0)/b.
     let units = est.in_units_of(0, 0).unwrap();
     let x_t0 = truth[(t[0] / 1e-4).round() as usize].1 + 3.0;

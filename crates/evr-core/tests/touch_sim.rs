@@ -69,7 +69,10 @@ fn clearing_passes_a_wide_opening_and_refuses_a_narrow_one() {
         let mut robot = EvrRobot::new(Arc::new(scene), p, 6).unwrap();
         let out = clear::run(&mut robot, &ClearParams::default(), body).unwrap();
         let est = out.measurement.d_over_b;
-        eprintln!("opening {opening}: est {est}, fits {}, through {}", out.fits, out.drove_through);
+        eprintln!(
+            "opening {opening}: est {est}, fits {}, through {}",
+            out.fits, out.drove_through
+        );
         assert!((est - opening / b).abs() < 0.03 * opening / b);
         assert_eq!(out.fits, fits);
         let collided = robot.touch_events().iter().any(|e| e.solid != "target");
