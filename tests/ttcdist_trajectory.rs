@@ -1,8 +1,8 @@
 //! End-to-end tests of `ttcdist-trajectory`: the quick synthetic run writes results.json,
 //! TUM files and plots with finite ATEs well below what a motionless estimate would
-//! score; the EuRoC mode runs on a tiny synthetic EuRoC folder written here (camera
-//! rotated and offset from the IMU body frame by `T_BS`) and scores its ATE against the
-//! folder's ground truth.
+//! score; the EuRoC and MCAP modes run on a tiny synthetic EuRoC folder and MCAP log
+//! written here (camera rotated and offset from the IMU body frame by `T_BS`) and score
+//! their ATE against the recordings' ground truth.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::fmt::Write as _;
@@ -11,6 +11,8 @@ use std::process::Command;
 
 use embodied_core::image::{GrayImage, save_gray};
 use embodied_sim::ttc_sequences::{Event, SequenceConfig, SequenceSpec, TtcSequence};
+use hal::mcap_log::{McapRecorder, RecorderOptions};
+use hal::msg::{FrameImage, ImageFrame, ImuSample, Message, Pose};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 /// Root-mean-square distance of `points` from their mean: the ATE of an estimate that
@@ -100,7 +102,10 @@ fn quick_synthetic_run_writes_results_tum_files_and_plots() {
 /// A EuRoC folder of a 4 s synthetic sequence: 848x480 frames at 30 fps, IMU at 200 Hz in
 /// a body frame rotated and offset from the camera by `body_from_camera`, ground truth of
 /// the body at 200 Hz.
-fn write_euroc(root: &Path, body_from_camera: &Isometry3<f64>) -> TtcSequence {
+///
+/// The same data also go to the MCAP log `mcap` (topics `/cam0`, `/imu0` in the body
+/// frame, `/gt` camera poses).
+fn write_recordings(root: &Path, mcap: &Path, body_from_camera: &Isometry3<f64>) -> TtcSequence {
     let mut config = SequenceConfig {
         fps: 30.0,
         supersample: 1,
@@ -151,18 +156,41 @@ fn write_euroc(root: &Path, body_from_camera: &Isometry3<f64>) -> TtcSequence {
     let mut image = GrayImage::new(1, 1, 0.0).unwrap();
     let mut gyro = Vec::new();
     let mut accel = Vec::new();
+    let mut log = McapRecorder::create(mcap, RecorderOptions::default()).unwrap();
     for e in seq.events().unwrap() {
         match e {
             Event::Gyro { t_s, gyro_rps } => gyro.push((t_s, r * Vector3::from(gyro_rps))),
-            Event::Accel { accel_mps2, .. } => accel.push(r * Vector3::from(accel_mps2)),
+            Event::Accel { t_s, accel_mps2 } => {
+                let a = r * Vector3::from(accel_mps2);
+                accel.push(a);
+                let &(tg, g) = gyro.last().unwrap();
+                assert!((tg - t_s).abs() < 1e-9, "gyro and accel stamps differ");
+                let imu = ImuSample::si(ns(t_s), g, a);
+                log.write("/imu0", &Message::Imu(imu)).unwrap();
+                let pose = seq.world_from_camera(t_s);
+                let gt = Pose {
+                    stamp_ns: ns(t_s),
+                    frame_id: "world".into(),
+                    position: pose.translation.vector,
+                    orientation: pose.rotation,
+                };
+                log.write("/gt", &Message::Pose(gt)).unwrap();
+            }
             Event::Frame { t_s, index } => {
                 seq.render_frame_into(index, &mut image).unwrap();
                 let name = format!("{}.png", ns(t_s));
                 save_gray(cam.join("data").join(&name), &image).unwrap();
                 writeln!(frames, "{},{name}", ns(t_s)).unwrap();
+                let frame = ImageFrame {
+                    stamp_ns: ns(t_s),
+                    camera_id: "cam0".into(),
+                    image: FrameImage::Gray(image.clone()),
+                };
+                log.write("/cam0", &Message::Image(frame)).unwrap();
             }
         }
     }
+    log.finish().unwrap();
     for ((t_s, g), a) in gyro.iter().zip(&accel) {
         writeln!(
             imu,
@@ -204,33 +232,12 @@ fn write_euroc(root: &Path, body_from_camera: &Isometry3<f64>) -> TtcSequence {
     seq
 }
 
-#[test]
-fn euroc_mode_estimates_a_trajectory_and_scores_it_against_the_ground_truth() {
-    let data = tempfile::tempdir().unwrap();
-    // The body (IMU) frame is the camera frame turned 90 degrees about its optical axis
-    // and offset by a few centimetres, as on EuRoC's VI-Sensor.
-    let body_from_camera = Isometry3::from_parts(
-        Translation3::new(0.02, -0.06, 0.01),
-        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2),
-    );
-    let seq = write_euroc(data.path(), &body_from_camera);
-    let (x, y, w, h) = seq.patch_window_px(100).unwrap();
-    let out_dir = tempfile::tempdir().unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_ttcdist-trajectory"))
-        .arg("--euroc")
-        .arg(data.path())
-        .arg("--patch")
-        .arg(format!("{x},{y},{w},{h}"))
-        .arg("--out")
-        .arg(out_dir.path())
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
-    let json: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(out_dir.path().join("results.json")).unwrap(),
-    )
-    .unwrap();
+/// Checks a real-data run's results.json: both constraints, ATE finite and well below
+/// what standing still would score.
+fn check_real_results(out_dir: &Path, seq: &TtcSequence) {
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("results.json")).unwrap())
+            .unwrap();
     assert_eq!(json["frames"], 121);
     let runs = json["runs"].as_array().unwrap();
     assert_eq!(runs.len(), 2);
@@ -251,6 +258,62 @@ fn euroc_mode_estimates_a_trajectory_and_scores_it_against_the_ground_truth() {
             "{name}: {ate_cm} cm vs {still_cm} cm"
         );
         assert!(ate_cm < 20.0, "{name}: {ate_cm} cm");
-        assert!(out_dir.path().join(format!("{name}.tum")).is_file());
+        assert!(out_dir.join(format!("{name}.tum")).is_file());
     }
+}
+
+#[test]
+fn euroc_and_mcap_modes_estimate_a_trajectory_and_score_it_against_the_ground_truth() {
+    let data = tempfile::tempdir().unwrap();
+    // The body (IMU) frame is the camera frame turned 90 degrees about its optical axis
+    // and offset by a few centimetres, as on EuRoC's VI-Sensor.
+    let body_from_camera = Isometry3::from_parts(
+        Translation3::new(0.02, -0.06, 0.01),
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::FRAC_PI_2),
+    );
+    let mcap = data.path().join("log.mcap");
+    let seq = write_recordings(data.path(), &mcap, &body_from_camera);
+    let (x, y, w, h) = seq.patch_window_px(100).unwrap();
+    let patch = format!("{x},{y},{w},{h}");
+
+    let euroc_out = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_ttcdist-trajectory"))
+        .arg("--euroc")
+        .arg(data.path())
+        .args(["--patch", &patch, "--out"])
+        .arg(euroc_out.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    check_real_results(euroc_out.path(), &seq);
+
+    // The MCAP log: intrinsics and T_BS from the same sensor.yaml.
+    let mcap_out = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_ttcdist-trajectory"))
+        .arg("--mcap")
+        .arg(&mcap)
+        .args([
+            "--image-topic",
+            "/cam0",
+            "--imu-topic",
+            "/imu0",
+            "--pose-topic",
+            "/gt",
+        ])
+        .arg("--intrinsics")
+        .arg(data.path().join("mav0/cam0/sensor.yaml"))
+        .args(["--patch", &patch, "--out"])
+        .arg(mcap_out.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    check_real_results(mcap_out.path(), &seq);
 }

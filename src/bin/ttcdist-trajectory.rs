@@ -191,7 +191,8 @@ fn run() -> Result<()> {
             .join(", ")
     );
     print!("{}", table(&results));
-    let mut t = embodied::report::Table::new(["headline", "ours", "dissertation", "goal", "met"]);
+    let mut t =
+        embodied::report::Table::new(["headline", "ours", "dissertation", "goal", "met", "note"]);
     for h in headlines(&results) {
         t.row([
             h.figure,

@@ -374,8 +374,11 @@ fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
     (n > 0).then(|| s / n as f64)
 }
 
-/// The cells to run: `(table, start_cm, target_cm, b, dissertation target, body)`.
-fn plan(quick: bool) -> Vec<(String, f64, f64, f64, Option<f64>, Option<f64>)> {
+/// A planned cell: `(table, start_cm, target_cm, b, dissertation target, body)`.
+type Planned = (String, f64, f64, f64, Option<f64>, Option<f64>);
+
+/// The cells to run.
+fn plan(quick: bool) -> Vec<Planned> {
     let cb = EvrParams::default().camera_to_body_m(Look::Left);
     let mut cells = Vec::new();
     for (bi, &b) in GAINS.iter().enumerate() {

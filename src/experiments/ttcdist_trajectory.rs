@@ -423,10 +423,14 @@ pub struct SyntheticResults {
     pub sequence_config: String,
     /// Per sequence.
     pub sequences: Vec<SequenceResult>,
-    /// Mean over sequences of the Phi-constraint's ATE (cm).
+    /// Mean over the sequences with an ATE of the Phi-constraint's ATE (cm).
     pub mean_ate_phi_cm: Option<f64>,
     /// Mean over sequences of the tau-constraint's ATE (cm).
     pub mean_ate_tau_cm: Option<f64>,
+    /// Sequences without a Phi ATE (the pipeline failed on them); not in the mean.
+    pub missing_phi: Vec<String>,
+    /// Sequences without a tau ATE; not in the mean.
+    pub missing_tau: Vec<String>,
     /// Frames per second of one pipeline (tracking included), one thread: all frames of
     /// all runs over the time spent in `push_*` calls.
     pub fps: f64,
@@ -522,10 +526,21 @@ pub fn run_synthetic(config: &SyntheticConfig) -> Result<SyntheticResults> {
         results.push(result);
     }
     progress.finish_and_clear();
+    // Means over the sequences that produced an ATE; `missing_*` names the others (a
+    // goal is only met when none is missing).
     let mean = |f: fn(&SequenceResult) -> Option<f64>| -> Option<f64> {
-        let v: Option<Vec<f64>> = results.iter().map(f).collect();
-        v.filter(|v| !v.is_empty())
-            .map(|v| v.iter().sum::<f64>() / v.len() as f64)
+        let v: Vec<f64> = results.iter().filter_map(f).collect();
+        (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+    };
+    let missing = |f: fn(&SequenceResult) -> Option<f64>, c: Constraint| -> Vec<String> {
+        if !config.constraints.contains(&c) {
+            return Vec::new();
+        }
+        results
+            .iter()
+            .filter(|r| f(r).is_none())
+            .map(|r| r.name.clone())
+            .collect()
     };
     let total_busy: f64 = busy.iter().map(Duration::as_secs_f64).sum();
     let fps = frames.iter().sum::<usize>() as f64 / total_busy.max(1e-12);
@@ -550,6 +565,8 @@ pub fn run_synthetic(config: &SyntheticConfig) -> Result<SyntheticResults> {
         sequence_config: format!("{seq_config:?}"),
         mean_ate_phi_cm: mean(|r| r.ate_phi_cm),
         mean_ate_tau_cm: mean(|r| r.ate_tau_cm),
+        missing_phi: missing(|r| r.ate_phi_cm, Constraint::Phi),
+        missing_tau: missing(|r| r.ate_tau_cm, Constraint::Tau),
         sequences: results,
         fps,
         x_real_time: fps / seq_config.fps,
@@ -892,8 +909,18 @@ pub fn table(results: &SyntheticResults) -> String {
             sim("tau"),
         ]);
     }
+    let n_phi = results
+        .sequences
+        .iter()
+        .filter(|s| s.ate_phi_cm.is_some())
+        .count();
+    let n_tau = results
+        .sequences
+        .iter()
+        .filter(|s| s.ate_tau_cm.is_some())
+        .count();
     t.row([
-        "mean".to_string(),
+        format!("mean ({n_phi}/{n_tau} of {})", results.sequences.len()),
         String::new(),
         String::new(),
         f(results.mean_ate_phi_cm),
@@ -957,24 +984,43 @@ pub fn headlines(results: &SyntheticResults) -> Vec<Headline> {
     } else {
         "10 synthetic sequences shaped like Table 2.1"
     };
-    let met = |v: Option<f64>, goal: f64| v.map(|v| v <= goal);
+    let met =
+        |v: Option<f64>, missing: &[String], goal: f64| v.map(|v| v <= goal && missing.is_empty());
+    let note_for = |missing: &[String]| {
+        if missing.is_empty() {
+            note.to_string()
+        } else {
+            format!(
+                "{note}; the pipeline failed on {} (not in the mean)",
+                missing.join(", ")
+            )
+        }
+    };
     vec![
         Headline::new(
             "mean ATE, Phi-constraint (cm)",
             results.mean_ate_phi_cm,
             Some(DISSERTATION_MEAN_ATE_PHI_CM),
             format!("<= {GOAL_ATE_PHI_CM}"),
-            met(results.mean_ate_phi_cm, GOAL_ATE_PHI_CM),
+            met(
+                results.mean_ate_phi_cm,
+                &results.missing_phi,
+                GOAL_ATE_PHI_CM,
+            ),
         )
-        .note(note),
+        .note(note_for(&results.missing_phi)),
         Headline::new(
             "mean ATE, tau-constraint (cm)",
             results.mean_ate_tau_cm,
             Some(DISSERTATION_MEAN_ATE_TAU_CM),
             format!("<= {GOAL_ATE_TAU_CM}"),
-            met(results.mean_ate_tau_cm, GOAL_ATE_TAU_CM),
+            met(
+                results.mean_ate_tau_cm,
+                &results.missing_tau,
+                GOAL_ATE_TAU_CM,
+            ),
         )
-        .note(note),
+        .note(note_for(&results.missing_tau)),
         Headline::new(
             "pipeline speed (frames/s, one thread)",
             Some(results.fps),
@@ -982,7 +1028,15 @@ pub fn headlines(results: &SyntheticResults) -> Vec<Headline> {
             format!(">= {GOAL_FPS}"),
             Some(results.fps >= GOAL_FPS),
         )
-        .note(format!("{} build", results.profile)),
+        .note(format!(
+            "{} build, wall clock per call; by thread CPU time {}; load average {:?} on {}",
+            results.profile,
+            results
+                .fps_cpu
+                .map_or("unavailable".to_string(), |c| format!("{c:.0} frames/s")),
+            results.load_average,
+            results.machine
+        )),
     ]
 }
 

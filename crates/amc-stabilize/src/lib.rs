@@ -40,6 +40,8 @@
 //!   warp is exactly `K R K^-1` for both estimation and rendering.
 //! - Output size: `Processing` crops `round(margin w)` and `round(margin h)` pixels per
 //!   side of the processing frame (240 x 134 for 320 x 180 at 12.5%).
+//! - Rotation solve: warm start from the previous `R_kj` (Algorithm 1) on a 2-level
+//!   pyramid (`lk_pyramid_levels`; one level loses track at ~4°/frame on fine texture).
 //! - Saccade: the view starts at `R_00 = I`; when the recursive average leaves fewer than
 //!   `recenter_valid_fraction` of pixels covered by every averaged frame, the view jumps to
 //!   `R_0j` and the frame is re-rendered from the buffered frames.

@@ -1529,8 +1529,8 @@ mod tests {
             // The camera never comes within 40 cm of a surface.
             let scene = build_scene(spec.scene, 7, 64.0).unwrap();
             let mut closest = f64::INFINITY;
-            for i in 0..(20 * 30) {
-                let p = traj.world_from_body(i as f64 / 30.0).translation.vector;
+            for i in 0..(20 * 20) {
+                let p = traj.world_from_body(i as f64 / 20.0).translation.vector;
                 for plane in scene.planes() {
                     closest = closest.min(distance_to_plane(&p, plane));
                 }

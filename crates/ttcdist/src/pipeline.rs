@@ -202,6 +202,9 @@ pub struct Estimate {
     pub centre: [f64; 2],
     /// The latest window solutions per axis (`None`: gated out or ill posed).
     pub solutions: [Option<AxisSolution>; 3],
+    /// Bias-corrected acceleration RMS per axis over the latest window (the excitation
+    /// gate's measure; 0 until the window is full).
+    pub excitation_mps2: [f64; 3],
     /// Latest gravity estimate per axis in the fixed frame (`g` of (2.8); with efference
     /// copies a constant input bias).
     pub gravity: [Option<f64>; 3],
@@ -317,6 +320,8 @@ pub struct Estimator {
     obs_phi33: f64,
     gravity: [Option<f64>; 3],
     solutions: [Option<AxisSolution>; 3],
+    excitation: [f64; 3],
+    window_solved: bool,
     mode: EstimateMode,
     last_control_t: f64,
     /// Depth and Phi_33 of the last constraint observation (the dead-reckoning anchor).
@@ -363,6 +368,8 @@ impl Estimator {
             obs_phi33: 1.0,
             gravity: [None; 3],
             solutions: [None; 3],
+            excitation: [0.0; 3],
+            window_solved: false,
             mode: EstimateMode::Waiting,
             last_control_t: f64::NEG_INFINITY,
             anchor: None,
@@ -381,6 +388,41 @@ impl Estimator {
     /// The parameters.
     pub fn params(&self) -> &PipelineParams {
         &self.params
+    }
+
+    /// The outcome of the latest window: the bitmask of axes whose constraint observed
+    /// depth (x = 1, y = 2, z = 4).
+    ///
+    /// # Errors
+    /// [`Error::NotExcited`] with `axis = 3` (no axis) and the largest axis power when the
+    /// window is full but no axis passed the gate and the well-posedness check;
+    /// [`Error::InvalidArgument`] while the window is still filling.
+    pub fn window_status(&self) -> Result<u8> {
+        if !self.window_solved {
+            return Err(Error::invalid(
+                "window",
+                format!(
+                    "the {} s window is not full yet ({} of {} samples)",
+                    self.params.window_s,
+                    self.grid.len(),
+                    self.n
+                ),
+            ));
+        }
+        let mut mask = 0u8;
+        for (i, s) in self.solutions.iter().enumerate() {
+            if s.is_some() {
+                mask |= 1 << i;
+            }
+        }
+        if mask == 0 {
+            return Err(Error::NotExcited {
+                axis: 3,
+                power: self.excitation.iter().copied().fold(0.0, f64::max),
+                threshold: self.params.excitation_threshold_mps2,
+            });
+        }
+        Ok(mask)
     }
 
     /// The gyro integrator (`R(t)` = fixed_from_camera).
@@ -504,6 +546,7 @@ impl Estimator {
             frequency_of_contact: f,
             centre,
             solutions: self.solutions,
+            excitation_mps2: self.excitation,
             gravity: self.gravity,
         }
     }
@@ -660,6 +703,10 @@ impl Estimator {
                     );
                 }
             }
+        }
+        self.window_solved = true;
+        for i in 0..3 {
+            self.excitation[i] = crate::constraints::excitation_power(&self.acc[i][..n]);
         }
         let mut mask = 0u8;
         let mut z0_sum = 0.0;

@@ -143,7 +143,7 @@ fn estimator_tau_exact_geometry() {
 }
 
 #[test]
-fn no_motion_waits_then_reports_not_excited_axes() {
+fn no_motion_waits_and_reports_not_excited() {
     let params = PipelineParams::default();
     let mut est = Estimator::new(0.0, [0.0, 0.0], params).unwrap();
     for k in 1..=300 {
@@ -154,6 +154,17 @@ fn no_motion_waits_then_reports_not_excited_axes() {
             .unwrap();
         assert_eq!(e.mode, EstimateMode::Waiting);
         assert!(e.depth.is_none() && e.camera_position.is_none());
+        if t > 2.05 {
+            assert!(e.excitation_mps2.iter().all(|p| *p < 1e-9));
+            match est.window_status() {
+                Err(ttcdist::Error::NotExcited {
+                    axis: 3, threshold, ..
+                }) => {
+                    assert_eq!(threshold, 2.0)
+                }
+                other => panic!("expected NotExcited for every axis, got {other:?}"),
+            }
+        }
     }
 }
 
