@@ -201,6 +201,7 @@ fn run() -> Result<()> {
             h.goal,
             h.met
                 .map_or("-".into(), |m| if m { "yes" } else { "no" }.to_string()),
+            h.note,
         ]);
     }
     print!("\n{}", t.render());

@@ -1176,7 +1176,28 @@ fn series(name: &str, t: &[f64], v: impl Iterator<Item = Option<f64>>) -> Series
     )
 }
 
-fn plot_fig54(pd: &PlotData, name: &str, path: &Path) -> Result<()> {
+/// Frames plotted at most: plotters draws thick polylines with many steep segments (the
+/// saccade spikes) with stray strokes, so long sequences are plotted over their start.
+const PLOT_MAX_FRAMES: usize = 360;
+
+fn plot_fig54(full: &PlotData, name: &str, path: &Path) -> Result<()> {
+    let n = full.t.len().min(PLOT_MAX_FRAMES);
+    let cut = |v: &[Vector3<f64>]| v[..n.min(v.len())].to_vec();
+    let pd = &PlotData {
+        t: full.t[..n].to_vec(),
+        m: [0, 1, 2].map(|k| full.m[k][..n.min(full.m[k].len())].to_vec()),
+        w_true: full.w_true[..n.min(full.w_true.len())].to_vec(),
+        err_deg: full.err_deg[..n.min(full.err_deg.len())].to_vec(),
+        est_rotvec_deg: cut(&full.est_rotvec_deg),
+        view_rotvec_deg: cut(&full.view_rotvec_deg),
+        sacc_view_rotvec_deg: cut(&full.sacc_view_rotvec_deg),
+        true_rotvec_deg: cut(&full.true_rotvec_deg),
+    };
+    let span = if n < full.t.len() {
+        format!(", first {n} frames")
+    } else {
+        String::new()
+    };
     let t = &pd.t;
     let per_mode = |f: fn(&FrameMetrics) -> Option<f64>, title: &str, y: &str| {
         let mut p = Panel::new(title, "t (s)", y);
@@ -1246,7 +1267,7 @@ fn plot_fig54(pd: &PlotData, name: &str, path: &Path) -> Result<()> {
         )
         .colour(3),
     );
-    Figure::new(format!("Per-frame metrics, {name} (cf. Fig. 5.4)"), 2)
+    Figure::new(format!("Per-frame metrics, {name}{span} (cf. Fig. 5.4)"), 2)
         .panel(per_mode(|m| m.normal_flow_rms_px, "normal flow RMS", "px"))
         .panel(per_mode(|m| m.rms_difference, "RMS change dI", "[0, 1]"))
         .panel(per_mode(|m| m.sharpness, "sharpness", "RMS gradient"))

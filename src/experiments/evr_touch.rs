@@ -437,7 +437,7 @@ pub fn run(settings: &Settings, trials: usize) -> Result<Vec<Headline>> {
                 .seed
                 .wrapping_mul(1_000_003)
                 .wrapping_add((c * 101 + t) as u64);
-            let keep = t == 0 && (*s == 150.0 && *tg == 15.0);
+            let keep = t == 0 && (settings.quick || (*s == 150.0 && *tg == 15.0));
             let r = trial(*s, *tg, *b, &template, seed, keep).map(|tr| ((c, t), tr));
             bar.inc(1);
             r
@@ -586,10 +586,16 @@ fn headlines(cells: &[Cell], quick: bool) -> Vec<Headline> {
 }
 
 fn plots(dir: &Path, cells: &[Cell]) -> Result<()> {
-    // Figs. 3.3 and 3.4: the traced trials (150 cm, 15 cm target), left touch.
+    // Figs. 3.3 and 3.4: the traced trials (150 cm, 15 cm target; the quick cell with
+    // --quick), left touch.
     let traced: Vec<&Cell> = cells
         .iter()
-        .filter(|c| c.start_cm == 150.0 && c.target_cm == 15.0)
+        .filter(|c| {
+            c.trials
+                .first()
+                .and_then(|t| t.touches.first())
+                .is_some_and(|r| !r.trace.is_empty())
+        })
         .collect();
     if !traced.is_empty() {
         let mut fig33 = Figure::new("Measurement of touch target (Fig. 3.3), b = 0.5, 1, 2", 3);
