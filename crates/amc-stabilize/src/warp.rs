@@ -207,7 +207,8 @@ pub fn sample_packed<S: WarpSource + ?Sized>(src: &S, u: f32, v: f32) -> Option<
 
 /// Adds the packed bilinear samples of `src` at the map positions of output pixels
 /// `(x0 + k, y)`, `k < sums.len()`, to `sums[k]` and counts the covered ones in
-/// `counts[k]`: the same values as [`sample_packed`], computed in two passes per chunk
+/// `counts[k]`: [`sample_packed`]'s interpolation (up to the rounding of the weight to
+/// 1/256), computed in two passes per chunk
 /// (positions and weights in a branch-free, vectorizable loop; then the four-tap gathers).
 /// `src` must be at least 2 x 2 pixels (smaller sources are skipped).
 #[inline]
@@ -244,10 +245,14 @@ pub(crate) fn accumulate_chunk<S: WarpSource + ?Sized>(
             let v = (m[3] * xf + c1) * iz;
             let inside = hz > 0.0 && u >= 0.0 && v >= 0.0 && u <= wm1 && v <= hm1;
             let (u, v) = if inside { (u, v) } else { (0.0, 0.0) };
-            let xi = (u as i32).min(wm2);
-            let yi = (v as i32).min(hm2);
-            wx[k] = ((u - xi as f32) * 256.0 + 0.5) as i32 as u32;
-            wy[k] = ((v - yi as f32) * 256.0 + 0.5) as i32 as u32;
+            // floor by the 2^23 trick (branch-free, vectorizable): round-to-nearest of
+            // `u - 0.5`; at an exact integer it may give `u - 1` with weight 256, the same
+            // bilinear value.
+            // (`u - 0.5` in [-0.5, 0) can give -1: clamped.)
+            let xi = (magic_round(u - 0.5) as i32).clamp(0, wm2);
+            let yi = (magic_round(v - 0.5) as i32).clamp(0, hm2);
+            wx[k] = magic_round((u - xi as f32) * 256.0).min(256);
+            wy[k] = magic_round((v - yi as f32) * 256.0).min(256);
             idx[k] = (yi as u32) * (w as u32) + xi as u32;
             ok[k] = inside;
         }
@@ -269,6 +274,13 @@ pub(crate) fn accumulate_chunk<S: WarpSource + ?Sized>(
             counts[k] += 1;
         }
     }
+}
+
+/// Round to nearest (ties to even) of `x` in `[0, 2^22)`, by adding `2^23` (the mantissa
+/// then holds the integer); `x` in `[-0.5, 0)` gives 0 or `u32::MAX` (-1 as `i32`).
+#[inline(always)]
+fn magic_round(x: f32) -> u32 {
+    (x + 8_388_608.0).to_bits().wrapping_sub(0x4B00_0000)
 }
 
 /// [`sample_packed`] as an RGB pixel.

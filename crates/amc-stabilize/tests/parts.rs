@@ -310,3 +310,35 @@ fn sequence_metrics_rows_and_summary() {
         Err(Error::FrameSize { .. })
     ));
 }
+
+#[test]
+fn subpixel_warp_of_a_ramp_interpolates_linearly_up_to_the_borders() {
+    // Red = 20 x: a shift by +0.3 px samples 20 (x + 0.3), including at u in [0, 0.5)
+    // next to the left border; the last column maps outside and is not covered.
+    let img = RgbImage::from_fn(12, 5, |x, _| [(20 * x) as u8, 100, 7]).unwrap();
+    for dx in [0.3, 0.5, 0.999, -0.25] {
+        let map = PixelMap::new(&nalgebra::Matrix3::new(
+            1.0, 0.0, dx, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0,
+        ));
+        let mut out = img.clone();
+        let mut valid = Image::new(12, 5, 0u8).unwrap();
+        warp_rgb_into(&img, &map, &mut out, &mut valid, false).unwrap();
+        for y in 0..5 {
+            for x in 0..12 {
+                let u = x as f64 + dx;
+                let inside = (0.0..=11.0).contains(&u);
+                assert_eq!(valid[(x, y)], u8::from(inside), "dx {dx}, x {x}");
+                if inside {
+                    let expect = 20.0 * u;
+                    let got = f64::from(out[(x, y)][0]);
+                    assert!(
+                        (got - expect).abs() <= 0.6,
+                        "dx {dx}, x {x}: {got} vs {expect}"
+                    );
+                    assert_eq!(out[(x, y)][1], 100);
+                    assert_eq!(out[(x, y)][2], 7);
+                }
+            }
+        }
+    }
+}
