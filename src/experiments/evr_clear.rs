@@ -112,11 +112,7 @@ pub fn attempt(
         pass_beyond: 2.0 * body_embodied,
         ..ClearParams::default()
     };
-    let mut rec = Recorder {
-        inner: &mut robot,
-        plane_m,
-        truth: Vec::new(),
-    };
+    let mut rec = Recorder::new(&mut robot, plane_m, lateral_m);
     let out = clear::run(&mut rec, &cp, body_embodied)
         .with_context(|| format!("clearing {opening_cm} cm at b = {b}"))?;
     let truth = std::mem::take(&mut rec.truth);

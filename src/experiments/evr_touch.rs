@@ -95,8 +95,30 @@ pub struct Recorder<'a> {
     pub inner: &'a mut EvrRobot,
     /// Target plane's position along the view (world, m) and the view direction.
     pub plane_m: f64,
-    /// `(t_s, distance_m, lateral_m)`.
+    /// The target's (or opening's) centre to the right of the camera's start (m).
+    pub lateral_m: f64,
+    /// `(t_s, distance_m, lateral_m)`: the target relative to the camera, as the
+    /// procedure estimates it (in metres).
     pub truth: Vec<(f64, f64, f64)>,
+    /// The camera's rightward position at the start (m, set by [`Recorder::new`]).
+    right0_m: f64,
+}
+
+impl<'a> Recorder<'a> {
+    /// A recorder around `inner`, whose target plane lies `plane_m` along the view and
+    /// `lateral_m` to the right of the camera's start.
+    pub fn new(inner: &'a mut EvrRobot, plane_m: f64, lateral_m: f64) -> Self {
+        let p = inner.base().world_from_camera().translation.vector;
+        let d = inner.params().look.direction();
+        let right0_m = p.x * d[1] - p.y * d[0];
+        Self {
+            inner,
+            plane_m,
+            lateral_m,
+            truth: Vec::new(),
+            right0_m,
+        }
+    }
 }
 
 impl Recorder<'_> {
@@ -105,8 +127,11 @@ impl Recorder<'_> {
         let d = self.inner.params().look.direction();
         let along = p.x * d[0] + p.y * d[1];
         let right = p.x * d[1] - p.y * d[0];
-        self.truth
-            .push((self.inner.now_s(), self.plane_m - along, right));
+        self.truth.push((
+            self.inner.now_s(),
+            self.plane_m - along,
+            self.lateral_m - (right - self.right0_m),
+        ));
     }
 }
 
@@ -205,11 +230,7 @@ pub fn touch_once(
         motion: motion_for(look),
         ..TouchParams::default()
     };
-    let mut rec = Recorder {
-        inner: &mut robot,
-        plane_m,
-        truth: Vec::new(),
-    };
+    let mut rec = Recorder::new(&mut robot, plane_m, lateral_m);
     let out = touch::run(&mut rec, &tp).with_context(|| {
         format!("touch from {start_cm} cm, target {target_cm} cm, b = {b}, {look:?}")
     })?;
@@ -688,7 +709,7 @@ fn plots(dir: &Path, cells: &[Cell]) -> Result<()> {
                         run.truth
                             .iter()
                             .filter(|p| p.0 > t_end_meas)
-                            .map(|&(t, _, x)| (t, -x))
+                            .map(|&(t, _, x)| (t, x))
                             .collect(),
                     )),
             );
