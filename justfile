@@ -15,9 +15,9 @@ lint:
 bench:
     cargo bench --workspace
 
-# The main job: reproduce the dissertation's figures (until `reproduce` exists, the LK benchmark).
+# The main job: reproduce the dissertation's figures (every experiment, one summary table).
 reproduce:
-    cargo run --release --bin lk-bench
+    cargo run --release --bin reproduce
 
 # What CI runs.
 ci:

@@ -770,9 +770,48 @@ pub struct Pipeline {
     k: Matrix3<f64>,
     k_inv: Matrix3<f64>,
     /// The last two tracked affines (pixels) with their times, for the constant-velocity
-    /// prediction of the next one.
+    /// prediction of the next one (equal entries: no velocity known).
     last: [(f64, Affine2); 2],
+    /// The rotation homography `H` of the last good frame (with `last[1]`).
+    last_h: Matrix3<f64>,
+    /// Running mean of the tracker's final loss over accepted frames (0: none yet).
+    loss_ema: f64,
+    /// Frames rejected in a row for their loss alone (after [`MAX_LOSS_REJECTIONS`] the
+    /// next one is accepted, so a lasting change of appearance cannot lock the tracker).
+    loss_rejections: usize,
     tracked: usize,
+}
+
+/// Consecutive frames rejected for a high loss before one is accepted anyway.
+const MAX_LOSS_REJECTIONS: usize = 3;
+
+/// A tracked affine is rejected when its loss exceeds this multiple of the running mean.
+const LOSS_RATIO_RETRY: f64 = 3.0;
+/// Largest accepted frame-to-frame area change of the patch (ratio of determinants).
+const MAX_AREA_RATIO: f64 = 1.5;
+
+/// `det` of an affine's linear part.
+fn affine_det(a: &Affine2) -> f64 {
+    a[0][0] * a[1][1] - a[0][1] * a[1][0]
+}
+
+/// The affine through three point correspondences `src[i] -> dst[i]` (`None` when the
+/// source points are collinear).
+fn affine_from_3(src: &[[f64; 2]; 3], dst: &[[f64; 2]; 3]) -> Option<Affine2> {
+    let m = Matrix3::new(
+        src[0][0], src[0][1], 1.0, src[1][0], src[1][1], 1.0, src[2][0], src[2][1], 1.0,
+    );
+    let inv = m.try_inverse()?;
+    let mut out = [[0.0; 3]; 2];
+    for (r, row) in out.iter_mut().enumerate() {
+        let b = nalgebra::Vector3::new(dst[0][r], dst[1][r], dst[2][r]);
+        let x = inv * b;
+        *row = [x[0], x[1], x[2]];
+    }
+    out.as_flattened()
+        .iter()
+        .all(|v| v.is_finite())
+        .then_some(out)
 }
 
 impl Pipeline {
@@ -830,6 +869,9 @@ impl Pipeline {
             k: camera.k_matrix(),
             k_inv: camera.k_inv_matrix(),
             last: [(t_s, homography::IDENTITY); 2],
+            last_h: Matrix3::identity(),
+            loss_ema: 0.0,
+            loss_rejections: 0,
             tracked: 0,
         })
     }
@@ -871,20 +913,36 @@ impl Pipeline {
         self.estimator.push_control(t_s, u)
     }
 
-    /// A new frame: tracks the patch (warm-started from the last two affines extrapolated
-    /// to `t_s` at constant velocity, composed with the gyro rotation at `t_s`) and
-    /// updates the estimate.
+    /// A new frame: tracks the patch and updates the estimate.
+    ///
+    /// The tracker is warm-started from the last two affines extrapolated to `t_s` at
+    /// constant velocity, composed with the gyro rotation at `t_s`. When that attempt
+    /// fails, flips or shrinks/grows the patch implausibly, or ends with a loss well above
+    /// the running mean (a false convergence outside the basin of attraction), it is
+    /// retried from the "patch still in the image" prediction `H^-1 H_prev A_prev` (a
+    /// fixating camera), and the better valid result is kept. A frame whose attempts all
+    /// fail, or whose best loss is still above that bound (at most
+    /// [`MAX_LOSS_REJECTIONS`] frames in a row), is not used: the tracker and the prediction are reset to the last good
+    /// affine (without velocity), so one bad frame never poisons the next.
     ///
     /// # Errors
     /// [`Error::Tracking`] when the tracker loses the patch (the frame is not used; the
     /// pipeline stays usable), [`Error::TimeOrder`], [`Error::Tracker`].
     pub fn push_frame(&mut self, t_s: f64, image: &GrayImage) -> Result<Estimate> {
+        let prev_t = self.last[1].0;
+        if t_s <= prev_t {
+            return Err(Error::TimeOrder {
+                stream: "frame",
+                t_s,
+                previous_s: prev_t,
+            });
+        }
         let q = self.estimator.gyro.rotation_at(t_s);
         let r = q.to_rotation_matrix();
         let h = self.k * r.matrix().transpose() * self.k_inv;
         let [(t0, a0), (t1, a1)] = self.last;
         let mut pred = a1;
-        if self.tracked >= 2 && t1 > t0 && t_s > t1 {
+        if t1 > t0 {
             let w = (t_s - t1) / (t1 - t0);
             for r in 0..2 {
                 for c in 0..3 {
@@ -892,19 +950,122 @@ impl Pipeline {
                 }
             }
         }
-        let affine = Affine::from_rows(pred).unwrap_or(self.tracker.estimate().affine);
+        let first = self.attempt(h, &pred, image)?;
+        let suspicious = match &first {
+            Ok((_, loss, _)) => self.loss_ema <= 0.0 || *loss > LOSS_RATIO_RETRY * self.loss_ema,
+            Err(_) => true,
+        };
+        let mut best = first;
+        if suspicious {
+            if let Some(still) = self.static_prediction(&h) {
+                let second = self.attempt(h, &still, image)?;
+                best = match (best, second) {
+                    (Ok(a), Ok(b)) => Ok(if b.1 < a.1 { b } else { a }),
+                    (Ok(a), Err(_)) => Ok(a),
+                    (Err(_), Ok(b)) => Ok(b),
+                    (Err(e), Err(_)) => Err(e),
+                };
+            }
+        }
+        let best = match best {
+            Ok((_, loss, _))
+                if self.loss_ema > 0.0
+                    && loss > LOSS_RATIO_RETRY * self.loss_ema
+                    && self.loss_rejections < MAX_LOSS_REJECTIONS =>
+            {
+                self.loss_rejections += 1;
+                Err(Status::Diverged)
+            }
+            other => other,
+        };
+        let (rows, loss, status) = match best {
+            Ok(v) => v,
+            Err(status) => {
+                self.reset_to_last_good(h, t1, a1)?;
+                return Err(Error::Tracking { t_s, status });
+            }
+        };
+        let a_n = homography::normalize_affine(&self.camera, &rows);
+        let est = match self.estimator.push_affine(t_s, &a_n, status) {
+            Ok(est) => est,
+            Err(e) => {
+                self.reset_to_last_good(h, t1, a1)?;
+                return Err(e);
+            }
+        };
+        let affine = Affine::from_rows(rows)?;
+        self.tracker.set_estimate(RotatedAffine::new(h, affine))?;
+        self.last = [self.last[1], (t_s, rows)];
+        self.last_h = h;
+        self.loss_ema = if self.loss_ema > 0.0 {
+            0.9 * self.loss_ema + 0.1 * loss
+        } else {
+            loss
+        };
+        self.loss_rejections = 0;
+        self.tracked += 1;
+        Ok(est)
+    }
+
+    /// One tracking attempt from `pred`: the affine rows, final loss and status of a
+    /// plausible result, or the reason it was rejected (the tracker's estimate is left
+    /// for the caller to set).
+    #[allow(clippy::type_complexity)]
+    fn attempt(
+        &mut self,
+        h: Matrix3<f64>,
+        pred: &Affine2,
+        image: &GrayImage,
+    ) -> Result<std::result::Result<(Affine2, f64, Status), Status>> {
+        let Ok(affine) = Affine::from_rows(*pred) else {
+            return Ok(Err(Status::Diverged));
+        };
         self.tracker.set_estimate(RotatedAffine::new(h, affine))?;
         let (w, info) = self.tracker.track(image)?;
         if !info.status.is_usable() {
-            return Err(Error::Tracking {
-                t_s,
-                status: info.status,
-            });
+            return Ok(Err(info.status));
         }
         let rows = w.affine.rows();
-        self.last = [self.last[1], (t_s, rows)];
-        self.tracked += 1;
-        let a_n = homography::normalize_affine(&self.camera, &rows);
-        self.estimator.push_affine(t_s, &a_n, info.status)
+        let det = affine_det(&rows);
+        let det_prev = affine_det(&self.last[1].1);
+        let plausible = det.is_finite()
+            && det > 0.0
+            && det_prev > 0.0
+            && (det / det_prev) < MAX_AREA_RATIO
+            && (det_prev / det) < MAX_AREA_RATIO
+            && info.loss.is_finite();
+        if !plausible {
+            return Ok(Err(Status::Diverged));
+        }
+        Ok(Ok((rows, info.loss, info.status)))
+    }
+
+    /// The affine that keeps the patch where it was in the last good image under the new
+    /// rotation: the affine fit of `H^-1 H_prev A_prev` at three patch corners.
+    fn static_prediction(&self, h: &Matrix3<f64>) -> Option<Affine2> {
+        let h_inv = h.try_inverse()?;
+        let m = h_inv * self.last_h;
+        let a = self.last[1].1;
+        let c = self.tracker.rect().corners();
+        let src = [c[0], c[1], c[3]];
+        let mut dst = [[0.0; 2]; 3];
+        for (d, p) in dst.iter_mut().zip(&src) {
+            let x = homography::apply(&a, *p);
+            let v = m * nalgebra::Vector3::new(x[0], x[1], 1.0);
+            if !(v.z.is_finite() && v.z > 0.0) {
+                return None;
+            }
+            *d = [v.x / v.z, v.y / v.z];
+        }
+        affine_from_3(&src, &dst)
+    }
+
+    /// After a rejected frame: the tracker back on the last good affine (under the new
+    /// rotation) and no velocity for the next prediction.
+    fn reset_to_last_good(&mut self, h: Matrix3<f64>, t1: f64, a1: Affine2) -> Result<()> {
+        self.last = [(t1, a1), (t1, a1)];
+        let affine = Affine::from_rows(a1).unwrap_or(self.tracker.estimate().affine);
+        self.tracker.set_estimate(RotatedAffine::new(h, affine))?;
+        Ok(())
     }
 }
