@@ -14,7 +14,11 @@ fn lists_every_registered_experiment() {
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
     for e in embodied::experiments::ALL {
-        assert!(text.contains(e.name), "{} missing from --list:\n{text}", e.name);
+        assert!(
+            text.contains(e.name),
+            "{} missing from --list:\n{text}",
+            e.name
+        );
     }
 }
 
@@ -34,7 +38,14 @@ fn unknown_selection_is_a_clear_error() {
 fn quick_run_writes_a_summary_with_headlines() {
     let dir = tempfile::tempdir().unwrap();
     let out = reproduce()
-        .args(["--quick", "--seed", "3", "--only", "ttcdist-invariance", "--out"])
+        .args([
+            "--quick",
+            "--seed",
+            "3",
+            "--only",
+            "ttcdist-invariance",
+            "--out",
+        ])
         .arg(dir.path())
         .output()
         .unwrap();
@@ -44,8 +55,7 @@ fn quick_run_writes_a_summary_with_headlines() {
         String::from_utf8_lossy(&out.stderr)
     );
     let summary: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.path().join("summary.json")).unwrap())
-            .unwrap();
+        serde_json::from_slice(&std::fs::read(dir.path().join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["seed"], 3);
     assert_eq!(summary["quick"], true);
     let experiments = summary["experiments"].as_array().unwrap();
@@ -57,5 +67,9 @@ fn quick_run_writes_a_summary_with_headlines() {
     // The experiment's own results landed in its sub-folder.
     assert!(dir.path().join("ttcdist-invariance/results.json").exists());
     // The table printed on stdout names the experiment.
-    assert!(String::from_utf8(out.stdout).unwrap().contains("ttcdist-invariance"));
+    assert!(
+        String::from_utf8(out.stdout)
+            .unwrap()
+            .contains("ttcdist-invariance")
+    );
 }

@@ -115,6 +115,7 @@ fn main() -> Result<()> {
         });
     }
 
+    // Notes go under the table as numbered footnotes, so the table stays narrow.
     let mut table = Table::new([
         "experiment",
         "figure",
@@ -122,8 +123,10 @@ fn main() -> Result<()> {
         "dissertation",
         "goal",
         "met",
+        "note",
     ])
     .left_aligned(2);
+    let mut notes: Vec<String> = Vec::new();
     for o in &outcomes {
         if let Some(err) = &o.error {
             table.row([o.name.to_string(), format!("not run: {err}")]);
@@ -135,18 +138,26 @@ fn main() -> Result<()> {
                 Some(false) => "NO",
                 None => "",
             };
-            let figure = if h.note.is_empty() {
-                h.figure.clone()
+            let note = if h.note.is_empty() {
+                String::new()
             } else {
-                format!("{} [{}]", h.figure, h.note)
+                let k = match notes.iter().position(|n| *n == h.note) {
+                    Some(k) => k,
+                    None => {
+                        notes.push(h.note.clone());
+                        notes.len() - 1
+                    }
+                };
+                format!("[{}]", k + 1)
             };
             table.row([
                 o.name.to_string(),
-                figure,
+                h.figure.clone(),
                 fmt_value(h.ours),
                 fmt_value(h.dissertation),
                 h.goal.clone(),
                 met.to_string(),
+                note,
             ]);
         }
     }
@@ -157,6 +168,9 @@ fn main() -> Result<()> {
         machine_description()
     );
     print!("{}", table.render());
+    for (k, n) in notes.iter().enumerate() {
+        println!("[{}] {n}", k + 1);
+    }
     let summary = Summary {
         quick: args.quick,
         seed: args.seed,

@@ -462,6 +462,14 @@ fn thread_cpu_time() -> Option<Duration> {
     Some(Duration::from_nanos(ns))
 }
 
+/// `"1.3 -> 1.4"` (before -> after the run), or `"unknown"`.
+fn fmt_load(load: &[Option<f64>; 2]) -> String {
+    match load {
+        [Some(a), Some(b)] => format!("{a:.1} -> {b:.1}"),
+        _ => "unknown".to_string(),
+    }
+}
+
 /// The 1-minute load average (Linux), to judge how contended a speed figure is.
 fn load_average() -> Option<f64> {
     std::fs::read_to_string("/proc/loadavg")
@@ -936,9 +944,9 @@ pub fn table(results: &SyntheticResults) -> String {
     ));
     if let Some(c) = results.fps_cpu {
         text.push_str(&format!(
-            "  by thread CPU time: {c:.0} frames/s = {:.1}x real time (load average {:?} on {})\n",
+            "  by thread CPU time: {c:.0} frames/s = {:.1}x real time (1-min load average {} on {})\n",
             c / 90.0,
-            results.load_average,
+            fmt_load(&results.load_average),
             results.machine
         ));
     }
@@ -1029,13 +1037,12 @@ pub fn headlines(results: &SyntheticResults) -> Vec<Headline> {
             Some(results.fps >= GOAL_FPS),
         )
         .note(format!(
-            "{} build, wall clock per call; by thread CPU time {}; load average {:?} on {}",
+            "{} build, wall clock; {} by thread CPU time; load {}",
             results.profile,
             results
                 .fps_cpu
                 .map_or("unavailable".to_string(), |c| format!("{c:.0} frames/s")),
-            results.load_average,
-            results.machine
+            fmt_load(&results.load_average),
         )),
     ]
 }
