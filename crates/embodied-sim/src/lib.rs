@@ -11,6 +11,9 @@
 //! | [`imu`] | gyro and accelerometer from a trajectory: gravity, white noise, bias random walk, separate rates, time offset |
 //! | [`rig`] | a trajectory-driven camera + IMU behind [`hal::Robot`] (chapter 2's hand-held sensor, chapter 5's flyer) |
 //! | [`robot`] | an omnidirectional base with unknown input gain, leaky-integrator acceleration commands, pan-tilt camera and parry contact |
+//! | [`ttc_sequences`] | chapter 2's ten Table 2.1-shaped hand-held sequences (fixated patch, IMU, streamed events) |
+//! | [`evr_world`] | chapter 3's touching and clearing worlds and the simulated robot behind `hal::Robot` |
+//! | [`flight_benchmark`] | chapter 5's fifteen shaking-flight sequences (fisheye, rolling shutter, corrupted rows) |
 //!
 //! Conventions (DESIGN.md): world z up; camera frame x right, y down, z forward; SI units
 //! in names; `f64` geometry, `f32` pixels. Every random thing takes a seed and the same
