@@ -922,7 +922,7 @@ impl Pipeline {
     /// retried from the "patch still in the image" prediction `H^-1 H_prev A_prev` (a
     /// fixating camera), and the better valid result is kept. A frame whose attempts all
     /// fail, or whose best loss is still above that bound (at most
-    /// [`MAX_LOSS_REJECTIONS`] frames in a row), is not used: the tracker and the prediction are reset to the last good
+    /// 3 frames in a row), is not used: the tracker and the prediction are reset to the last good
     /// affine (without velocity), so one bad frame never poisons the next.
     ///
     /// # Errors
