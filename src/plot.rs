@@ -244,9 +244,21 @@ impl Panel {
             };
             if !s.name.is_empty() {
                 any_legend = true;
-                anno.label(s.name.clone()).legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
-                });
+                // The legend shows each series the way it is drawn.
+                let style = s.style;
+                anno.label(s.name.clone())
+                    .legend(move |(x, y)| match style {
+                        Style::Line => {
+                            PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
+                                .into_dyn()
+                        }
+                        // A thin line: plotters' legend cannot draw a dash pattern.
+                        Style::Dashed => {
+                            PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(1))
+                                .into_dyn()
+                        }
+                        Style::Points => Circle::new((x + 9, y), 3, colour.filled()).into_dyn(),
+                    });
             }
         }
         if any_legend {
