@@ -32,7 +32,7 @@ use amc_stabilize::metrics::{FrameMetrics, SequenceMetrics};
 use amc_stabilize::warp::{PixelMap, remap_rgb_into, source_from_output_matrix, warp_rgb_into};
 use amc_stabilize::{Mode, OutputSize, StabilizedFrame, Stabilizer, StabilizerParams};
 use anyhow::{Context, Result, bail};
-use embodied_core::camera::{Camera, CameraModel, KannalaBrandt, Pinhole, RadTan, UndistortMap};
+use embodied_core::camera::{Camera, UndistortMap};
 use embodied_core::image::{Image, RgbImage};
 use embodied_core::so3;
 use embodied_sim::flight_benchmark::{BenchmarkConfig, FlightSequence, SEQUENCES, SequenceSpec};
@@ -427,28 +427,6 @@ pub struct Reference {
     pub valid: Image<u8>,
 }
 
-fn scale_model(model: &CameraModel, f: usize) -> Result<CameraModel> {
-    // Box downsampling by f: x1 = (x0 - (f - 1) / 2) / f.
-    let s = 1.0 / f as f64;
-    let off = (f as f64 - 1.0) / 2.0;
-    let k = model.k_matrix();
-    let (fx, fy, cx, cy) = (
-        k[(0, 0)] * s,
-        k[(1, 1)] * s,
-        (k[(0, 2)] - off) * s,
-        (k[(1, 2)] - off) * s,
-    );
-    Ok(match model {
-        CameraModel::Pinhole(_) => CameraModel::Pinhole(Pinhole::new(fx, fy, cx, cy)?),
-        CameraModel::KannalaBrandt(m) => {
-            CameraModel::KannalaBrandt(KannalaBrandt::new(fx, fy, cx, cy, m.k())?)
-        }
-        CameraModel::RadTan(m) => {
-            CameraModel::RadTan(RadTan::new(fx, fy, cx, cy, m.coefficients())?)
-        }
-    })
-}
-
 impl Reference {
     /// The reference of `stab` (processing-size output) for frames of `camera`.
     ///
@@ -457,7 +435,7 @@ impl Reference {
     pub fn new(camera: &Camera, stab: &Stabilizer) -> Result<Self> {
         let ds = stab.params().downsample;
         let (pw, ph) = stab.processing_size();
-        let small_model = scale_model(camera.model(), ds)?;
+        let small_model = camera.model().box_downsampled(ds)?;
         let proc = *stab.processing_camera();
         let undistort = if camera.model().as_pinhole().is_none() {
             Some(UndistortMap::new(

@@ -16,7 +16,7 @@
 //!
 //! The output of frame `j` uses frames up to `j` only: the latency is zero frames.
 
-use embodied_core::camera::{Camera, CameraModel, KannalaBrandt, Pinhole, RadTan, UndistortMap};
+use embodied_core::camera::{Camera, CameraModel, Pinhole, UndistortMap};
 use embodied_core::image::{GrayImage, Image, RgbImage};
 use embodied_core::so3;
 use lk_tracker::{PixelSelection, Rect, Rotation, SolverParams, Status, Tracker, TrackerParams};
@@ -284,28 +284,6 @@ fn pinhole_part(model: &CameraModel) -> Result<Pinhole> {
     Ok(Pinhole::new(k[(0, 0)], k[(1, 1)], k[(0, 2)], k[(1, 2)])?)
 }
 
-/// The model of the box-downsampled image: `x1 = (x0 - (f - 1) / 2) / f`.
-fn scale_model(model: &CameraModel, f: usize) -> Result<CameraModel> {
-    let s = 1.0 / f as f64;
-    let off = (f as f64 - 1.0) / 2.0;
-    let k = model.k_matrix();
-    let (fx, fy, cx, cy) = (
-        k[(0, 0)] * s,
-        k[(1, 1)] * s,
-        (k[(0, 2)] - off) * s,
-        (k[(1, 2)] - off) * s,
-    );
-    Ok(match model {
-        CameraModel::Pinhole(_) => CameraModel::Pinhole(Pinhole::new(fx, fy, cx, cy)?),
-        CameraModel::KannalaBrandt(m) => {
-            CameraModel::KannalaBrandt(KannalaBrandt::new(fx, fy, cx, cy, m.k())?)
-        }
-        CameraModel::RadTan(m) => {
-            CameraModel::RadTan(RadTan::new(fx, fy, cx, cy, m.coefficients())?)
-        }
-    })
-}
-
 fn margin_px(size: usize, margin: f64) -> usize {
     (margin * size as f64).round() as usize
 }
@@ -358,7 +336,7 @@ impl Stabilizer {
             ));
         }
         let distorted = camera.model().as_pinhole().is_none();
-        let small_model = scale_model(camera.model(), ds)?;
+        let small_model = camera.model().box_downsampled(ds)?;
         let processing_camera = pinhole_part(&small_model)?;
         let undistort_processing = if distorted {
             Some(undistort_map(

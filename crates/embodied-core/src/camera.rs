@@ -873,6 +873,36 @@ impl From<RadTan> for CameraModel {
 }
 
 impl CameraModel {
+    /// The same lens seen through an image box-downsampled by `factor` (as
+    /// `Image::downsample_box` does): `x1 = (x0 - (factor - 1) / 2) / factor`, so focal
+    /// lengths and principal point scale by `1 / factor` and the distortion is unchanged.
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] when `factor` is 0.
+    pub fn box_downsampled(&self, factor: usize) -> Result<CameraModel> {
+        if factor == 0 {
+            return Err(Error::invalid("factor", "downsampling factor must be >= 1"));
+        }
+        let s = 1.0 / factor as f64;
+        let off = (factor as f64 - 1.0) / 2.0;
+        let k = self.k_matrix();
+        let (fx, fy, cx, cy) = (
+            k[(0, 0)] * s,
+            k[(1, 1)] * s,
+            (k[(0, 2)] - off) * s,
+            (k[(1, 2)] - off) * s,
+        );
+        Ok(match self {
+            CameraModel::Pinhole(_) => CameraModel::Pinhole(Pinhole::new(fx, fy, cx, cy)?),
+            CameraModel::KannalaBrandt(m) => {
+                CameraModel::KannalaBrandt(KannalaBrandt::new(fx, fy, cx, cy, m.k())?)
+            }
+            CameraModel::RadTan(m) => {
+                CameraModel::RadTan(RadTan::new(fx, fy, cx, cy, m.coefficients())?)
+            }
+        })
+    }
+
     /// The pixel of a camera-frame point (see [`Pinhole::project`],
     /// [`KannalaBrandt::project`], [`RadTan::project`]).
     ///

@@ -821,3 +821,31 @@ fn radtan_to_pinhole_map_sends_each_ray_to_the_same_ray() {
     assert!(map.get(50, 50).is_some());
     assert!(map.get(0, 0).is_none());
 }
+
+/// A box-downsampled image's pixel `x1` covers full-resolution pixels whose mean is `x0`,
+/// with `x1 = (x0 - (f - 1) / 2) / f`: the downsampled model must project every ray there.
+#[test]
+fn box_downsampled_model_projects_where_the_box_filter_puts_the_pixel() {
+    let models = [
+        CameraModel::Pinhole(Pinhole::new(600.0, 610.0, 639.5, 359.5).unwrap()),
+        CameraModel::KannalaBrandt(
+            KannalaBrandt::new(285.7, 285.9, 421.3, 402.8, [0.02, -0.005, -0.008, 0.0]).unwrap(),
+        ),
+    ];
+    for model in &models {
+        for f in [1usize, 2, 4] {
+            let small = model.box_downsampled(f).unwrap();
+            for ray in [
+                Vector3::new(0.0, 0.0, 1.0),
+                Vector3::new(0.3, -0.2, 1.0),
+                Vector3::new(-0.5, 0.4, 0.8),
+            ] {
+                let full = model.project(&ray).unwrap();
+                let expect = (full - Vector2::repeat((f as f64 - 1.0) / 2.0)) / f as f64;
+                let got = small.project(&ray).unwrap();
+                assert!((got - expect).norm() < 1e-9, "f {f}: {got} vs {expect}");
+            }
+        }
+    }
+    assert!(models[0].box_downsampled(0).is_err());
+}
