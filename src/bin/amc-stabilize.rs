@@ -13,7 +13,8 @@ use amc_stabilize::{Mode, OutputSize};
 use anyhow::Result;
 use clap::{Parser, ValueEnum};
 use embodied::experiments::amc_stabilize::{
-    BenchmarkOptions, InputOptions, headlines_text, run_benchmark, stabilize_input, tables_text,
+    BenchmarkOptions, InputOptions, headlines_text, run_benchmark, sharpness_text, stabilize_input,
+    tables_text,
 };
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -119,6 +120,24 @@ struct Args {
     /// Benchmark: texture coarseness factor (>= 1; larger builds scenes faster).
     #[arg(long)]
     texel_scale: Option<f64>,
+    /// Benchmark: exposure time per row (ms; motion blur; default 8 = half the frame
+    /// period; 0 = instantaneous rows, the benchmark without motion blur).
+    #[arg(long)]
+    exposure_ms: Option<f64>,
+    /// Benchmark: temporal samples per exposure (default 4).
+    #[arg(long)]
+    exposure_samples: Option<usize>,
+    /// Benchmark: rolling-shutter readout (ms; default 8; 0 = global shutter).
+    #[arg(long)]
+    readout_ms: Option<f64>,
+    /// Benchmark: mean corrupted rows per frame (default 0.3).
+    #[arg(long)]
+    corrupted_rows: Option<f64>,
+    /// Benchmark: also measure the sharpness decomposition streams gt1 (one frame warped
+    /// by its true rotation) and gt6 (N_avg frames so warped and averaged) and print the
+    /// decomposition of the sharpness loss.
+    #[arg(long)]
+    sharpness_study: bool,
     /// vidstabtransform smoothing (frames).
     #[arg(long, default_value_t = 30)]
     vidstab_smoothing: usize,
@@ -208,6 +227,11 @@ fn run() -> Result<()> {
                 rotation_only: args.rotation_only,
                 width: args.width,
                 texel_scale: args.texel_scale,
+                exposure_s: args.exposure_ms.map(|ms| ms / 1000.0),
+                exposure_samples: args.exposure_samples,
+                readout_s: args.readout_ms.map(|ms| ms / 1000.0),
+                corrupted_rows_per_frame: args.corrupted_rows,
+                oracle: args.sharpness_study,
             })?;
             print!("{}", tables_text(&report.sequences, &report.truth));
             println!(
@@ -215,6 +239,9 @@ fn run() -> Result<()> {
                 report.fps_stab, report.fps_sacc
             );
             print!("{}", headlines_text(&report.headlines));
+            if args.sharpness_study {
+                println!("\n{}", sharpness_text(&report.sequences));
+            }
             if let Some(v) = &report.vidstab {
                 let mut t = embodied::report::Table::new([
                     "stream",

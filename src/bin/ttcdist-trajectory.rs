@@ -12,7 +12,7 @@ use anyhow::{Context, Result};
 use clap::{Parser, ValueEnum};
 use embodied::experiments::ttcdist_trajectory::real::{RealConfig, Source, run_real};
 use embodied::experiments::ttcdist_trajectory::{
-    Constraint, PipelineParams, SyntheticConfig, constraint_name, headlines, run_synthetic, table,
+    Constraint, PhiSlant, PipelineParams, SyntheticConfig, constraint_name, headlines, run_synthetic, table,
 };
 use lk_tracker::Rect;
 
@@ -77,6 +77,10 @@ struct Args {
     /// Stop a recording after this many frames.
     #[arg(long)]
     max_frames: Option<usize>,
+    /// Read Phi from the affine as (2.3) literally (fronto-parallel plane, the
+    /// dissertation's setting) instead of the default slanted-plane model (docs/ttcdist.md).
+    #[arg(long)]
+    fronto_parallel_phi: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -117,6 +121,14 @@ fn run() -> Result<()> {
             "ttcdist-trajectory: note: a debug build; run with --release for meaningful speed figures"
         );
     }
+    let params = PipelineParams {
+        phi_slant: if args.fronto_parallel_phi {
+            PhiSlant::FrontoParallel
+        } else {
+            PhiSlant::Planar
+        },
+        ..PipelineParams::default()
+    };
     let source = match (&args.euroc, &args.mcap) {
         (Some(dir), _) => Some(Source::Euroc(dir.clone())),
         (None, Some(path)) => Some(Source::Mcap {
@@ -133,7 +145,7 @@ fn run() -> Result<()> {
     if let Some(source) = source {
         let config = RealConfig {
             constraints,
-            params: PipelineParams::default(),
+            params: params.clone(),
             patch: args.patch,
             intrinsics: args.intrinsics.clone(),
             out: args.out.clone(),
@@ -176,6 +188,7 @@ fn run() -> Result<()> {
     let mut config = SyntheticConfig::new(args.quick, args.seed);
     config.sequences = args.sequences;
     config.constraints = constraints;
+    config.params = params;
     config.out = args.out.clone();
     config.progress = true;
     let results = run_synthetic(&config)?;

@@ -29,7 +29,7 @@ use nalgebra::{UnitQuaternion, Vector3};
 use rayon::prelude::*;
 use serde::Serialize;
 use ttcdist::Pipeline;
-pub use ttcdist::{Constraint, EstimateMode, PipelineParams};
+pub use ttcdist::{Constraint, EstimateMode, PhiSlant, PipelineParams};
 
 use super::{Headline, Settings};
 use crate::plot::{Figure, Panel, Series};

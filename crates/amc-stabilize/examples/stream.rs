@@ -4,7 +4,14 @@
 //! program (`/usr/bin/time -v`) is the stabilizer's plus one frame.
 //!
 //! `cargo run --release -p amc-stabilize --example stream -- [WIDTH HEIGHT DOWNSAMPLE
-//! smooth|saccade processing|full FRAMES AMPLITUDE_DEG SUBSAMPLE]`
+//! smooth|saccade processing|full FRAMES AMPLITUDE_DEG SUBSAMPLE STEP_TOL LEVELS
+//! TEMPLATE_MARGIN COARSE_TOL WARM_GAIN WARM_FRAMES]`
+//!
+//! Defaults: `320 180 1 smooth processing 300 1.5 0` and the library defaults after
+//! that. `SUBSAMPLE 0` = all pixels; `COARSE_TOL 0` = `lk_coarse_step_tol_px: None`;
+//! `WARM_GAIN 0` = `LkWarmStart::Previous` (Algorithm 1), else
+//! `LkWarmStart::Velocity { gain, frames }`. Prints the mean LK iterations per frame in
+//! total and per pyramid level (level 0 first).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -12,7 +19,7 @@ use std::collections::BTreeMap;
 use std::time::Instant;
 
 use amc_stabilize::synth::{RotationWorld, periodic_shake};
-use amc_stabilize::{LkSelection, Mode, OutputSize, Stabilizer, StabilizerParams};
+use amc_stabilize::{LkSelection, LkWarmStart, Mode, OutputSize, Stabilizer, StabilizerParams};
 use embodied_core::camera::{Camera, Pinhole};
 use embodied_core::image::RgbImage;
 use embodied_core::so3;
@@ -36,9 +43,19 @@ fn main() {
     let n: usize = arg(5, "300").parse().unwrap();
     let amp: f64 = arg(6, "1.5").parse().unwrap();
     let sub: usize = arg(7, "0").parse().unwrap();
-    let tol: f64 = arg(8, "0.002").parse().unwrap();
-    let levels: usize = arg(9, "2").parse().unwrap();
-    let tm: f64 = arg(10, "0").parse().unwrap();
+    let d = StabilizerParams::default();
+    let tol: f64 = arg(8, &d.lk_step_tol_px.to_string()).parse().unwrap();
+    let levels: usize = arg(9, &d.lk_pyramid_levels.to_string()).parse().unwrap();
+    let tm: f64 = arg(10, &d.lk_template_margin.to_string()).parse().unwrap();
+    let coarse_tol: f64 = arg(11, &d.lk_coarse_step_tol_px.unwrap_or(0.0).to_string())
+        .parse()
+        .unwrap();
+    let (dg, dfr) = match d.lk_warm_start {
+        LkWarmStart::Previous => (0.0, 1.0),
+        LkWarmStart::Velocity { gain, frames } => (gain, frames),
+    };
+    let warm_gain: f64 = arg(12, &dg.to_string()).parse().unwrap();
+    let warm_frames: f64 = arg(13, &dfr.to_string()).parse().unwrap();
     let f = 0.578 * w as f64; // ~81 deg horizontal field of view
     let cam = Camera::new(
         w,
@@ -59,6 +76,15 @@ fn main() {
         lk_step_tol_px: tol,
         lk_pyramid_levels: levels,
         lk_template_margin: tm,
+        lk_coarse_step_tol_px: (coarse_tol > 0.0).then_some(coarse_tol),
+        lk_warm_start: if warm_gain > 0.0 {
+            LkWarmStart::Velocity {
+                gain: warm_gain,
+                frames: warm_frames,
+            }
+        } else {
+            LkWarmStart::Previous
+        },
         ..StabilizerParams::default()
     };
     let mut stab = Stabilizer::new(cam, 60.0, params).unwrap();
@@ -66,6 +92,7 @@ fn main() {
     let mut frame = RgbImage::new(w, h, [0; 3]).unwrap();
     let mut status = BTreeMap::new();
     let (mut iters, mut err2, mut total_s) = (0usize, 0.0, 0.0);
+    let mut level_iters: Vec<usize> = Vec::new();
     let r0 = periodic_shake(0, 60.0, amp);
     for i in 0..n {
         let truth = periodic_shake(i, 60.0, amp);
@@ -75,6 +102,12 @@ fn main() {
         total_s += t.elapsed().as_secs_f64();
         *status.entry(out.track.as_str()).or_insert(0usize) += 1;
         iters += out.track_iterations;
+        for (l, &k) in stab.last_level_iterations().iter().enumerate() {
+            if level_iters.len() <= l {
+                level_iters.resize(l + 1, 0);
+            }
+            level_iters[l] += k;
+        }
         let est = so3::quat_to_rotation(&so3::quat_from_wxyz(out.orientation_wxyz).unwrap());
         let e = so3::log(&(est.inverse() * (r0.inverse() * truth)))
             .norm()
@@ -82,11 +115,15 @@ fn main() {
         err2 += e * e;
     }
     println!(
-        "{w}x{h} ds {ds} {mode:?} {output:?} -> {:?}: {:.3} ms/frame ({:.0} fps), mean LK iterations {:.2}, statuses {status:?}, orientation RMS error {:.4} deg, rayon threads {}",
+        "{w}x{h} ds {ds} {mode:?} {output:?} -> {:?}: {:.3} ms/frame ({:.0} fps), mean LK iterations {:.2} (per level {:?}), statuses {status:?}, orientation RMS error {:.4} deg, rayon threads {}",
         stab.output_size(),
         1e3 * total_s / n as f64,
         n as f64 / total_s,
         iters as f64 / n as f64,
+        level_iters
+            .iter()
+            .map(|&k| (100.0 * k as f64 / n as f64).round() / 100.0)
+            .collect::<Vec<_>>(),
         (err2 / n as f64).sqrt(),
         rayon::current_num_threads()
     );

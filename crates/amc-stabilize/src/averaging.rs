@@ -16,44 +16,12 @@
 use embodied_core::image::{Image, RgbImage};
 use rayon::prelude::*;
 
-use crate::warp::{
-    PixelMap, WarpSource, accumulate_chunk, ensure_size, lanes, use_parallel, warp_rgb_into,
-};
+use crate::kernel::{self, CHUNK, Sums};
+use crate::warp::{PixelMap, WarpSource, ensure_size, use_parallel};
 use crate::{Error, Result};
 
 /// At most this many frames are averaged (sums of 16-bit lanes).
 pub const MAX_FRAMES: usize = 256;
-
-/// `ceil(2^32 / n)` for `n` in `1..=MAX_FRAMES` (index 0 unused): `(x * m) >> 32` is
-/// `x / n` exactly for `x < 2^16` (the error term stays below `1 / n`).
-fn reciprocals() -> [u64; MAX_FRAMES + 1] {
-    let mut r = [0u64; MAX_FRAMES + 1];
-    for (n, m) in r.iter_mut().enumerate().skip(1) {
-        *m = (1u64 << 32).div_ceil(n as u64);
-    }
-    r
-}
-
-/// `round(sum / n)` per lane through the reciprocal table (black for `n = 0`).
-#[inline(always)]
-fn mean_fast(sum: u64, n: u32, recip: &[u64; MAX_FRAMES + 1]) -> [u8; 3] {
-    if n == 0 {
-        return [0; 3];
-    }
-    let m = recip[(n as usize).min(MAX_FRAMES)];
-    let half = u64::from(n / 2);
-    lanes(sum).map(|s| (((u64::from(s) + half) * m) >> 32).min(255) as u8)
-}
-
-#[inline(always)]
-fn mean_of(sum: [u32; 3], n: u32) -> [u8; 3] {
-    if n == 0 {
-        [0; 3]
-    } else {
-        // Round half up; a mean of bytes is at most 255.
-        sum.map(|s| ((s + n / 2) / n).min(255) as u8)
-    }
-}
 
 /// The direct average (5.14) of `sources[i]` warped by `maps[i]`, in one pass over the
 /// output (no intermediate warped frames). `out` and `valid` must have the same size; the
@@ -86,34 +54,11 @@ pub fn direct_into<S: WarpSource>(
         ));
     }
     Error::check_size("valid mask", out.dimensions(), valid.dimensions())?;
-    let total = sources.len() as u32;
     let w = out.width();
-    // Rows in chunks of CHUNK pixels: per chunk, each source frame in turn (sequential
-    // reads of the map and the sums; no per-pixel loop over frames).
-    const CHUNK: usize = 128;
-    let recip = reciprocals();
-    let recip = &recip;
+    // Rows in chunks of `kernel::CHUNK` pixels: per chunk, each source frame in turn
+    // (sequential reads of the map and the sums; no per-pixel loop over frames).
     let row = |y: usize, o: &mut [[u8; 3]], m: &mut [u8]| -> usize {
-        let mut nvalid = 0;
-        let mut sums = [0u64; CHUNK];
-        let mut counts = [0u32; CHUNK];
-        for (ci, (oc, mc)) in o.chunks_mut(CHUNK).zip(m.chunks_mut(CHUNK)).enumerate() {
-            let len = oc.len();
-            let x0 = ci * CHUNK;
-            sums[..len].fill(0);
-            counts[..len].fill(0);
-            for (s, map) in sources.iter().zip(maps) {
-                accumulate_chunk(s, map, y, x0, &mut sums[..len], &mut counts[..len]);
-            }
-            for (((op, mp), &sum), &cnt) in oc.iter_mut().zip(mc.iter_mut()).zip(&sums).zip(&counts)
-            {
-                *op = mean_fast(sum, cnt, recip);
-                let ok = cnt == total;
-                *mp = u8::from(ok);
-                nvalid += usize::from(ok);
-            }
-        }
-        nvalid
+        kernel::direct_row(sources, maps, y, o, m)
     };
     let n = if use_parallel(parallel, out.len()) {
         out.as_mut_slice()
@@ -135,7 +80,7 @@ pub fn direct_into<S: WarpSource>(
 
 /// The recursive average of the saccade mode (5.15): a window of the last `capacity`
 /// warped frames kept as integer sums. [`RecursiveAverage::push`] warps one new frame,
-/// adds it and subtracts the frame that leaves the window: two passes over the output
+/// adds it and subtracts the frame that leaves the window: one fused pass over the output
 /// instead of `capacity` warps. Valid only while the view is fixed; after a saccade,
 /// [`RecursiveAverage::clear`] and push the buffered frames again.
 #[derive(Clone, Debug)]
@@ -143,10 +88,13 @@ pub struct RecursiveAverage {
     width: usize,
     height: usize,
     capacity: usize,
-    sums: Vec<[u32; 3]>,
-    counts: Vec<u32>,
-    warped: Vec<RgbImage>,
-    covered: Vec<Image<u8>>,
+    /// `sum R | sum B << 16` per output pixel.
+    sums_rb: Vec<u32>,
+    /// `sum G | count << 16` per output pixel.
+    sums_ga: Vec<u32>,
+    /// The warped frames of the window, packed `R | G << 8 | B << 16 | covered << 24`
+    /// (0 where not covered).
+    warped: Vec<Vec<u32>>,
     /// Slot of the next frame to write (the oldest when full).
     next: usize,
     len: usize,
@@ -157,22 +105,25 @@ impl RecursiveAverage {
     /// all buffers now.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] on a zero capacity or size.
+    /// [`Error::InvalidParameter`] on a zero size or a capacity outside
+    /// `1..=MAX_FRAMES`.
     pub fn new(width: usize, height: usize, capacity: usize) -> Result<Self> {
-        if capacity == 0 {
-            return Err(Error::invalid("capacity", "at least one frame"));
+        if capacity == 0 || capacity > MAX_FRAMES {
+            return Err(Error::invalid(
+                "capacity",
+                format!("1 to {MAX_FRAMES} frames, got {capacity}"),
+            ));
         }
-        let blank = RgbImage::new(width, height, [0; 3])?;
-        let mask = Image::new(width, height, 0u8)?;
+        // Checks the size (zero or overflowing sizes are errors).
+        let _ = Image::new(width, height, 0u8)?;
         let n = width * height;
         Ok(Self {
             width,
             height,
             capacity,
-            sums: vec![[0; 3]; n],
-            counts: vec![0; n],
-            warped: vec![blank; capacity],
-            covered: vec![mask; capacity],
+            sums_rb: vec![0; n],
+            sums_ga: vec![0; n],
+            warped: vec![vec![0; n]; capacity],
             next: 0,
             len: 0,
         })
@@ -195,14 +146,15 @@ impl RecursiveAverage {
 
     /// Empties the window (sums to zero).
     pub fn clear(&mut self) {
-        self.sums.fill([0; 3]);
-        self.counts.fill(0);
+        self.sums_rb.fill(0);
+        self.sums_ga.fill(0);
         self.next = 0;
         self.len = 0;
     }
 
     /// Warps `source` by `map`, adds it to the window and, when the window is full, first
-    /// subtracts the oldest frame (5.15).
+    /// subtracts the oldest frame (5.15); rows in parallel for outputs of at least
+    /// [`crate::warp::PARALLEL_MIN_PIXELS`] pixels when `parallel`.
     ///
     /// # Errors
     /// None in practice (sizes are the window's own); kept for symmetry.
@@ -214,37 +166,44 @@ impl RecursiveAverage {
     ) -> Result<()> {
         let slot = self.next;
         let full = self.len == self.capacity;
-        let (warped, covered) = (&mut self.warped[slot], &mut self.covered[slot]);
-        if full {
-            for (((s, c), p), &m) in self
-                .sums
-                .iter_mut()
-                .zip(self.counts.iter_mut())
-                .zip(warped.as_slice())
-                .zip(covered.as_slice())
-            {
-                if m != 0 {
-                    s[0] -= u32::from(p[0]);
-                    s[1] -= u32::from(p[1]);
-                    s[2] -= u32::from(p[2]);
-                    *c -= 1;
-                }
-            }
-        }
-        warp_rgb_into(source, map, warped, covered, parallel)?;
-        for (((s, c), p), &m) in self
-            .sums
-            .iter_mut()
-            .zip(self.counts.iter_mut())
-            .zip(warped.as_slice())
-            .zip(covered.as_slice())
-        {
-            if m != 0 {
-                s[0] += u32::from(p[0]);
-                s[1] += u32::from(p[1]);
-                s[2] += u32::from(p[2]);
-                *c += 1;
-            }
+        let w = self.width;
+        let warped = &mut self.warped[slot];
+        // Per row: subtract the leaving frame, warp the new one into its slot, add it.
+        let row = |y: usize, (rb, (ga, wp)): (&mut [u32], (&mut [u32], &mut [u32]))| {
+            kernel::dispatch(
+                #[inline(always)]
+                || {
+                    if full {
+                        for ((rb, ga), &p) in rb.iter_mut().zip(ga.iter_mut()).zip(wp.iter()) {
+                            *rb -= p & 0x00FF_00FF;
+                            *ga -= (p >> 8) & 0x00FF_00FF;
+                        }
+                    }
+                },
+            );
+            kernel::warp_row_packed(source, map, y, wp);
+            kernel::dispatch(
+                #[inline(always)]
+                || {
+                    for ((rb, ga), &p) in rb.iter_mut().zip(ga.iter_mut()).zip(wp.iter()) {
+                        *rb += p & 0x00FF_00FF;
+                        *ga += (p >> 8) & 0x00FF_00FF;
+                    }
+                },
+            );
+        };
+        if use_parallel(parallel, w * self.height) {
+            self.sums_rb
+                .par_chunks_mut(w)
+                .zip(self.sums_ga.par_chunks_mut(w).zip(warped.par_chunks_mut(w)))
+                .enumerate()
+                .for_each(|(y, r)| row(y, r));
+        } else {
+            self.sums_rb
+                .chunks_mut(w)
+                .zip(self.sums_ga.chunks_mut(w).zip(warped.chunks_mut(w)))
+                .enumerate()
+                .for_each(|(y, r)| row(y, r));
         }
         self.next = (slot + 1) % self.capacity;
         if !full {
@@ -259,19 +218,29 @@ impl RecursiveAverage {
         ensure_size(out, self.width, self.height, [0; 3]);
         ensure_size(valid, self.width, self.height, 0);
         let total = self.len as u32;
-        let mut nvalid = 0;
-        for (((o, m), &s), &c) in out
-            .as_mut_slice()
-            .iter_mut()
-            .zip(valid.as_mut_slice())
-            .zip(&self.sums)
-            .zip(&self.counts)
-        {
-            *o = mean_of(s, c);
-            let ok = total > 0 && c == total;
-            *m = u8::from(ok);
-            nvalid += usize::from(ok);
+        if total == 0 {
+            out.as_mut_slice().fill([0; 3]);
+            valid.as_mut_slice().fill(0);
+            return 0;
         }
-        nvalid
+        kernel::dispatch(
+            #[inline(always)]
+            || {
+                let mut sums = Sums::new();
+                let mut nvalid = 0;
+                for (((o, m), rb), ga) in out
+                    .as_mut_slice()
+                    .chunks_mut(CHUNK)
+                    .zip(valid.as_mut_slice().chunks_mut(CHUNK))
+                    .zip(self.sums_rb.chunks(CHUNK))
+                    .zip(self.sums_ga.chunks(CHUNK))
+                {
+                    sums.rb[..rb.len()].copy_from_slice(rb);
+                    sums.ga[..ga.len()].copy_from_slice(ga);
+                    nvalid += kernel::write_means(&sums, total, o, m);
+                }
+                nvalid
+            },
+        )
     }
 }

@@ -48,6 +48,7 @@
 
 pub mod averaging;
 mod error;
+mod kernel;
 pub mod metrics;
 pub mod stabilizer;
 pub mod synth;
@@ -56,6 +57,6 @@ pub mod warp;
 
 pub use error::{Error, Result};
 pub use stabilizer::{
-    LkSelection, Mode, OutputSize, StabilizedFrame, Stabilizer, StabilizerParams,
+    LkSelection, LkWarmStart, Mode, OutputSize, StabilizedFrame, Stabilizer, StabilizerParams,
 };
 pub use view_filter::ViewFilter;

@@ -75,6 +75,27 @@ impl From<LkSelection> for PixelSelection {
     }
 }
 
+/// Where each rotation solve starts.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum LkWarmStart {
+    /// Algorithm 1: the previous frame's `R_kj`.
+    Previous,
+    /// A motion prior (not in the dissertation): the previous `R_kj` rotated on by
+    /// `exp(gain * v)`, where `v` is an exponential moving average, with a time constant
+    /// of `frames` frames, of the last usable inter-frame rotations
+    /// `log(R_j0 R_{j-1,0}^T)` (camera frame). `frames = 1, gain = 1` is a
+    /// constant-angular-velocity prediction; averaging over about one wing-beat period
+    /// (3–5 frames at 12–20 Hz, 60 fps) keeps the steady turn and drops most of the
+    /// oscillation, which a constant-velocity prediction over-predicts. When a solve from
+    /// the prediction is not usable, it is repeated from the previous `R_kj`.
+    Velocity {
+        /// Fraction of the averaged inter-frame rotation to extrapolate (0 = `Previous`).
+        gain: f64,
+        /// Time constant of the average (frames, >= 1).
+        frames: f64,
+    },
+}
+
 /// Parameters of [`Stabilizer`]; `Default` gives the dissertation's values.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StabilizerParams {
@@ -111,6 +132,12 @@ pub struct StabilizerParams {
     /// Rotation solver stopping tolerance: stop when the next Gauss–Newton step moves no
     /// frame corner by more than this (processing pixels).
     pub lk_step_tol_px: f64,
+    /// Stopping tolerance of the coarse pyramid levels, in pixels of each level (`None`:
+    /// `lk_step_tol_px`, every level alike). A coarse level only initializes the next
+    /// finer one, so it need not converge to the final tolerance.
+    pub lk_coarse_step_tol_px: Option<f64>,
+    /// Where each rotation solve starts (default [`LkWarmStart::Previous`], Algorithm 1).
+    pub lk_warm_start: LkWarmStart,
     /// Render outputs of at least [`crate::warp::PARALLEL_MIN_PIXELS`] pixels with rows in
     /// parallel on the current rayon pool (default true). The processing-resolution path
     /// (rotation estimation, 240 x 134 output) is always single-threaded.
@@ -134,6 +161,8 @@ impl Default for StabilizerParams {
             lk_template_margin: 0.0,
             lk_max_iterations: 30,
             lk_step_tol_px: 2e-3,
+            lk_coarse_step_tol_px: None,
+            lk_warm_start: LkWarmStart::Previous,
             parallel: true,
         }
     }
@@ -201,6 +230,22 @@ impl StabilizerParams {
                 format!("must be positive, got {}", self.lk_step_tol_px),
             ));
         }
+        if let Some(t) = self.lk_coarse_step_tol_px {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(Error::invalid(
+                    "lk_coarse_step_tol_px",
+                    format!("must be positive, got {t}"),
+                ));
+            }
+        }
+        if let LkWarmStart::Velocity { gain, frames } = self.lk_warm_start {
+            if !(gain.is_finite() && gain >= 0.0 && frames.is_finite() && frames >= 1.0) {
+                return Err(Error::invalid(
+                    "lk_warm_start",
+                    format!("Velocity needs gain >= 0 and frames >= 1, got {gain}, {frames}"),
+                ));
+            }
+        }
         if self.lk_max_iterations == 0 {
             return Err(Error::invalid("lk_max_iterations", "at least 1"));
         }
@@ -265,6 +310,10 @@ pub struct Stabilizer {
     tracker_params: TrackerParams,
     filter: ViewFilter,
     orientation: Rotation3<f64>,
+    /// Motion prior: averaged inter-frame rotation vector (camera frame) and whether the
+    /// last solve was usable (so `orientation` is a measurement of the last frame).
+    velocity: nalgebra::Vector3<f64>,
+    velocity_ready: bool,
     small_rgb: RgbImage,
     gray: GrayImage,
     gray_undist: GrayImage,
@@ -466,6 +515,8 @@ impl Stabilizer {
             tracker_params,
             filter,
             orientation: Rotation3::identity(),
+            velocity: nalgebra::Vector3::zeros(),
+            velocity_ready: false,
             small_rgb: RgbImage::new(pw, ph, [0; 3])?,
             gray: GrayImage::new(pw, ph, 0.0)?,
             gray_undist: GrayImage::new(pw, ph, 0.0)?,
@@ -527,6 +578,13 @@ impl Stabilizer {
         &self.orientation
     }
 
+    /// Gauss–Newton iterations of the last rotation solve per pyramid level (level 0, the
+    /// processing resolution, first; empty before the second frame). With
+    /// [`LkWarmStart::Velocity`] a repeated solve reports its own levels.
+    pub fn last_level_iterations(&self) -> &[usize] {
+        self.tracker.as_ref().map_or(&[], |t| t.level_iterations())
+    }
+
     /// The current view `R^view_{0,j}`.
     pub fn view(&self) -> &Rotation3<f64> {
         self.filter.view()
@@ -580,15 +638,18 @@ impl Stabilizer {
             frame.downsample_box_into(self.params.downsample, &mut self.small_rgb)?;
             match &self.undistort_full {
                 Some(map) => remap_rgb_into(frame, map, &mut self.ring[slot], parallel)?,
-                None => self.ring[slot]
-                    .as_mut_slice()
-                    .copy_from_slice(frame.as_slice()),
+                // Packed straight from the frame below (no copy).
+                None => {}
             }
         } else if self.undistort_processing.is_some() {
             frame.downsample_box_into(self.params.downsample, &mut self.small_rgb)?;
             if let Some(map) = &self.undistort_processing {
                 remap_rgb_into(&self.small_rgb, map, &mut self.ring[slot], false)?;
             }
+        } else if self.params.downsample == 1 {
+            self.ring[slot]
+                .as_mut_slice()
+                .copy_from_slice(frame.as_slice());
         } else {
             frame.downsample_box_into(self.params.downsample, &mut self.ring[slot])?;
         }
@@ -608,7 +669,12 @@ impl Stabilizer {
                 &self.gray
             }
         };
-        self.packed[slot].pack_from(&self.ring[slot]);
+        let render_src = if self.full_output && self.undistort_full.is_none() {
+            frame
+        } else {
+            &self.ring[slot]
+        };
+        self.packed[slot].pack_from(render_src, parallel);
         // 2. Orientation estimate (5.5, 5.6) with template resets every N_track frames.
         let (track, track_rms, track_iterations) = match &mut self.tracker {
             None => {
@@ -621,13 +687,52 @@ impl Stabilizer {
                     self.processing_camera,
                     self.tracker_params.clone(),
                 )?);
+                if let (Some(t), Some(tol)) =
+                    (self.tracker.as_mut(), self.params.lk_coarse_step_tol_px)
+                {
+                    t.set_coarse_step_tol_px(tol)?;
+                }
                 self.orientation = Rotation3::identity();
+                self.velocity = nalgebra::Vector3::zeros();
+                self.velocity_ready = false;
                 (Status::Converged, 0.0, 0)
             }
             Some(t) => {
-                let (_, info) = t.track(lk_gray)?;
+                let previous = t.estimate().clone();
+                let predicted = match self.params.lk_warm_start {
+                    LkWarmStart::Velocity { gain, .. } if self.velocity_ready && gain > 0.0 => {
+                        // R_jk ~ exp(gain v) R_{j-1,k}: D = R_j0 R_{j-1,0}^T maps frame j-1
+                        // rays to frame j, so R_j0 = D R_{j-1,0} and R_jk = D R_{j-1,k}.
+                        let d = Rotation3::new(self.velocity * gain);
+                        let w =
+                            Rotation::from_rotation(previous.camera(), &(d * previous.rotation()))?;
+                        t.set_estimate(w)?;
+                        true
+                    }
+                    _ => false,
+                };
+                let (_, mut info) = t.track(lk_gray)?;
+                if predicted && !info.status.is_usable() {
+                    // The prediction failed: Algorithm 1's start, the previous R_kj.
+                    let spent = info.iterations;
+                    t.set_estimate(previous)?;
+                    info = t.track(lk_gray)?.1;
+                    info.iterations += spent;
+                }
                 // estimate = R_jk (identity right after a rebase), template_from_first = R_k0.
                 let r_j0 = t.estimate().rotation() * t.template_from_first().rotation();
+                if let LkWarmStart::Velocity { frames, .. } = self.params.lk_warm_start {
+                    if info.status.is_usable() {
+                        // Inter-frame rotation D = R_j0 R_{j-1,0}^T, R_{j-1,0} = orientation^T.
+                        let v = so3::log(&(r_j0 * self.orientation));
+                        if self.velocity_ready {
+                            self.velocity += (v - self.velocity) / frames;
+                        } else {
+                            self.velocity = v;
+                        }
+                    }
+                    self.velocity_ready = info.status.is_usable();
+                }
                 let mut r = r_j0.inverse();
                 r.renormalize();
                 self.orientation = r;

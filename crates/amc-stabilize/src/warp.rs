@@ -17,6 +17,7 @@ use embodied_core::image::{Image, RgbImage};
 use nalgebra::{Matrix3, Rotation3};
 use rayon::prelude::*;
 
+use crate::kernel::{self, pack_px};
 use crate::{Error, Result};
 
 /// Output images with at least this many pixels are rendered with rows in parallel (on
@@ -95,23 +96,25 @@ pub fn unpack(l: u64) -> [u8; 3] {
     ]
 }
 
-/// Lane sums (each `< 65536`) as `[r, g, b]`.
-#[inline(always)]
-pub(crate) fn lanes(l: u64) -> [u32; 3] {
-    [
-        (l & 0xFFFF) as u32,
-        ((l >> 16) & 0xFFFF) as u32,
-        ((l >> 32) & 0xFFFF) as u32,
-    ]
-}
-
 /// A frame that can be sampled by the warps: an [`RgbImage`] or a [`PackedFrame`] (the
 /// same values, faster).
 pub trait WarpSource: Sync {
     /// `(width, height)`.
     fn size(&self) -> (usize, usize);
-    /// The packed pixel at row-major index `i` (`i < width * height`).
-    fn tap(&self, i: usize) -> u64;
+    /// The pixel at row-major index `i` (`i < width * height`) packed as
+    /// `R | G << 8 | B << 16 | 1 << 24`.
+    fn px(&self, i: usize) -> u32;
+    /// The bilinear taps `i, i + 1, i + width, i + width + 1` (all in the image).
+    #[inline(always)]
+    fn quad(&self, i: usize) -> [u32; 4] {
+        let w = self.size().0;
+        [
+            self.px(i),
+            self.px(i + 1),
+            self.px(i + w),
+            self.px(i + w + 1),
+        ]
+    }
 }
 
 impl WarpSource for RgbImage {
@@ -119,8 +122,8 @@ impl WarpSource for RgbImage {
         self.dimensions()
     }
     #[inline(always)]
-    fn tap(&self, i: usize) -> u64 {
-        pack(self.as_slice()[i])
+    fn px(&self, i: usize) -> u32 {
+        pack_px(self.as_slice()[i])
     }
 }
 
@@ -129,18 +132,30 @@ impl<T: WarpSource + ?Sized> WarpSource for &T {
         (**self).size()
     }
     #[inline(always)]
-    fn tap(&self, i: usize) -> u64 {
-        (**self).tap(i)
+    fn px(&self, i: usize) -> u32 {
+        (**self).px(i)
+    }
+    #[inline(always)]
+    fn quad(&self, i: usize) -> [u32; 4] {
+        (**self).quad(i)
     }
 }
 
-/// An RGB frame with its pixels packed into 16-bit lanes of a `u64` ([`pack`]), so that
-/// bilinear interpolation of the three channels is four multiplies (SWAR).
+/// The packed pixel `i` of `src` in the 16-bit lanes of [`pack`].
+#[inline(always)]
+fn tap<S: WarpSource + ?Sized>(src: &S, i: usize) -> u64 {
+    let [r, g, b, _] = src.px(i).to_le_bytes();
+    pack([r, g, b])
+}
+
+/// An RGB frame with each pixel packed into a `u32` (`R | G << 8 | B << 16 | 1 << 24`),
+/// the layout of the SWAR warp kernel: bilinear interpolation of the three channels is
+/// 12 `u32` multiplies, and the constant fourth byte counts the covering frames.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PackedFrame {
     width: usize,
     height: usize,
-    data: Vec<u64>,
+    data: Vec<u32>,
 }
 
 impl PackedFrame {
@@ -149,16 +164,38 @@ impl PackedFrame {
         Self {
             width: img.width(),
             height: img.height(),
-            data: img.as_slice().iter().map(|&p| pack(p)).collect(),
+            data: img.as_slice().iter().map(|&p| pack_px(p)).collect(),
         }
     }
 
-    /// Repacks `img` into this frame (reallocating only when the size grows).
-    pub fn pack_from(&mut self, img: &RgbImage) {
-        self.width = img.width();
-        self.height = img.height();
-        self.data.clear();
-        self.data.extend(img.as_slice().iter().map(|&p| pack(p)));
+    /// Repacks `img` into this frame (reallocating only when the size grows); rows in
+    /// parallel on the current rayon pool for images of at least [`PARALLEL_MIN_PIXELS`]
+    /// pixels when `parallel`.
+    pub fn pack_from(&mut self, img: &RgbImage, parallel: bool) {
+        let (w, h) = img.dimensions();
+        if self.data.len() != w * h {
+            self.data.clear();
+            self.data.resize(w * h, 0);
+        }
+        self.width = w;
+        self.height = h;
+        let rows = 64 * w.max(1);
+        let pack_rows = |(o, i): (&mut [u32], &[[u8; 3]])| {
+            for (o, &p) in o.iter_mut().zip(i) {
+                *o = pack_px(p);
+            }
+        };
+        if use_parallel(parallel, w * h) {
+            self.data
+                .par_chunks_mut(rows)
+                .zip(img.as_slice().par_chunks(rows))
+                .for_each(pack_rows);
+        } else {
+            self.data
+                .chunks_mut(rows)
+                .zip(img.as_slice().chunks(rows))
+                .for_each(pack_rows);
+        }
     }
 
     /// `(width, height)`.
@@ -172,8 +209,14 @@ impl WarpSource for PackedFrame {
         (self.width, self.height)
     }
     #[inline(always)]
-    fn tap(&self, i: usize) -> u64 {
+    fn px(&self, i: usize) -> u32 {
         self.data[i]
+    }
+    #[inline(always)]
+    fn quad(&self, i: usize) -> [u32; 4] {
+        let w = self.width;
+        let (top, bottom) = (&self.data[i..i + 2], &self.data[i + w..i + w + 2]);
+        [top[0], top[1], bottom[0], bottom[1]]
     }
 }
 
@@ -195,92 +238,14 @@ pub fn sample_packed<S: WarpSource + ?Sized>(src: &S, u: f32, v: f32) -> Option<
     let dy = if h > 1 { w } else { 0 };
     let i = y0 * w + x0;
     let (p00, p10, p01, p11) = (
-        src.tap(i),
-        src.tap(i + dx),
-        src.tap(i + dy),
-        src.tap(i + dy + dx),
+        tap(src, i),
+        tap(src, i + dx),
+        tap(src, i + dy),
+        tap(src, i + dy + dx),
     );
     let top = ((p00 * (256 - fx) + p10 * fx + LANE_HALF) >> 8) & LANE_MASK;
     let bottom = ((p01 * (256 - fx) + p11 * fx + LANE_HALF) >> 8) & LANE_MASK;
     Some(((top * (256 - fy) + bottom * fy + LANE_HALF) >> 8) & LANE_MASK)
-}
-
-/// Adds the packed bilinear samples of `src` at the map positions of output pixels
-/// `(x0 + k, y)`, `k < sums.len()`, to `sums[k]` and counts the covered ones in
-/// `counts[k]`: [`sample_packed`]'s interpolation (up to the rounding of the weight to
-/// 1/256), computed in two passes per chunk
-/// (positions and weights in a branch-free, vectorizable loop; then the four-tap gathers).
-/// `src` must be at least 2 x 2 pixels (smaller sources are skipped).
-#[inline]
-pub(crate) fn accumulate_chunk<S: WarpSource + ?Sized>(
-    src: &S,
-    map: &PixelMap,
-    y: usize,
-    x0: usize,
-    sums: &mut [u64],
-    counts: &mut [u32],
-) {
-    const N: usize = 128;
-    let (w, h) = src.size();
-    if w < 2 || h < 2 {
-        return;
-    }
-    let (wm1, hm1) = ((w - 1) as f32, (h - 1) as f32);
-    let (wm2, hm2) = ((w - 2) as i32, (h - 2) as i32);
-    let m = &map.m;
-    let yf = y as f32;
-    let (c0, c1, c2) = (m[1] * yf + m[2], m[4] * yf + m[5], m[7] * yf + m[8]);
-    for (cs, (sums, counts)) in sums.chunks_mut(N).zip(counts.chunks_mut(N)).enumerate() {
-        let len = sums.len();
-        let mut idx = [0u32; N];
-        let mut wx = [0u32; N];
-        let mut wy = [0u32; N];
-        let mut ok = [false; N];
-        let base = x0 + cs * N;
-        for k in 0..len {
-            let xf = (base + k) as f32;
-            let hz = m[6] * xf + c2;
-            let iz = 1.0 / hz;
-            let u = (m[0] * xf + c0) * iz;
-            let v = (m[3] * xf + c1) * iz;
-            let inside = hz > 0.0 && u >= 0.0 && v >= 0.0 && u <= wm1 && v <= hm1;
-            let (u, v) = if inside { (u, v) } else { (0.0, 0.0) };
-            // floor by the 2^23 trick (branch-free, vectorizable): round-to-nearest of
-            // `u - 0.5`; at an exact integer it may give `u - 1` with weight 256, the same
-            // bilinear value.
-            // (`u - 0.5` in [-0.5, 0) can give -1: clamped.)
-            let xi = (magic_round(u - 0.5) as i32).clamp(0, wm2);
-            let yi = (magic_round(v - 0.5) as i32).clamp(0, hm2);
-            wx[k] = magic_round((u - xi as f32) * 256.0).min(256);
-            wy[k] = magic_round((v - yi as f32) * 256.0).min(256);
-            idx[k] = (yi as u32) * (w as u32) + xi as u32;
-            ok[k] = inside;
-        }
-        for k in 0..len {
-            if !ok[k] {
-                continue;
-            }
-            let i = idx[k] as usize;
-            let (fx, fy) = (u64::from(wx[k]), u64::from(wy[k]));
-            let (p00, p10, p01, p11) = (
-                src.tap(i),
-                src.tap(i + 1),
-                src.tap(i + w),
-                src.tap(i + w + 1),
-            );
-            let top = ((p00 * (256 - fx) + p10 * fx + LANE_HALF) >> 8) & LANE_MASK;
-            let bottom = ((p01 * (256 - fx) + p11 * fx + LANE_HALF) >> 8) & LANE_MASK;
-            sums[k] += ((top * (256 - fy) + bottom * fy + LANE_HALF) >> 8) & LANE_MASK;
-            counts[k] += 1;
-        }
-    }
-}
-
-/// Round to nearest (ties to even) of `x` in `[0, 2^22)`, by adding `2^23` (the mantissa
-/// then holds the integer); `x` in `[-0.5, 0)` gives 0 or `u32::MAX` (-1 as `i32`).
-#[inline(always)]
-fn magic_round(x: f32) -> u32 {
-    (x + 8_388_608.0).to_bits().wrapping_sub(0x4B00_0000)
 }
 
 /// [`sample_packed`] as an RGB pixel.
@@ -319,33 +284,13 @@ pub fn warp_rgb_into<S: WarpSource + ?Sized>(
     Error::check_size("valid mask", out.dimensions(), valid.dimensions())?;
     let w = out.width();
     let row = |y: usize, o: &mut [[u8; 3]], m: &mut [u8]| -> usize {
-        const CHUNK: usize = 128;
-        let mut n = 0;
-        let mut sums = [0u64; CHUNK];
-        let mut counts = [0u32; CHUNK];
-        for (ci, (oc, mc)) in o.chunks_mut(CHUNK).zip(m.chunks_mut(CHUNK)).enumerate() {
-            let len = oc.len();
-            sums[..len].fill(0);
-            counts[..len].fill(0);
-            accumulate_chunk(
-                src,
-                map,
-                y,
-                ci * CHUNK,
-                &mut sums[..len],
-                &mut counts[..len],
-            );
-            for ((op, mp), (&s, &c)) in oc
-                .iter_mut()
-                .zip(mc.iter_mut())
-                .zip(sums.iter().zip(&counts))
-            {
-                *op = unpack(s);
-                *mp = u8::from(c > 0);
-                n += c as usize;
-            }
-        }
-        n
+        kernel::direct_row(
+            std::slice::from_ref(&src),
+            std::slice::from_ref(map),
+            y,
+            o,
+            m,
+        )
     };
     let n = if use_parallel(parallel, out.len()) {
         out.as_mut_slice()

@@ -53,6 +53,14 @@ pub const CALIBRATION_FPS: f64 = 60.0;
 /// The duration over which amplitudes are calibrated (s): the dissertation's ~20 s.
 pub const CALIBRATION_DURATION_S: f64 = 20.0;
 
+/// The benchmark's exposure time (s): half the 60 fps frame period (a "180 degree
+/// shutter"), a typical indoor auto-exposure of a small FPV sensor at 60 fps, which under
+/// indoor lighting runs between about 1/250 s and the frame period (1/60 s).
+pub const DEFAULT_EXPOSURE_S: f64 = 0.008;
+
+/// Temporal samples per row of the benchmark's exposure.
+pub const DEFAULT_EXPOSURE_SAMPLES: usize = 4;
+
 /// Where a sequence is flown.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SceneKind {
@@ -209,6 +217,18 @@ pub struct BenchmarkConfig {
     /// Texture coarseness: every texel is this many times the default size (1 = full
     /// detail; larger builds scenes faster, for tests).
     pub texel_scale: f64,
+    /// Exposure time of every row (s; motion blur), at most the frame period; 0 renders
+    /// instantaneous rows (no blur, the benchmark before exposures were simulated). Row
+    /// `v` integrates over `[t_v - exposure/2, t_v + exposure/2]`, `t_v` its rolling-shutter
+    /// time, so the ground truth (the middle row's pose at its `t_v`) is the exposure's
+    /// centre.
+    pub exposure_s: f64,
+    /// Temporal samples per row across the exposure (>= 1; used when `exposure_s > 0`):
+    /// sample `k` of row `v` at `t_v + exposure ((k + phi_v) / samples - 1/2)`, with the
+    /// per-row phase `phi_v = frac(v / golden ratio)` (stratified: neighbouring rows,
+    /// averaged by a box downsampling, sample different instants); one sample is the
+    /// centre. The render costs `samples` times as much.
+    pub exposure_samples: usize,
 }
 
 impl Default for BenchmarkConfig {
@@ -220,7 +240,9 @@ impl Default for BenchmarkConfig {
 impl BenchmarkConfig {
     /// The dissertation's camera: 1280 x 720 at 60 fps for 20 s, 1 ray per pixel (the
     /// stabilizer works at 4x downsampling, whose box filter anti-aliases), noise
-    /// 1.5/255, 0.3 corrupted rows per frame on average, 8 ms rolling-shutter readout.
+    /// 1.5/255, 0.3 corrupted rows per frame on average, 8 ms rolling-shutter readout,
+    /// and an 8 ms exposure ([`DEFAULT_EXPOSURE_S`]) in [`DEFAULT_EXPOSURE_SAMPLES`]
+    /// temporal samples.
     pub fn full() -> Self {
         Self {
             width: 1280,
@@ -232,6 +254,17 @@ impl BenchmarkConfig {
             corrupted_rows_per_frame: 0.3,
             readout_s: 0.008,
             texel_scale: 1.0,
+            exposure_s: DEFAULT_EXPOSURE_S,
+            exposure_samples: DEFAULT_EXPOSURE_SAMPLES,
+        }
+    }
+
+    /// [`BenchmarkConfig::full`] with instantaneous exposures (no motion blur), as the
+    /// benchmark rendered before exposures were simulated.
+    pub fn full_without_blur() -> Self {
+        Self {
+            exposure_s: 0.0,
+            ..Self::full()
         }
     }
 
@@ -301,6 +334,25 @@ impl BenchmarkConfig {
                     1.0 / self.fps,
                     self.readout_s
                 ),
+            ));
+        }
+        if !(self.exposure_s.is_finite()
+            && self.exposure_s >= 0.0
+            && self.exposure_s <= 1.0 / self.fps)
+        {
+            return Err(Error::invalid(
+                "exposure_s",
+                format!(
+                    "must lie in [0, 1/fps] = [0, {:.4}] s, got {}",
+                    1.0 / self.fps,
+                    self.exposure_s
+                ),
+            ));
+        }
+        if !(1..=64).contains(&self.exposure_samples) {
+            return Err(Error::invalid(
+                "exposure_samples",
+                format!("must lie in 1..=64, got {}", self.exposure_samples),
             ));
         }
         if !(self.corrupted_rows_per_frame.is_finite()
@@ -1294,6 +1346,19 @@ pub fn flight_trajectory(spec: &SequenceSpec, seed: u64) -> Result<FlightTraject
     FlightTrajectory::new(scaled_slow(&slow, v_scale, 1.0), flap)
 }
 
+/// The time of exposure sample `k` of `samples` of row `v` relative to the row's
+/// rolling-shutter time (s): `exposure ((k + phi_v) / samples - 1/2)`, `phi_v =
+/// frac(v / golden ratio)` (1/2 for a single sample); see
+/// [`BenchmarkConfig::exposure_samples`].
+pub fn exposure_offset(exposure_s: f64, samples: usize, v: usize, k: usize) -> f64 {
+    let phase = if samples <= 1 {
+        0.5
+    } else {
+        (v as f64 * 0.618_033_988_749_894_9).fract()
+    };
+    exposure_s * ((k as f64 + phase) / samples.max(1) as f64 - 0.5)
+}
+
 /// One rendered frame with its ground truth.
 #[derive(Debug, Clone)]
 pub struct FlightFrame {
@@ -1455,9 +1520,17 @@ impl FlightSequence {
         let traj = &self.trajectory;
         let pose_at_row = |v: usize| traj.world_from_body(t0 + v as f64 * lt);
         let frame_seed = mix(mix(self.seed ^ name_hash(self.spec.name)) ^ index as u64);
-        let image = self
-            .renderer
-            .render_rgb_rolling(&self.scene, &pose_at_row, frame_seed)?;
+        let (exposure, samples) = (self.config.exposure_s, self.config.exposure_samples);
+        let image = if exposure > 0.0 {
+            let pose_at = |v: usize, k: usize| {
+                traj.world_from_body(t0 + v as f64 * lt + exposure_offset(exposure, samples, v, k))
+            };
+            self.renderer
+                .render_rgb_exposure(&self.scene, &pose_at, samples, frame_seed)?
+        } else {
+            self.renderer
+                .render_rgb_rolling(&self.scene, &pose_at_row, frame_seed)?
+        };
         Ok(FlightFrame {
             index,
             t_s: t0,
@@ -1666,9 +1739,118 @@ mod tests {
                 corrupted_rows_per_frame: -1.0,
                 ..BenchmarkConfig::quick()
             },
+            BenchmarkConfig {
+                exposure_s: 0.02,
+                ..BenchmarkConfig::quick()
+            },
+            BenchmarkConfig {
+                exposure_s: -0.001,
+                ..BenchmarkConfig::quick()
+            },
+            BenchmarkConfig {
+                exposure_samples: 0,
+                ..BenchmarkConfig::quick()
+            },
         ];
         for c in bad {
             assert!(FlightSequence::new(&spec, &c, 1).is_err(), "{c:?}");
         }
+    }
+
+    #[test]
+    fn exposure_samples_span_each_rows_window_around_its_rolling_shutter_time() {
+        let e = 0.008;
+        assert_eq!(exposure_offset(e, 1, 17, 0), 0.0);
+        for k in [2, 4, 7] {
+            for v in 0..50 {
+                let offs: Vec<f64> = (0..k).map(|i| exposure_offset(e, k, v, i)).collect();
+                assert!(
+                    offs.iter().all(|o| (-0.5 * e..=0.5 * e).contains(o)),
+                    "{offs:?}"
+                );
+                // Evenly spaced by e / k, centred on the row time to within e / (2 k).
+                for w in offs.windows(2) {
+                    assert!((w[1] - w[0] - e / k as f64).abs() < 1e-12);
+                }
+                let mean = offs.iter().sum::<f64>() / k as f64;
+                assert!(mean.abs() <= 0.5 * e / k as f64 + 1e-12);
+            }
+            // Four neighbouring rows sample different instants (stratified).
+            let firsts: Vec<f64> = (0..4).map(|v| exposure_offset(e, k, v, 0)).collect();
+            for (i, a) in firsts.iter().enumerate() {
+                for b in &firsts[i + 1..] {
+                    assert!((a - b).abs() > 0.1 * e / k as f64, "{firsts:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn an_exposure_blurs_a_flapping_flight_and_zero_exposure_is_instantaneous() {
+        let base = BenchmarkConfig {
+            width: 160,
+            height: 90,
+            duration_s: 0.1,
+            texel_scale: 4.0,
+            noise_sigma: 0.0,
+            corrupted_rows_per_frame: 0.0,
+            ..BenchmarkConfig::full()
+        };
+        let spec = sequence("FF2").unwrap();
+        let gradient_rms = |img: &RgbImage| {
+            let g = img.to_gray();
+            let (w, h) = g.dimensions();
+            let d = g.as_slice();
+            let mut acc = 0.0f64;
+            for y in 0..h - 1 {
+                for x in 0..w - 1 {
+                    let i = y * w + x;
+                    let (gx, gy) = (d[i + 1] - d[i], d[i + w] - d[i]);
+                    acc += f64::from(gx * gx + gy * gy);
+                }
+            }
+            (acc / ((w - 1) * (h - 1)) as f64).sqrt()
+        };
+        let render = |exposure_s: f64, exposure_samples: usize| {
+            let c = BenchmarkConfig {
+                exposure_s,
+                exposure_samples,
+                ..base
+            };
+            FlightSequence::new(&spec, &c, 3)
+                .unwrap()
+                .render(4)
+                .unwrap()
+        };
+        let sharp = render(0.0, 4);
+        // Zero exposure: the instantaneous rolling-shutter render of the row poses.
+        let seq = FlightSequence::new(
+            &spec,
+            &BenchmarkConfig {
+                exposure_s: 0.0,
+                ..base
+            },
+            3,
+        )
+        .unwrap();
+        let lt = base.line_time_s();
+        let t0 = seq.frame_time_s(4);
+        let direct = seq
+            .renderer
+            .render_rgb_rolling(
+                seq.scene(),
+                &|v| seq.trajectory().world_from_body(t0 + v as f64 * lt),
+                mix(mix(3 ^ name_hash("FF2")) ^ 4),
+            )
+            .unwrap();
+        assert_eq!(sharp.image, direct);
+        // One sample at the centre of the window: the same instants as no exposure.
+        assert_eq!(render(0.008, 1).image, sharp.image);
+        // A 16 ms exposure of the shaking camera blurs: the gradients drop.
+        let blurred = render(1.0 / 60.0, 8);
+        let (g0, g1) = (gradient_rms(&sharp.image), gradient_rms(&blurred.image));
+        assert!(g1 < 0.9 * g0, "gradient RMS {g1} blurred vs {g0} sharp");
+        // The ground truth is the exposure's centre: unchanged.
+        assert_eq!(blurred.orientation_0i, sharp.orientation_0i);
     }
 }

@@ -181,6 +181,12 @@ enum Poses<'a> {
     Global(&'a Isometry3<f64>),
     /// The pose of region row `i` (image row `region.y + i`).
     PerRow(&'a [Isometry3<f64>]),
+    /// `samples` poses per region row (an exposure): row `i`'s are
+    /// `poses[i * samples..(i + 1) * samples]`.
+    PerRowSamples {
+        poses: &'a [Isometry3<f64>],
+        samples: usize,
+    },
 }
 
 fn pose_is_finite(pose: &Isometry3<f64>) -> bool {
@@ -692,6 +698,18 @@ impl Renderer {
                     ));
                 }
             }
+            Poses::PerRowSamples { poses, samples } => {
+                if let Some(i) = poses.iter().position(|p| !pose_is_finite(p)) {
+                    return Err(Error::invalid(
+                        "world_from_camera",
+                        format!(
+                            "pose of row {}, exposure sample {}, is not finite",
+                            region.y + i / samples,
+                            i % samples
+                        ),
+                    ));
+                }
+            }
         }
         if out.dimensions() != (region.width, region.height) {
             *out = Image::new(region.width, region.height, O::default())?;
@@ -701,19 +719,22 @@ impl Renderer {
             .par_chunks_mut(region.width)
             .enumerate()
             .for_each(|(i, out_row)| {
-                let pose = match poses {
-                    Poses::Global(p) => p,
-                    Poses::PerRow(ps) => &ps[i],
+                let row_poses = match poses {
+                    Poses::Global(p) => std::slice::from_ref(p),
+                    Poses::PerRow(ps) => std::slice::from_ref(&ps[i]),
+                    Poses::PerRowSamples { poses, samples } => {
+                        &poses[i * samples..(i + 1) * samples]
+                    }
                 };
                 let v = region.y + i;
                 ROW_SCRATCH.with(|cell| match cell.try_borrow_mut() {
                     Ok(mut s) => {
-                        self.render_row::<RGB>(scene, pose, frame, v, region, seed, &mut s);
+                        self.render_row::<RGB>(scene, row_poses, frame, v, region, seed, &mut s);
                         write(&s.acc, out_row);
                     }
                     Err(_) => {
                         let mut s = RowScratch::default();
-                        self.render_row::<RGB>(scene, pose, frame, v, region, seed, &mut s);
+                        self.render_row::<RGB>(scene, row_poses, frame, v, region, seed, &mut s);
                         write(&s.acc, out_row);
                     }
                 })
@@ -721,16 +742,44 @@ impl Renderer {
         Ok(())
     }
 
-    /// Renders image row `v`, columns of `region`, into `s.acc` (`[0, 1]`, noise applied).
+    /// Renders image row `v`, columns of `region`, into `s.acc` (`[0, 1]`, noise applied):
+    /// the mean over `poses` (one pose, or the samples of an exposure) of the
+    /// supersampled radiance. With one pose the sums are formed in the same order as
+    /// without exposure support, so such images are unchanged bit for bit.
     #[allow(clippy::too_many_arguments)]
     fn render_row<const RGB: bool>(
+        &self,
+        scene: &Scene,
+        poses: &[Isometry3<f64>],
+        frame: u64,
+        v: usize,
+        region: Region,
+        seed: u64,
+        s: &mut RowScratch,
+    ) {
+        let ch = if RGB { 3 } else { 1 };
+        s.acc.clear();
+        s.acc.resize(region.width * ch, 0.0);
+        for pose in poses {
+            self.accumulate_row::<RGB>(scene, pose, frame, v, region, s);
+        }
+        let n = self.params.supersample;
+        let inv = 1.0 / (n * n * poses.len().max(1)) as f32;
+        for a in s.acc.iter_mut() {
+            *a *= inv;
+        }
+        self.degrade_row(&mut s.acc, ch, v, region.x, seed);
+    }
+
+    /// Adds the supersampled radiance sums of image row `v` seen from `pose` (columns of
+    /// `region`) to `s.acc`.
+    fn accumulate_row<const RGB: bool>(
         &self,
         scene: &Scene,
         pose: &Isometry3<f64>,
         frame: u64,
         v: usize,
         region: Region,
-        seed: u64,
         s: &mut RowScratch,
     ) {
         if s.key != Some((frame, *pose)) {
@@ -749,8 +798,6 @@ impl Renderer {
             ..
         } = s;
         let ch = if RGB { 3 } else { 1 };
-        acc.clear();
-        acc.resize(region.width * ch, 0.0);
         let n = self.params.supersample;
         let line_len = self.camera.width() * n;
         let x_end = region.x + region.width;
@@ -842,11 +889,6 @@ impl Renderer {
                 }
             }
         }
-        let inv = 1.0 / (n * n) as f32;
-        for a in acc.iter_mut() {
-            *a *= inv;
-        }
-        self.degrade_row(acc, ch, v, region.x, seed);
     }
 
     /// Noise or corruption of image row `v` (values from column `x0` on, `channels` per
@@ -1135,6 +1177,90 @@ impl Renderer {
                 out,
                 write_rgb,
             )
+        })
+    }
+}
+
+impl Renderer {
+    /// An 8-bit RGB image integrated over an exposure (motion blur): every row is the
+    /// mean of `samples` renders, sample `k` of image row `v` seen from
+    /// `world_from_camera_at(v, k)` (the caller picks the sample times, e.g. spread over
+    /// each row's exposure window of a rolling shutter); noise and corrupted rows are
+    /// applied once, to the mean. With `samples = 1` this is
+    /// [`Renderer::render_rgb_rolling`] bit for bit. The cost grows linearly with
+    /// `samples`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] when `samples` is 0 or a pose is not finite.
+    pub fn render_rgb_exposure(
+        &self,
+        scene: &Scene,
+        world_from_camera_at: &dyn Fn(usize, usize) -> Isometry3<f64>,
+        samples: usize,
+        seed: u64,
+    ) -> Result<RgbImage> {
+        let mut out = RgbImage::new(self.camera.width(), self.camera.height(), [0; 3])?;
+        self.render_rgb_exposure_region_into(
+            scene,
+            world_from_camera_at,
+            samples,
+            self.full_region(),
+            seed,
+            &mut out,
+        )?;
+        Ok(out)
+    }
+
+    /// The crop at `region` of [`Renderer::render_rgb_exposure`]'s image, pixel for pixel,
+    /// into `out` (resized to the region if needed); `world_from_camera_at` is called for
+    /// the region's rows (image row indices) only, on the calling thread.
+    ///
+    /// # Errors
+    /// As [`Renderer::render_rgb_exposure`], and when the region is empty or leaves the
+    /// image.
+    pub fn render_rgb_exposure_region_into(
+        &self,
+        scene: &Scene,
+        world_from_camera_at: &dyn Fn(usize, usize) -> Isometry3<f64>,
+        samples: usize,
+        region: Region,
+        seed: u64,
+        out: &mut RgbImage,
+    ) -> Result<()> {
+        self.check_region(region)?;
+        if samples == 0 {
+            return Err(Error::invalid(
+                "samples",
+                "an exposure needs at least 1 sample (1 = an instantaneous exposure)",
+            ));
+        }
+        let fill = |buf: &mut Vec<Isometry3<f64>>| {
+            buf.clear();
+            for v in region.y..region.y + region.height {
+                buf.extend((0..samples).map(|k| world_from_camera_at(v, k)));
+            }
+        };
+        let render = |poses: &[Isometry3<f64>], out: &mut RgbImage| {
+            self.render_region::<true, [u8; 3]>(
+                scene,
+                Poses::PerRowSamples { poses, samples },
+                region,
+                seed,
+                out,
+                write_rgb,
+            )
+        };
+        // The thread's reused pose buffer (as the rolling-shutter renders).
+        POSES.with(|cell| match cell.try_borrow_mut() {
+            Ok(mut buf) => {
+                fill(&mut buf);
+                render(&buf, out)
+            }
+            Err(_) => {
+                let mut buf = Vec::new();
+                fill(&mut buf);
+                render(&buf, out)
+            }
         })
     }
 }
@@ -1449,6 +1575,90 @@ mod tests {
                 r.render_gray_region(&scene, &rolling, bad, 0).is_err(),
                 "{bad:?}"
             );
+        }
+    }
+
+    /// Sample `k` of 4 of row `v`: the rolling pose turned further by `k` steps.
+    fn exposure_pose(v: usize, k: usize) -> Isometry3<f64> {
+        rolling(v)
+            * Isometry3::from_parts(
+                Translation3::new(0.0, 0.002 * k as f64, 0.0),
+                UnitQuaternion::from_euler_angles(0.004 * k as f64, 0.01 * k as f64, 0.0),
+            )
+    }
+
+    #[test]
+    fn exposure_is_the_mean_of_the_reference_renders_of_its_samples() {
+        let scene = room();
+        for camera in [pinhole(), fisheye()] {
+            for n in [1, 2] {
+                let r = Renderer::new(camera, params(n)).unwrap();
+                // One sample: the rolling-shutter render, bit for bit.
+                let one = r
+                    .render_rgb_exposure(&scene, &|v, _| rolling(v), 1, 0)
+                    .unwrap();
+                assert_eq!(one, r.render_rgb_rolling(&scene, &rolling, 0).unwrap());
+                // Four samples: the mean of the reference renderer's four images, rounded.
+                let blurred = r.render_rgb_exposure(&scene, &exposure_pose, 4, 0).unwrap();
+                let refs: Vec<Vec<[f32; 3]>> = (0..4)
+                    .map(|k| reference::render_rgb_linear(&r, &scene, &|v| exposure_pose(v, k)))
+                    .collect();
+                let mut worst = 0.0f32;
+                let mut moved = 0usize;
+                for (i, b) in blurred.as_slice().iter().enumerate() {
+                    for c in 0..3 {
+                        let mean = refs.iter().map(|im| im[i][c]).sum::<f32>() / 4.0;
+                        worst = worst.max((f32::from(b[c]) / 255.0 - mean).abs());
+                        if (refs[0][i][c] - refs[3][i][c]).abs() > 0.05 {
+                            moved += 1;
+                        }
+                    }
+                }
+                assert!(worst <= 0.5 / 255.0 + 1e-4, "n = {n}: {worst}");
+                // The samples differ (the test sees real blur, not four equal images).
+                assert!(moved > 100, "only {moved} values change over the exposure");
+            }
+        }
+        let r = Renderer::new(pinhole(), params(1)).unwrap();
+        assert!(r.render_rgb_exposure(&scene, &exposure_pose, 0, 0).is_err());
+        let nan = |_: usize, k: usize| {
+            if k == 2 {
+                Isometry3::translation(f64::NAN, 0.0, 0.0)
+            } else {
+                pose()
+            }
+        };
+        assert!(r.render_rgb_exposure(&scene, &nan, 3, 0).is_err());
+    }
+
+    #[test]
+    fn exposure_renders_do_not_depend_on_the_thread_count_and_crop_exactly() {
+        let scene = room();
+        let noisy = RenderParams {
+            supersample: 1,
+            noise_sigma: 0.02,
+            corrupted_row_probability: 0.1,
+        };
+        let r = Renderer::new(fisheye(), noisy).unwrap();
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let three = rayon::ThreadPoolBuilder::new()
+            .num_threads(3)
+            .build()
+            .unwrap();
+        let a = one.install(|| r.render_rgb_exposure(&scene, &exposure_pose, 4, 9).unwrap());
+        let b = three.install(|| r.render_rgb_exposure(&scene, &exposure_pose, 4, 9).unwrap());
+        assert_eq!(a, b);
+        let region = Region::new(13, 7, 40, 30);
+        let mut crop = RgbImage::new(1, 1, [0; 3]).unwrap();
+        r.render_rgb_exposure_region_into(&scene, &exposure_pose, 4, region, 9, &mut crop)
+            .unwrap();
+        for y in 0..region.height {
+            for x in 0..region.width {
+                assert_eq!(crop.get(x, y), a.get(x + region.x, y + region.y));
+            }
         }
     }
 

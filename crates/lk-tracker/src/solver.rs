@@ -685,6 +685,22 @@ impl<W: Warp> Solver<W> {
         &self.params
     }
 
+    /// Changes the stopping tolerance [`SolverParams::step_tol_px`] (the template data
+    /// does not depend on it).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] unless `tol_px` is finite and positive.
+    pub fn set_step_tol_px(&mut self, tol_px: f64) -> Result<()> {
+        if !(tol_px.is_finite() && tol_px > 0.0) {
+            return Err(Error::invalid(
+                "step_tol_px",
+                format!("must be finite and positive, got {tol_px}"),
+            ));
+        }
+        self.params.step_tol_px = tol_px;
+        Ok(())
+    }
+
     /// The warp geometry (corners, intrinsics) of this template.
     pub fn geometry(&self) -> &W::Geometry {
         &self.geometry

@@ -198,6 +198,15 @@ pub(crate) fn gradient_at(img: &GrayImage, x: usize, y: usize, kind: GradientKin
     }
 }
 
+/// Sums of step 2 of [`TemplateData::build`].
+struct Sums {
+    /// Lower triangle of `sum SD^T SD`.
+    hessian: Sym,
+    sum_g2: f64,
+    sum_t: f64,
+    sum_t2: f64,
+}
+
 /// The precomputed data of one template (one pyramid level): selected pixels, their
 /// intensities, steepest-descent images, Hessian and its factor. Buffers are reused by
 /// [`TemplateData::build`].
@@ -369,41 +378,23 @@ impl TemplateData {
         self.t.reserve(n);
         let n_blocks = n.div_ceil(SD_BLOCK);
         self.sd.resize(n_blocks * n_cols * SD_BLOCK, 0.0);
-        let mut hessian = [0.0f64; MAX_COLS * MAX_COLS];
-        let (mut sum_g2, mut sum_t, mut sum_t2) = (0.0f64, 0.0f64, 0.0f64);
-        let mut row = [0.0f32; MAX_COLS];
-        for (pix, &(_, i)) in self.scratch.iter().enumerate() {
-            let i = i as usize;
-            let (x, y) = (rect.x + i % rect.width, rect.y + i / rect.width);
-            let t = template.get(x, y).unwrap_or(0.0);
-            let (gx, gy) = gradient_at(template, x, y, gradient);
-            let j = warp_id.d_warp_d_params_at_identity(x as f64, y as f64);
-            for (k, r) in row.iter_mut().enumerate().take(n_warp) {
-                *r = (f64::from(gx) * j[(0, k)] + f64::from(gy) * j[(1, k)]) as f32;
+        let sums = {
+            macro_rules! go {
+                ($($c:literal),*) => {
+                    match n_cols {
+                        $($c => self.fill::<W, $c>(template, rect, warp_id, gradient, photometric),)*
+                        _ => return Err(Error::invalid("warp", "unsupported number of columns")),
+                    }
+                };
             }
-            if photometric {
-                row[n_warp] = t;
-                row[n_warp + 1] = 1.0;
-            }
-            for a in 0..n_cols {
-                let ra = f64::from(row[a]);
-                for b in 0..=a {
-                    hessian[a * MAX_COLS + b] += ra * f64::from(row[b]);
-                }
-            }
-            self.xs.push(x as f32);
-            self.ys.push(y as f32);
-            self.t.push(t);
-            let (b, k) = (pix / SD_BLOCK, pix % SD_BLOCK);
-            for (c, &v) in row.iter().enumerate().take(n_cols) {
-                if let Some(slot) = self.sd.get_mut((b * n_cols + c) * SD_BLOCK + k) {
-                    *slot = v;
-                }
-            }
-            sum_g2 += f64::from(gx * gx + gy * gy);
-            sum_t += f64::from(t);
-            sum_t2 += f64::from(t) * f64::from(t);
-        }
+            go!(2, 3, 4, 5, 6, 8, 10)
+        };
+        let Sums {
+            mut hessian,
+            sum_g2,
+            sum_t,
+            sum_t2,
+        } = sums;
         for a in 0..n_cols {
             for b in 0..a {
                 hessian[b * MAX_COLS + a] = hessian[a * MAX_COLS + b];
@@ -431,6 +422,104 @@ impl TemplateData {
             *cj = warp_id.d_warp_d_params_at_identity(c[0], c[1]);
         }
         Ok(())
+    }
+
+    /// Step 2 of [`TemplateData::build`] for `C` steepest-descent columns: intensities,
+    /// gradients, steepest-descent rows `grad T dW/dp` (and `T`, `1` with `photometric`)
+    /// of the selected pixels (`self.scratch`, raster order), and the lower triangle of
+    /// `H = sum SD^T SD` (f64). With `C` a constant the per-pixel loops unroll; interior
+    /// gradients index the image directly (the same arithmetic as [`gradient_at`]).
+    fn fill<W: Warp, const C: usize>(
+        &mut self,
+        template: &GrayImage,
+        rect: Rect,
+        warp_id: &W,
+        gradient: GradientKind,
+        photometric: bool,
+    ) -> Sums {
+        let n_warp = W::NUM_PARAMS.min(C);
+        let (w, h) = (template.width(), template.height());
+        let data = template.as_slice();
+        let mut hl = [[0.0f64; C]; C];
+        let (mut sum_g2, mut sum_t, mut sum_t2) = (0.0f64, 0.0f64, 0.0f64);
+        let mut row = [0.0f32; C];
+        // Raster index -> (column, row) without a division per pixel: the indices
+        // increase, so track the start of the current rectangle row.
+        let (mut row_start, mut ry) = (0usize, 0usize);
+        for (pix, &(_, i)) in self.scratch.iter().enumerate() {
+            let i = i as usize;
+            if i < row_start || i - row_start >= rect.width {
+                ry = i / rect.width.max(1);
+                row_start = ry * rect.width;
+            }
+            let (x, y) = (rect.x + (i - row_start), rect.y + ry);
+            let k = y * w + x;
+            let interior = x >= 1 && y >= 1 && x + 1 < w && y + 1 < h;
+            let (t, gx, gy) = match (interior, data.get(k.wrapping_sub(w + 1)..k + w + 2)) {
+                (true, Some(nb)) => {
+                    // nb[c + w + 1] is the pixel at offset c from (x, y) in the row
+                    // (c in -1..=1); rows above/below are w apart.
+                    let at =
+                        |dx: isize, dy: isize| nb[(w as isize + 1 + dx + dy * w as isize) as usize];
+                    let (gx, gy) = match gradient {
+                        GradientKind::CentralDifferences => {
+                            (0.5 * (at(1, 0) - at(-1, 0)), 0.5 * (at(0, 1) - at(0, -1)))
+                        }
+                        GradientKind::Sobel => {
+                            let d = |dy: isize| at(1, dy) - at(-1, dy);
+                            let e = |dx: isize| at(dx, 1) - at(dx, -1);
+                            (
+                                0.125 * (d(-1) + 2.0 * d(0) + d(1)),
+                                0.125 * (e(-1) + 2.0 * e(0) + e(1)),
+                            )
+                        }
+                    };
+                    (at(0, 0), gx, gy)
+                }
+                _ => {
+                    let (gx, gy) = gradient_at(template, x, y, gradient);
+                    (template.get(x, y).unwrap_or(0.0), gx, gy)
+                }
+            };
+            let j = warp_id.d_warp_d_params_at_identity(x as f64, y as f64);
+            for (kk, r) in row.iter_mut().enumerate().take(n_warp) {
+                *r = (f64::from(gx) * j[(0, kk)] + f64::from(gy) * j[(1, kk)]) as f32;
+            }
+            if photometric && n_warp + 2 <= C {
+                row[n_warp] = t;
+                row[n_warp + 1] = 1.0;
+            }
+            for a in 0..C {
+                let ra = f64::from(row[a]);
+                for b in 0..=a {
+                    hl[a][b] += ra * f64::from(row[b]);
+                }
+            }
+            self.xs.push(x as f32);
+            self.ys.push(y as f32);
+            self.t.push(t);
+            let (b, kb) = (pix / SD_BLOCK, pix % SD_BLOCK);
+            if let Some(block) = self.sd.get_mut(b * C * SD_BLOCK..(b + 1) * C * SD_BLOCK) {
+                for (c, &v) in row.iter().enumerate() {
+                    block[c * SD_BLOCK + kb] = v;
+                }
+            }
+            sum_g2 += f64::from(gx * gx + gy * gy);
+            sum_t += f64::from(t);
+            sum_t2 += f64::from(t) * f64::from(t);
+        }
+        let mut hessian = [0.0f64; MAX_COLS * MAX_COLS];
+        for a in 0..C {
+            for b in 0..=a {
+                hessian[a * MAX_COLS + b] = hl[a][b];
+            }
+        }
+        Sums {
+            hessian,
+            sum_g2,
+            sum_t,
+            sum_t2,
+        }
     }
 
     /// Steepest-descent row of pixel `i` (first `n_cols` entries).

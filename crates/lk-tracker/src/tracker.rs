@@ -57,6 +57,10 @@ pub struct Tracker<W: Warp> {
     photometric: Photometric,
     template_from_first: W,
     frames_since_reset: usize,
+    /// Gauss–Newton iterations of the last [`Tracker::track`] per level (level 0 first).
+    level_iterations: Vec<usize>,
+    /// Stopping tolerance of the coarse levels, when set apart from level 0's.
+    coarse_step_tol_px: Option<f64>,
 }
 
 impl<W: Warp> Tracker<W> {
@@ -90,6 +94,8 @@ impl<W: Warp> Tracker<W> {
             photometric: Photometric::default(),
             template_from_first: id,
             frames_since_reset: 0,
+            level_iterations: vec![0; params.pyramid_levels],
+            coarse_step_tol_px: None,
             geometry,
             rect,
             params,
@@ -136,8 +142,11 @@ impl<W: Warp> Tracker<W> {
                 self.levels[l].set_template(img, r)?;
             } else {
                 let geom = id0.scaled(0.5f64.powi(l as i32))?.geometry().clone();
-                self.levels
-                    .push(Solver::new(img, r, geom, self.params.solver.clone())?);
+                let mut solver = Solver::new(img, r, geom, self.params.solver.clone())?;
+                if let (true, Some(tol)) = (l > 0, self.coarse_step_tol_px) {
+                    solver.set_step_tol_px(tol)?;
+                }
+                self.levels.push(solver);
             }
         }
         self.rect = rect;
@@ -155,6 +164,7 @@ impl<W: Warp> Tracker<W> {
         let mut est = self.estimate.clone();
         let mut photo = self.photometric;
         let (mut iterations, mut passes) = (0usize, 0usize);
+        self.level_iterations.iter_mut().for_each(|n| *n = 0);
         if n_levels > 1 {
             match self.image_pyramid.as_mut() {
                 Some(p) if p.num_levels() == n_levels => p.rebuild(image),
@@ -174,6 +184,9 @@ impl<W: Warp> Tracker<W> {
             let (w, info) = solver.solve_with_photometric(img, &w_l, photo)?;
             iterations += info.iterations;
             passes += info.passes;
+            if let Some(n) = self.level_iterations.get_mut(l) {
+                *n = info.iterations;
+            }
             if info.status.is_usable() {
                 est = w.scaled(1.0 / f)?;
                 photo = info.photometric;
@@ -183,6 +196,9 @@ impl<W: Warp> Tracker<W> {
             return Err(Error::invalid("pyramid_levels", "no levels"));
         };
         let (w, mut info) = solver.solve_with_photometric(image, &est, photo)?;
+        if let Some(n) = self.level_iterations.first_mut() {
+            *n = info.iterations;
+        }
         info.iterations += iterations;
         info.passes += passes;
         if info.status.is_usable() {
@@ -275,5 +291,26 @@ impl<W: Warp> Tracker<W> {
     /// The tracker's parameters.
     pub fn params(&self) -> &TrackerParams {
         &self.params
+    }
+
+    /// Gauss–Newton iterations of the last [`Tracker::track`] at each pyramid level
+    /// (level 0, the full resolution, first; zeros before the first solve).
+    pub fn level_iterations(&self) -> &[usize] {
+        &self.level_iterations
+    }
+
+    /// Sets the stopping tolerance of the coarse levels (`1..pyramid_levels`) to `tol_px`
+    /// pixels **of that level** (level 0 keeps `params.solver.step_tol_px`). A coarse level
+    /// only initializes the next finer one, which refines its estimate, so it need not
+    /// converge to the fine level's tolerance; by default every level uses the solver's.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] unless `tol_px` is finite and positive.
+    pub fn set_coarse_step_tol_px(&mut self, tol_px: f64) -> Result<()> {
+        for s in self.levels.iter_mut().skip(1) {
+            s.set_step_tol_px(tol_px)?;
+        }
+        self.coarse_step_tol_px = Some(tol_px);
+        Ok(())
     }
 }

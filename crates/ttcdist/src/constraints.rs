@@ -245,6 +245,35 @@ impl WindowSolver {
             condition,
         })
     }
+    /// The depth rate at the window start and gravity along z when `Z0` is already known
+    /// (from any excited axis): the z row of the Phi-constraint (2.8),
+    /// `(Phi_33(t)/Phi_33(0) - 1) Z0 - t Z'0 + J{a^m_z}(t) + g_z t^2/2 = 0`, in least squares
+    /// for `(Z'0, g_z)`. Unlike [`solve_phi`](Self::solve_phi) along z this needs no
+    /// excitation (`t` and `t^2/2` are independent on any window), so the observer gets a
+    /// lag-free rate observation from the whole window even when z is gated out.
+    /// `phi33_col[k]` is `Phi_33(t_k)/Phi_33(0) - 1`. Returns `(Z'0, g_z)`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] on bad lengths, [`Error::IllPosed`] for a degenerate
+    /// window.
+    pub fn solve_rate_known_depth(
+        &mut self,
+        phi33_col: &[f64],
+        z0: f64,
+        accel: &[f64],
+        h_s: f64,
+        params: &WindowParams,
+    ) -> Result<(f64, f64)> {
+        self.prepare(accel, h_s, phi33_col.len())?;
+        let n = accel.len();
+        let j = &self.j[..n];
+        let cols = |k: usize| {
+            let t = k as f64 * h_s;
+            [-t, 0.5 * t * t, 0.0]
+        };
+        let (x, _, _) = lsq2(n, cols, |k| -(phi33_col[k] * z0 + j[k]), 2, params)?;
+        Ok((x[0], x[1]))
+    }
 }
 
 /// Least squares with 3 columns given row by row; returns (x, rms residual, condition).

@@ -135,6 +135,142 @@ pub fn phi_from_affine(a: &Affine2, centre0: [f64; 2]) -> Result<PhiSample> {
     Ok(PhiSample { column, centre: c })
 }
 
+/// How Phi is read from the affine homography's linear part (2.3).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+pub enum PhiSlant {
+    /// (2.3) literally: a fronto-parallel plane, `Z0/Z = sqrt(det A_lin)`
+    /// ([`phi_from_affine`]). Biased on a slanted plane by `sqrt(1 + q . delta)`
+    /// (see [`PhiSlant::Planar`]).
+    FrontoParallel,
+    /// Slanted plane (default): `A_lin = (Z0/Z) (I + delta q^T)` with `delta = x_c(t) -
+    /// x_c(0)` the patch centre's displacement and `q` the plane's constant depth
+    /// gradient in the first frame ([`SlantEstimator`], [`phi_from_affine_slanted`]).
+    #[default]
+    Planar,
+}
+
+/// Phi's third column for the patch centre on a slanted plane (2.2, 2.3 generalized).
+///
+/// A plane `p^T X = 1` (first-frame camera coordinates) seen from the rotation-compensated
+/// frame translated by `c` maps points by the homography `H = I - c p^T`; its Jacobian at
+/// the patch centre `x0` is exactly `A_lin = (Z0/Z) (I + delta q^T)` with `delta = x_c(t) -
+/// x0` (the centre's displacement, `x_c = A x0`) and `q = Z0 p_xy` (zero for a
+/// fronto-parallel plane). So `det A_lin = (Z0/Z)^2 (1 + q . delta)` and
+/// `Z/Z0 = sqrt((1 + q . delta) / det A_lin)`; [`phi_from_affine`] is the case `q = 0`.
+///
+/// # Errors
+/// As [`phi_from_affine`], and when `1 + q . delta` is not positive.
+pub fn phi_from_affine_slanted(a: &Affine2, centre0: [f64; 2], q: [f64; 2]) -> Result<PhiSample> {
+    let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+    let c = apply(a, centre0);
+    let k = 1.0 + q[0] * (c[0] - centre0[0]) + q[1] * (c[1] - centre0[1]);
+    if !(det.is_finite() && det > 0.0 && k.is_finite() && k > 0.0) {
+        return Err(Error::invalid(
+            "affine homography",
+            format!(
+                "linear part must have a positive determinant and slant factor, got {det:e}, {k:e}"
+            ),
+        ));
+    }
+    let z_ratio = (k / det).sqrt();
+    let column = [
+        c[0] * z_ratio - centre0[0],
+        c[1] * z_ratio - centre0[1],
+        z_ratio,
+    ];
+    if column.iter().chain(c.iter()).any(|v| !v.is_finite()) {
+        return Err(Error::invalid("affine homography", "non-finite Phi"));
+    }
+    Ok(PhiSample { column, centre: c })
+}
+
+/// Online least-squares estimate of the plane's depth gradient `q` of
+/// [`phi_from_affine_slanted`] from every affine of the sequence.
+///
+/// With `A_lin = l (I + delta q^T)`, the two components that neither the scale `l` nor a
+/// small in-plane rotation error (antisymmetric) touch give, per frame, two equations
+/// linear in `q`: `(a12 + a21)/l = delta_2 q_1 + delta_1 q_2` and
+/// `(a11 - a22)/l = delta_1 q_1 - delta_2 q_2`, with `l = (a11 + a22)/(2 + q . delta)`
+/// (the current `q`). Their normal equations are summed over frames (a constant plane: no
+/// forgetting); a frame with `delta = 0` carries no information, as it should (there the
+/// slant does not bias Phi).
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize)]
+pub struct SlantEstimator {
+    n: [[f64; 2]; 2],
+    r: [f64; 2],
+    q: [f64; 2],
+}
+
+impl SlantEstimator {
+    /// Smallest `|delta|^2`-weighted information (normalized units^2 summed over frames)
+    /// before `q` is trusted: below it `q` stays 0 (fronto-parallel).
+    pub const MIN_INFORMATION: f64 = 1e-2;
+
+    /// The current estimate of `q` (zero until enough displacement has been seen).
+    pub fn q(&self) -> [f64; 2] {
+        self.q
+    }
+
+    /// Adds the affine `a` (normalized) of the patch centre `centre0` and updates `q`.
+    pub fn push(&mut self, a: &Affine2, centre0: [f64; 2]) {
+        let c = apply(a, centre0);
+        let d = [c[0] - centre0[0], c[1] - centre0[1]];
+        let l = (a[0][0] + a[1][1]) / (2.0 + self.q[0] * d[0] + self.q[1] * d[1]);
+        if !(l.is_finite() && l > 0.0 && d[0].is_finite() && d[1].is_finite()) {
+            return;
+        }
+        let rows = [
+            ([d[1], d[0]], (a[0][1] + a[1][0]) / l),
+            ([d[0], -d[1]], (a[0][0] - a[1][1]) / l),
+        ];
+        for (row, b) in rows {
+            for i in 0..2 {
+                self.r[i] += row[i] * b;
+                for j in 0..2 {
+                    self.n[i][j] += row[i] * row[j];
+                }
+            }
+        }
+        let det = self.n[0][0] * self.n[1][1] - self.n[0][1] * self.n[1][0];
+        let info = 0.5 * (self.n[0][0] + self.n[1][1]);
+        if info >= Self::MIN_INFORMATION && det > 1e-6 * info * info {
+            self.q = [
+                (self.n[1][1] * self.r[0] - self.n[0][1] * self.r[1]) / det,
+                (self.n[0][0] * self.r[1] - self.n[1][0] * self.r[0]) / det,
+            ];
+        }
+    }
+}
+
+/// The frequency of contact `F = X'/Z` (2.1) of the patch centre on a slanted plane of
+/// known depth gradient `q` ([`phi_from_affine_slanted`]).
+///
+/// Differentiating `A_lin = l (I + delta q^T)` (`l = Z0/Z`) gives
+/// `B_lin = (l'/l) I + delta' q^T / (1 + q . delta)`, so
+/// `F_Z = -(b11 + b22 - q . delta' / (1 + q . delta)) / 2`; the centre's image velocity
+/// `x_c' = B_lin x_c + b_t = F_xy - x_c F_Z` then gives `F_xy = B_lin x_c + b_t + x_c F_Z`.
+/// With `q = 0` this is the fronto-parallel `[b13, b23, -(b11 + b22)/2]` of (2.4).
+/// `centre` is the patch centre at the flow's time, `centre0` at the first frame,
+/// `centre_velocity` its image velocity `delta'` (normalized units per second).
+pub fn frequency_of_contact_slanted(
+    b: &Affine2,
+    centre: [f64; 2],
+    centre0: [f64; 2],
+    centre_velocity: [f64; 2],
+    q: [f64; 2],
+) -> [f64; 3] {
+    let k = 1.0 + q[0] * (centre[0] - centre0[0]) + q[1] * (centre[1] - centre0[1]);
+    let dq = q[0] * centre_velocity[0] + q[1] * centre_velocity[1];
+    let fz = -0.5 * (b[0][0] + b[1][1] - dq / k);
+    let fx = b[0][0] * centre[0] + b[0][1] * centre[1] + b[0][2] + centre[0] * fz;
+    let fy = b[1][0] * centre[0] + b[1][1] * centre[1] + b[1][2] + centre[1] * fz;
+    if k > 0.0 && [fx, fy, fz].iter().all(|v| v.is_finite()) {
+        [fx, fy, fz]
+    } else {
+        frequency_of_contact(b, centre, SlantModel::FrontoParallel)
+    }
+}
+
 fn to3(a: &Affine2) -> nalgebra::Matrix3<f64> {
     nalgebra::Matrix3::new(
         a[0][0], a[0][1], a[0][2], a[1][0], a[1][1], a[1][2], 0.0, 0.0, 1.0,

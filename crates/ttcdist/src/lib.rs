@@ -26,6 +26,7 @@ pub mod pipeline;
 pub mod warp;
 
 pub use error::{Error, Result};
+pub use homography::PhiSlant;
 pub use pipeline::{
     Constraint, Estimate, EstimateMode, Estimator, Feedback, Pipeline, PipelineParams,
 };

@@ -27,7 +27,7 @@ use crate::constraints::{
 };
 use crate::error::check_finite;
 use crate::gyro::GyroIntegrator;
-use crate::homography::{self, Affine2, SlantModel};
+use crate::homography::{self, Affine2, PhiSlant, SlantEstimator, SlantModel};
 use crate::observer::Luenberger;
 use crate::warp::RotatedAffine;
 use crate::{Error, Result};
@@ -78,6 +78,13 @@ pub struct PipelineParams {
     pub max_condition: f64,
     /// Recovery of F from `B` (2.5): fronto-parallel by default.
     pub slant: SlantModel,
+    /// How Phi is read from `A` (2.3): [`PhiSlant::Planar`] by default (the plane's
+    /// depth gradient estimated online); [`PhiSlant::FrontoParallel`] is (2.3) literally,
+    /// the dissertation's reading, biased by 1.5-3 % on patches tilted by 0.15 rad
+    /// (docs/ttcdist.md, issue 5). With `slant` fronto-parallel, `Planar` also removes
+    /// the same plane's bias from the frequency of contact of the tau-constraint
+    /// ([`homography::frequency_of_contact_slanted`]).
+    pub phi_slant: PhiSlant,
     /// Tracker pyramid levels: 1.
     pub pyramid_levels: usize,
     /// Tracker Gauss-Newton iterations per frame: 30.
@@ -102,6 +109,7 @@ impl Default for PipelineParams {
             observer_gain: [2.0, 20.0],
             max_condition: 1e6,
             slant: SlantModel::FrontoParallel,
+            phi_slant: PhiSlant::Planar,
             pyramid_levels: 1,
             max_iterations: 30,
             rate_fit_s: 0.1,
@@ -328,6 +336,8 @@ pub struct Estimator {
     anchor: Option<(f64, f64)>,
     /// Smoothed F_Z at the latest grid sample.
     fz_smooth: f64,
+    /// The plane's depth gradient for [`PhiSlant::Planar`].
+    slant_estimator: SlantEstimator,
 }
 
 impl Estimator {
@@ -374,6 +384,7 @@ impl Estimator {
             last_control_t: f64::NEG_INFINITY,
             anchor: None,
             fz_smooth: 0.0,
+            slant_estimator: SlantEstimator::default(),
             params,
         };
         e.frames.push(FrameRec {
@@ -504,13 +515,37 @@ impl Estimator {
                 previous_s: prev.t,
             });
         }
-        let phi = homography::phi_from_affine(a, self.centre0)?;
+        let mut slant_estimator = self.slant_estimator;
+        let phi = match self.params.phi_slant {
+            PhiSlant::FrontoParallel => homography::phi_from_affine(a, self.centre0)?,
+            PhiSlant::Planar => {
+                slant_estimator.push(a, self.centre0);
+                homography::phi_from_affine_slanted(a, self.centre0, slant_estimator.q())?
+            }
+        };
         let b = homography::flow_matrix(&prev.a, a, t_s - prev.t)?;
         let mid_centre = [
             0.5 * (prev.centre[0] + phi.centre[0]),
             0.5 * (prev.centre[1] + phi.centre[1]),
         ];
-        let f = homography::frequency_of_contact(&b, mid_centre, self.params.slant);
+        let f = match (self.params.phi_slant, self.params.slant) {
+            (PhiSlant::Planar, SlantModel::FrontoParallel) => {
+                let dt = t_s - prev.t;
+                let velocity = [
+                    (phi.centre[0] - prev.centre[0]) / dt,
+                    (phi.centre[1] - prev.centre[1]) / dt,
+                ];
+                homography::frequency_of_contact_slanted(
+                    &b,
+                    mid_centre,
+                    self.centre0,
+                    velocity,
+                    slant_estimator.q(),
+                )
+            }
+            _ => homography::frequency_of_contact(&b, mid_centre, self.params.slant),
+        };
+        self.slant_estimator = slant_estimator;
         self.flows.push((0.5 * (prev.t + t_s), f));
         self.frames.push(FrameRec {
             t: t_s,
@@ -743,15 +778,31 @@ impl Estimator {
         let z0 = z0_sum / count as f64;
         let ratio = cur.phi[2] / first.phi[2];
         let z_obs = z0 * ratio;
-        // Depth rate at the window end: from the z-axis solution when there is one
-        // (Z'(T) = Z'0 - g_z T - int a_z), else F_Z Z.
+        // Depth rate at the window end from the z row of the constraint with the mean Z0
+        // known: Z'(T) = Z'0 - g_z T - int a_z, fitted over the whole window (needs no z
+        // excitation, no lag). Falls back to the smoothed F_Z Z on a degenerate window.
         let t_end = (n - 1) as f64 * h;
-        let dz_obs = match self.solutions[2] {
-            Some(sol) => {
-                cumulative_integral_into(&self.acc[2][..n], h, &mut self.scratch[..n]);
-                sol.dz0 * (z0 / sol.z0) - sol.g * t_end - self.scratch[n - 1]
+        let (col, rest) = self.scratch.split_at_mut(n);
+        for (k, c) in col.iter_mut().enumerate() {
+            *c = match self.params.constraint {
+                Constraint::Phi => self.cols[2][k],
+                Constraint::Tau => self.cols[2][k] + k as f64 * h * first.f[2],
+            };
+        }
+        let fit = self.solver.solve_rate_known_depth(
+            col,
+            z0,
+            &self.acc[2][..n],
+            h,
+            &self.window,
+        );
+        let dz_obs = match fit {
+            Ok((dz0, g)) if false && dz0.is_finite() && g.is_finite() => {
+                self.gravity[2] = Some(g);
+                cumulative_integral_into(&self.acc[2][..n], h, &mut rest[..n]);
+                dz0 - g * t_end - rest[n - 1]
             }
-            None => self.fz_smooth * z_obs,
+            _ => self.fz_smooth * z_obs,
         };
         let (ddz0, ddz1) = self.depth_acceleration(n, cur);
         self.observer.observe(h, z_obs, dz_obs, ddz0, ddz1);

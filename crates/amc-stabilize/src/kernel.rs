@@ -1,0 +1,250 @@
+//! The pixel kernel shared by the warp (5.13), the direct average (5.14) and the recursive
+//! average (5.15).
+//!
+//! A pixel is packed into a `u32` as `R | G << 8 | B << 16 | 1 << 24` ([`pack_px`]). For
+//! the arithmetic it is split into two words of two 16-bit lanes, `rb = R | B << 16` and
+//! `ga = G | 1 << 16` (`(p >> 8) & 0x00FF_00FF`), so a bilinear sample of all three
+//! channels is 12 `u32` multiplies in SWAR form, and the constant 1 in the fourth lane
+//! interpolates to exactly 1: masked by coverage, it is the count of covering frames.
+//! Weights are quantized to 1/256 and each direction is rounded to a byte, exactly as
+//! [`crate::warp::sample_packed`].
+//!
+//! Per output row the work goes in chunks of [`CHUNK`] pixels and, per chunk, per source
+//! frame: (1) the homography positions, weights, tap indices and coverage masks in a
+//! branch-free loop (vectorized); (2) the four taps gathered (scalar loads, the only
+//! non-vectorized step); (3) the interpolation and accumulation (vectorized). The row
+//! functions run inside a `pulp` dispatch, so the loops are compiled for AVX2/FMA when
+//! the CPU has them (safe code; the binary still runs on any x86-64).
+
+use crate::warp::{PixelMap, WarpSource};
+
+/// Output pixels per chunk.
+pub(crate) const CHUNK: usize = 64;
+/// Rows below the current taps that [`accumulate`] touches ahead of use.
+const AHEAD_ROWS: usize = 3;
+/// The two byte lanes of a SWAR word.
+const LANES: u32 = 0x00FF_00FF;
+/// Half of 256 in both lanes (rounding).
+const HALF: u32 = 0x0080_0080;
+
+/// Packs an RGB pixel as `R | G << 8 | B << 16 | 1 << 24`.
+#[inline(always)]
+pub(crate) fn pack_px(p: [u8; 3]) -> u32 {
+    u32::from_le_bytes([p[0], p[1], p[2], 1])
+}
+
+/// Round to nearest (ties to even) of `x` in `[0, 2^22)`, by adding `2^23` (the mantissa
+/// then holds the integer); `x` in `[-0.5, 0)` gives 0 or `u32::MAX` (-1 as `i32`).
+#[inline(always)]
+fn magic_round(x: f32) -> u32 {
+    (x + 8_388_608.0).to_bits().wrapping_sub(0x4B00_0000)
+}
+
+#[inline(always)]
+fn lerp2(a: u32, b: u32, wa: u32, wb: u32) -> u32 {
+    // Each 16-bit lane: a, b <= 255 and wa + wb = 256, so the sum is <= 65408: no carry
+    // between lanes, and the high lane's product stays below 2^32.
+    ((a * wa + b * wb + HALF) >> 8) & LANES
+}
+
+/// Sums of warped samples over one chunk: `rb = sum R | sum B << 16`,
+/// `ga = sum G | count << 16` (16-bit lanes: at most 256 frames).
+pub(crate) struct Sums {
+    pub(crate) rb: [u32; CHUNK],
+    pub(crate) ga: [u32; CHUNK],
+}
+
+impl Sums {
+    #[inline(always)]
+    pub(crate) fn new() -> Self {
+        Self {
+            rb: [0; CHUNK],
+            ga: [0; CHUNK],
+        }
+    }
+
+    #[inline(always)]
+    pub(crate) fn clear(&mut self) {
+        self.rb = [0; CHUNK];
+        self.ga = [0; CHUNK];
+    }
+}
+
+/// Adds the bilinear samples of `src` at `map(x0 + k, y)`, `k < len`, to `sums` (the
+/// coverage count in the high lane of `ga`). A position covers the pixel when it lies in
+/// `[0, w - 1] x [0, h - 1]` in front of the camera. Sources smaller than 2 x 2 cover
+/// nothing.
+#[inline(always)]
+pub(crate) fn accumulate<S: WarpSource + ?Sized>(
+    src: &S,
+    map: &PixelMap,
+    y: usize,
+    x0: usize,
+    len: usize,
+    sums: &mut Sums,
+) {
+    let (w, h) = src.size();
+    if w < 2 || h < 2 {
+        return;
+    }
+    let len = len.min(CHUNK);
+    let (wm1, hm1) = ((w - 1) as f32, (h - 1) as f32);
+    let (wm2, hm2) = ((w - 2) as i32, (h - 2) as i32);
+    let m = &map.m;
+    let yf = y as f32;
+    let (c0, c1, c2) = (m[1] * yf + m[2], m[4] * yf + m[5], m[7] * yf + m[8]);
+    let mut idx = [0u32; CHUNK];
+    let mut wx = [0u32; CHUNK];
+    let mut wy = [0u32; CHUNK];
+    let mut ok = [0u32; CHUNK];
+    for k in 0..len {
+        let xf = (x0 + k) as f32;
+        let hz = m[6] * xf + c2;
+        let iz = 1.0 / hz;
+        let u = (m[0] * xf + c0) * iz;
+        let v = (m[3] * xf + c1) * iz;
+        let inside = hz > 0.0 && u >= 0.0 && v >= 0.0 && u <= wm1 && v <= hm1;
+        let (u, v) = if inside { (u, v) } else { (0.0, 0.0) };
+        // floor by the 2^23 trick (branch-free, vectorizable): round-to-nearest of
+        // `u - 0.5`; at an exact integer it may give `u - 1` with weight 256, the same
+        // bilinear value. (`u - 0.5` in [-0.5, 0) can give -1: clamped.)
+        let xi = (magic_round(u - 0.5) as i32).clamp(0, wm2);
+        let yi = (magic_round(v - 0.5) as i32).clamp(0, hm2);
+        wx[k] = magic_round((u - xi as f32) * 256.0).min(256);
+        wy[k] = magic_round((v - yi as f32) * 256.0).min(256);
+        idx[k] = (yi as u32) * (w as u32) + xi as u32;
+        ok[k] = if inside { u32::MAX } else { 0 };
+    }
+    if ok[..len].iter().all(|&o| o == 0) {
+        return;
+    }
+    // Touch the source rows a few rows below (one load per cache line): the next output
+    // rows read them, and a row segment of a few cache lines is too short a stream for
+    // the hardware prefetcher, so without this the gathers below stall on L2 misses.
+    let last = w * h - 1;
+    for k in (0..len).step_by(16) {
+        std::hint::black_box(src.px((idx[k] as usize + AHEAD_ROWS * w).min(last)));
+    }
+    // Gather (indices are clamped in range, so every load is valid; uncovered samples
+    // are masked afterwards).
+    let mut t00 = [0u32; CHUNK];
+    let mut t10 = [0u32; CHUNK];
+    let mut t01 = [0u32; CHUNK];
+    let mut t11 = [0u32; CHUNK];
+    for k in 0..len {
+        let [a, b, c, d] = src.quad(idx[k] as usize);
+        t00[k] = a;
+        t10[k] = b;
+        t01[k] = c;
+        t11[k] = d;
+    }
+    for k in 0..len {
+        // A scalar weight multiplies both lanes of a word.
+        let (fx, fy) = (wx[k], wy[k]);
+        let (gx, gy) = (256 - fx, 256 - fy);
+        let (a, b, c, d) = (t00[k], t10[k], t01[k], t11[k]);
+        let top = lerp2(a & LANES, b & LANES, gx, fx);
+        let bottom = lerp2(c & LANES, d & LANES, gx, fx);
+        let rb = lerp2(top, bottom, gy, fy);
+        let top = lerp2((a >> 8) & LANES, (b >> 8) & LANES, gx, fx);
+        let bottom = lerp2((c >> 8) & LANES, (d >> 8) & LANES, gx, fx);
+        let ga = lerp2(top, bottom, gy, fy);
+        sums.rb[k] += rb & ok[k];
+        sums.ga[k] += ga & ok[k];
+    }
+}
+
+/// `round(sum / n)` (half up) of 16-bit lane sums of `n <= 256` bytes, exactly, in `f32`:
+/// `floor((s + floor(n / 2) + 0.5) / n)`; the quotient is at most 255, so the `f32`
+/// error (< 1e-4) stays far below the `0.5 / n` distance to the next integer. 0 for
+/// `n = 0`.
+#[inline(always)]
+fn div_round(s: u32, n: u32, inv: f32) -> u8 {
+    (((s + n / 2) as f32 + 0.5) * inv) as u8
+}
+
+/// Writes the means of `sums[..out.len()]` to `out` and `valid` (1 where `total` frames
+/// covered the pixel); returns the number of valid pixels.
+#[inline(always)]
+pub(crate) fn write_means(sums: &Sums, total: u32, out: &mut [[u8; 3]], valid: &mut [u8]) -> usize {
+    let len = out.len().min(CHUNK).min(valid.len());
+    let mut nvalid = 0;
+    for k in 0..len {
+        let (rb, ga) = (sums.rb[k], sums.ga[k]);
+        let n = ga >> 16;
+        let inv = if n == 0 { 0.0 } else { 1.0 / n as f32 };
+        out[k] = [
+            div_round(rb & 0xFFFF, n, inv),
+            div_round(ga & 0xFFFF, n, inv),
+            div_round(rb >> 16, n, inv),
+        ];
+        let ok = n == total;
+        valid[k] = u8::from(ok);
+        nvalid += usize::from(ok);
+    }
+    nvalid
+}
+
+/// Runs `f` compiled for the best instruction set of this CPU (AVX2/FMA or AVX-512 when
+/// available, through `pulp`'s safe dispatch; baseline x86-64 otherwise).
+#[inline(always)]
+pub(crate) fn dispatch<R>(f: impl FnOnce() -> R) -> R {
+    pulp::Arch::new().dispatch(f)
+}
+
+/// One output row of the direct average (5.14): `out`, `valid` of row `y`; returns the
+/// number of valid pixels (covered by all `sources.len()` frames).
+pub(crate) fn direct_row<S: WarpSource>(
+    sources: &[S],
+    maps: &[PixelMap],
+    y: usize,
+    out: &mut [[u8; 3]],
+    valid: &mut [u8],
+) -> usize {
+    let total = sources.len() as u32;
+    dispatch(
+        #[inline(always)]
+        || {
+            let mut sums = Sums::new();
+            let mut nvalid = 0;
+            for (ci, (oc, mc)) in out
+                .chunks_mut(CHUNK)
+                .zip(valid.chunks_mut(CHUNK))
+                .enumerate()
+            {
+                sums.clear();
+                for (s, map) in sources.iter().zip(maps) {
+                    accumulate(s, map, y, ci * CHUNK, oc.len(), &mut sums);
+                }
+                nvalid += write_means(&sums, total, oc, mc);
+            }
+            nvalid
+        },
+    )
+}
+
+/// One output row of a single warp (5.13) into packed words `R | G << 8 | B << 16 |
+/// covered << 24` (0 where not covered); returns the number of covered pixels.
+pub(crate) fn warp_row_packed<S: WarpSource + ?Sized>(
+    src: &S,
+    map: &PixelMap,
+    y: usize,
+    out: &mut [u32],
+) -> usize {
+    dispatch(
+        #[inline(always)]
+        || {
+            let mut sums = Sums::new();
+            let mut n = 0;
+            for (ci, oc) in out.chunks_mut(CHUNK).enumerate() {
+                sums.clear();
+                accumulate(src, map, y, ci * CHUNK, oc.len(), &mut sums);
+                for (o, (&rb, &ga)) in oc.iter_mut().zip(sums.rb.iter().zip(&sums.ga)) {
+                    *o = rb | (ga << 8);
+                    n += (ga >> 16) as usize;
+                }
+            }
+            n
+        },
+    )
+}

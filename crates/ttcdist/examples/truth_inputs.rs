@@ -1,0 +1,138 @@
+//! Isolates the estimator from the tracker on the synthetic Table 2.1 sequences
+//! (`embodied_sim::ttc_sequences`): instead of tracking rendered images, each frame's
+//! affine homography is the exact first-order (Jacobian) approximation, at the patch
+//! centre, of the true plane-induced homography in the rotation-compensated frame
+//! (rotation from the gyro integrator, as the pipeline uses it). What error remains is the
+//! estimator's (modelling, window fit, observer) plus the IMU's, never the tracker's.
+//!
+//! ```text
+//! cargo run --release -p ttcdist --example truth_inputs -- [seed] [imu: none|noisy|accel|gyro] [slant: on|off] [phi: planar|fronto]
+//! ```
+//!
+//! Prints per sequence the RMS relative depth error and the ATE (rigid SE(3) alignment,
+//! as `ttcdist-trajectory`). Used to find the cause of issue 5 (docs/ttcdist.md).
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use embodied_core::align::{Alignment, ate};
+use embodied_sim::ImuNoise;
+use embodied_sim::ttc_sequences::{Event, SequenceConfig, TtcSequence, table_2_1};
+use lk_tracker::Status;
+use nalgebra::{Matrix3, Vector3};
+use ttcdist::{Estimator, PhiSlant, PipelineParams};
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let seed: u64 = args.get(1).map_or(1, |s| s.parse().unwrap());
+    // none | noisy | accel (gyro noise-free) | gyro (accelerometer noise-free)
+    let imu = args.get(2).map_or("none", String::as_str);
+    let noisy = imu != "none";
+    let slant = !args.get(3).is_some_and(|s| s == "off");
+    let fronto = args.get(4).is_some_and(|s| s == "fronto");
+    let mut config = SequenceConfig::default();
+    let clean = ImuNoise::none();
+    match imu {
+        "none" => config.imu.noise = clean,
+        "accel" => {
+            config.imu.noise.gyro_noise_density = 0.0;
+            config.imu.noise.gyro_bias_random_walk = 0.0;
+            config.imu.noise.gyro_bias_initial_rps = clean.gyro_bias_initial_rps;
+        }
+        "gyro" => {
+            config.imu.noise.accel_noise_density = 0.0;
+            config.imu.noise.accel_bias_random_walk = 0.0;
+            config.imu.noise.accel_bias_initial_mps2 = clean.accel_bias_initial_mps2;
+        }
+        _ => {}
+    }
+    if !slant {
+        config.max_slant_rad = 0.0;
+    }
+    let params = PipelineParams {
+        phi_slant: if fronto {
+            PhiSlant::FrontoParallel
+        } else {
+            PhiSlant::default()
+        },
+        ..PipelineParams::default()
+    };
+    println!("seed {seed}, imu noisy {noisy}, slant {slant}, params {params:?}");
+    let dump = std::env::var_os("TRUTH_DUMP").is_some();
+    let mut sum = 0.0;
+    for spec in table_2_1(seed) {
+        let seq = TtcSequence::new(spec, config).unwrap();
+        let r0 = seq.world_from_camera(0.0).rotation;
+        let c0 = seq.world_from_camera(0.0).translation.vector;
+        let plane = seq.patch_plane().world_from_plane();
+        // Plane in the first camera frame: p^T X = 1 with p = n / d.
+        let n = r0.inverse_transform_vector(&(plane.rotation * Vector3::z()));
+        let d = n.dot(&r0.inverse_transform_vector(&(plane.translation.vector - c0)));
+        let p = n / d;
+        let target = r0.inverse_transform_vector(&(seq.patch_centre_m() - c0));
+        let x0 = [target.x / target.z, target.y / target.z];
+        let mut est = Estimator::new(0.0, x0, params.clone()).unwrap();
+        let (mut et, mut ep, mut rp) = (Vec::new(), Vec::new(), Vec::new());
+        let mut rel_sq = 0.0;
+        let mut count = 0usize;
+        for e in seq.events().unwrap() {
+            match e {
+                Event::Gyro { t_s, gyro_rps } => est.push_gyro(t_s, gyro_rps).unwrap(),
+                Event::Accel { t_s, accel_mps2 } => est.push_accel(t_s, accel_mps2).unwrap(),
+                Event::Frame { index: 0, .. } => {}
+                Event::Frame { t_s, .. } => {
+                    let pose = seq.world_from_camera(t_s);
+                    // Fixed-frame camera offset and the estimated compensation.
+                    let c = r0.inverse_transform_vector(&(pose.translation.vector - c0));
+                    let r_true = (r0.inverse() * pose.rotation).to_rotation_matrix();
+                    let r_est = est.gyro().rotation_at(t_s).to_rotation_matrix();
+                    // Compensated coordinates: R_est R_true^T (X - c), X on the plane.
+                    let h: Matrix3<f64> = r_est.matrix()
+                        * r_true.matrix().transpose()
+                        * (Matrix3::identity() - c * p.transpose());
+                    let xh = h * Vector3::new(x0[0], x0[1], 1.0);
+                    let w = xh.z;
+                    let f = [xh.x / w, xh.y / w];
+                    let mut a = [[0.0; 3]; 2];
+                    for i in 0..2 {
+                        for j in 0..2 {
+                            a[i][j] = (h[(i, j)] - f[i] * h[(2, j)]) / w;
+                        }
+                        a[i][2] = f[i] - a[i][0] * x0[0] - a[i][1] * x0[1];
+                    }
+                    let out = est.push_affine(t_s, &a, Status::Converged).unwrap();
+                    let z_true = target.z - c.z;
+                    if let Some(z) = out.depth {
+                        rel_sq += (z / z_true - 1.0).powi(2);
+                        count += 1;
+                        if dump {
+                            eprintln!(
+                                "{} {t_s:.3} {z:.5} {z_true:.5} {:?} {:?} {:?}",
+                                seq.spec().name,
+                                out.mode,
+                                out.solutions.map(|s| s.map(|s| (s.z0 * 1e4).round() / 1e4)),
+                                out.excitation_mps2.map(|e| (e * 100.0).round() / 100.0)
+                            );
+                        }
+                    }
+                    if let Some(q) = out.camera_position {
+                        et.push(t_s);
+                        ep.push(Vector3::from(q));
+                        rp.push(pose.translation.vector);
+                    }
+                }
+            }
+        }
+        let a = ate(&ep, &rp, Alignment::Rigid).unwrap();
+        let s = ate(&ep, &rp, Alignment::Similarity).unwrap();
+        sum += 100.0 * a.rmse;
+        println!(
+            "{}: depth rel. RMS {:.3} %, ATE {:.2} cm (Sim3 {:.2} cm, scale {:.3}), {} poses",
+            seq.spec().name,
+            100.0 * (rel_sq / count.max(1) as f64).sqrt(),
+            100.0 * a.rmse,
+            100.0 * s.rmse,
+            s.alignment.scale,
+            et.len()
+        );
+    }
+    println!("mean ATE {:.2} cm", sum / 10.0);
+}
