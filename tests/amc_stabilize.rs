@@ -98,6 +98,51 @@ fn quick_run_stabilizes_against_ground_truth() {
 }
 
 #[test]
+fn sharpness_study_separates_resampling_averaging_and_motion_blur() {
+    let dir = std::env::temp_dir().join(format!("embodied-amc-sharp-{}", std::process::id()));
+    // Pure rotation, global shutter, instantaneous exposure: the averaged frames can be
+    // registered exactly, so only resampling and averaging remain.
+    let flags = [
+        "--rotation-only",
+        "--readout-ms",
+        "0",
+        "--corrupted-rows",
+        "0",
+    ];
+    let mut args: Vec<&str> = flags.to_vec();
+    args.extend(["--exposure-ms", "0", "--sharpness-study"]);
+    let json = run(&dir, &args);
+    assert_eq!(json["render"]["exposure_s"], 0.0);
+    let s = |mode: &str| f(get(&json, mode), "sharpness");
+    for mode in ["gt1", "gt6", "gt1s", "gt6s", "est6s"] {
+        assert!(s(mode) > 0.0, "{mode}");
+    }
+    // Two bilinear resamplings (undistort, then rotate) lose more detail than one.
+    assert!(s("gt1s") > s("gt1"), "{} vs {}", s("gt1s"), s("gt1"));
+    assert!(s("gt6s") > s("gt6"), "{} vs {}", s("gt6s"), s("gt6"));
+    // Averaging never sharpens (the gradient RMS of a mean is at most the mean RMS).
+    assert!(s("gt6") <= 1.01 * s("gt1") && s("gt6s") <= 1.01 * s("gt1s"));
+    // With exact rotations to find, the estimator's output is the true-rotation average.
+    assert!(
+        (s("stab") / s("gt6") - 1.0).abs() < 0.03,
+        "stab {} vs gt6 {}",
+        s("stab"),
+        s("gt6")
+    );
+    assert!((s("est6s") / s("gt6s") - 1.0).abs() < 0.03);
+    // A 16 ms exposure of the shaking camera blurs the input.
+    let mut args: Vec<&str> = flags.to_vec();
+    args.extend(["--exposure-ms", "16", "--exposure-samples", "4"]);
+    let blurred = run(&dir.join("blur"), &args);
+    let (sharp_none, blur_none) = (s("none"), f(get(&blurred, "none"), "sharpness"));
+    assert!(
+        blur_none < 0.95 * sharp_none,
+        "none sharpness {blur_none} blurred vs {sharp_none}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn real_input_folder_writes_video_tum_and_gcsv() {
     // A folder of frames from the synthetic run's camera would need the renderer; a
     // shifted texture is enough for the readers and writers (pinhole, default FOV).

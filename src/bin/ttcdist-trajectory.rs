@@ -12,7 +12,8 @@ use anyhow::{Context, Result};
 use clap::{Parser, ValueEnum};
 use embodied::experiments::ttcdist_trajectory::real::{RealConfig, Source, run_real};
 use embodied::experiments::ttcdist_trajectory::{
-    Constraint, PhiSlant, PipelineParams, SyntheticConfig, constraint_name, headlines, run_synthetic, table,
+    Constraint, PhiSlant, PipelineParams, SyntheticConfig, constraint_name, headlines,
+    run_synthetic, table,
 };
 use lk_tracker::Rect;
 

@@ -4,12 +4,12 @@
 
 #![allow(missing_docs)]
 
-use amc_stabilize::synth::{RotationWorld, shaking_frames};
-use amc_stabilize::{LkSelection, Mode, OutputSize, Stabilizer, StabilizerParams};
 use amc_stabilize::averaging::{RecursiveAverage, direct_into};
 use amc_stabilize::synth::periodic_shake;
+use amc_stabilize::synth::{RotationWorld, shaking_frames};
 use amc_stabilize::warp::{PackedFrame, PixelMap, source_from_output_matrix};
-use criterion::{Criterion, criterion_group, criterion_main};
+use amc_stabilize::{LkSelection, Mode, OutputSize, Stabilizer, StabilizerParams};
+use criterion::{Criterion, criterion_group};
 use embodied_core::camera::{Camera, Pinhole};
 use embodied_core::image::{Image, RgbImage};
 
@@ -169,4 +169,249 @@ criterion_group! {
     config = Criterion::default().sample_size(30).measurement_time(std::time::Duration::from_secs(4));
     targets = bench
 }
-criterion_main!(benches);
+
+/// The pre-issue-7 warp kernel (u64 SWAR, 16-bit lanes, chunk-major over the sources),
+/// kept here as the speed and bit-exactness reference of `stage_profile`.
+mod reference {
+    use amc_stabilize::warp::PixelMap;
+    use embodied_core::image::RgbImage;
+
+    const LANE_MASK: u64 = 0x0000_00FF_00FF_00FF;
+    const LANE_HALF: u64 = 0x0000_0080_0080_0080;
+
+    pub struct Packed {
+        pub w: usize,
+        pub h: usize,
+        pub data: Vec<u64>,
+    }
+
+    pub fn pack(img: &RgbImage) -> Packed {
+        Packed {
+            w: img.width(),
+            h: img.height(),
+            data: img
+                .as_slice()
+                .iter()
+                .map(|p| u64::from(p[0]) | (u64::from(p[1]) << 16) | (u64::from(p[2]) << 32))
+                .collect(),
+        }
+    }
+
+    fn magic_round(x: f32) -> u32 {
+        (x + 8_388_608.0).to_bits().wrapping_sub(0x4B00_0000)
+    }
+
+    fn accumulate_chunk(
+        src: &Packed,
+        m: &[f32; 9],
+        y: usize,
+        x0: usize,
+        sums: &mut [u64],
+        counts: &mut [u32],
+    ) {
+        const N: usize = 128;
+        let (w, h) = (src.w, src.h);
+        let (wm1, hm1) = ((w - 1) as f32, (h - 1) as f32);
+        let (wm2, hm2) = ((w - 2) as i32, (h - 2) as i32);
+        let yf = y as f32;
+        let (c0, c1, c2) = (m[1] * yf + m[2], m[4] * yf + m[5], m[7] * yf + m[8]);
+        for (cs, (sums, counts)) in sums.chunks_mut(N).zip(counts.chunks_mut(N)).enumerate() {
+            let len = sums.len();
+            let mut idx = [0u32; N];
+            let mut wx = [0u32; N];
+            let mut wy = [0u32; N];
+            let mut ok = [false; N];
+            let base = x0 + cs * N;
+            for k in 0..len {
+                let xf = (base + k) as f32;
+                let hz = m[6] * xf + c2;
+                let iz = 1.0 / hz;
+                let u = (m[0] * xf + c0) * iz;
+                let v = (m[3] * xf + c1) * iz;
+                let inside = hz > 0.0 && u >= 0.0 && v >= 0.0 && u <= wm1 && v <= hm1;
+                let (u, v) = if inside { (u, v) } else { (0.0, 0.0) };
+                let xi = (magic_round(u - 0.5) as i32).clamp(0, wm2);
+                let yi = (magic_round(v - 0.5) as i32).clamp(0, hm2);
+                wx[k] = magic_round((u - xi as f32) * 256.0).min(256);
+                wy[k] = magic_round((v - yi as f32) * 256.0).min(256);
+                idx[k] = (yi as u32) * (w as u32) + xi as u32;
+                ok[k] = inside;
+            }
+            for k in 0..len {
+                if !ok[k] {
+                    continue;
+                }
+                let i = idx[k] as usize;
+                let (fx, fy) = (u64::from(wx[k]), u64::from(wy[k]));
+                let d = &src.data;
+                let (p00, p10, p01, p11) = (d[i], d[i + 1], d[i + w], d[i + w + 1]);
+                let top = ((p00 * (256 - fx) + p10 * fx + LANE_HALF) >> 8) & LANE_MASK;
+                let bottom = ((p01 * (256 - fx) + p11 * fx + LANE_HALF) >> 8) & LANE_MASK;
+                sums[k] += ((top * (256 - fy) + bottom * fy + LANE_HALF) >> 8) & LANE_MASK;
+                counts[k] += 1;
+            }
+        }
+    }
+
+    /// The old `direct_into` on one thread (maps as `PixelMap` matrices).
+    pub fn direct(
+        sources: &[Packed],
+        maps: &[[f32; 9]],
+        out: &mut RgbImage,
+        valid: &mut [u8],
+    ) -> usize {
+        const CHUNK: usize = 128;
+        let w = out.width();
+        let total = sources.len() as u32;
+        let mut nvalid = 0;
+        for (y, (o, m)) in out
+            .as_mut_slice()
+            .chunks_mut(w)
+            .zip(valid.chunks_mut(w))
+            .enumerate()
+        {
+            let mut sums = [0u64; CHUNK];
+            let mut counts = [0u32; CHUNK];
+            for (ci, (oc, mc)) in o.chunks_mut(CHUNK).zip(m.chunks_mut(CHUNK)).enumerate() {
+                let len = oc.len();
+                sums[..len].fill(0);
+                counts[..len].fill(0);
+                for (s, map) in sources.iter().zip(maps) {
+                    accumulate_chunk(s, map, y, ci * CHUNK, &mut sums[..len], &mut counts[..len]);
+                }
+                for ((op, mp), (&s, &c)) in oc
+                    .iter_mut()
+                    .zip(mc.iter_mut())
+                    .zip(sums.iter().zip(&counts))
+                {
+                    *op = if c == 0 {
+                        [0; 3]
+                    } else {
+                        [s & 0xFFFF, (s >> 16) & 0xFFFF, (s >> 32) & 0xFFFF]
+                            .map(|v| ((v as u32 + c / 2) / c).min(255) as u8)
+                    };
+                    *mp = u8::from(c == total);
+                    nvalid += usize::from(c == total);
+                }
+            }
+        }
+        nvalid
+    }
+
+    /// The matrix of a map (through its `Debug`-free public surface: `apply` at three
+    /// points would lose the projective part, so the bench builds the matrices itself).
+    pub fn matrix(m: &nalgebra::Matrix3<f64>) -> [f32; 9] {
+        let mut a = [0.0f32; 9];
+        for r in 0..3 {
+            for c in 0..3 {
+                a[3 * r + c] = m[(r, c)] as f32;
+            }
+        }
+        a
+    }
+    #[allow(dead_code)]
+    pub fn unused(_: &PixelMap) {}
+}
+
+/// `AMC_STAGE_PROFILE=1 cargo bench -p amc-stabilize --bench stabilize`: per-stage
+/// minimum-of-N wall times, the reference (pre-issue-7) and the current kernel
+/// interleaved (robust on a shared, loaded machine), and their outputs compared.
+fn stage_profile() {
+    use std::time::Instant;
+    let time_min = |f: &mut dyn FnMut()| {
+        let mut best = f64::INFINITY;
+        for _ in 0..5 {
+            let t = Instant::now();
+            f();
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        best
+    };
+    for (w, h, f, zoom, ow, oh) in [
+        (320usize, 180usize, 185.0, 1.0, 240usize, 134usize),
+        (1280, 720, 740.0, 320.0 / 240.0, 1280, 720),
+    ] {
+        let (Ok(world), Ok(model)) = (
+            RotationWorld::new(w * 5 / 4 + 120, h * 5 / 4 + 140, f, 3),
+            Pinhole::new(f, f, (w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0),
+        ) else {
+            return;
+        };
+        let Ok(cam) = Camera::new(w, h, model) else {
+            return;
+        };
+        let Ok(frames) = shaking_frames(&world, &cam, 60.0, 1.5, 6) else {
+            return;
+        };
+        let out_cam = if zoom == 1.0 {
+            Pinhole::new(f, f, model.cx() - 40.0, model.cy() - 23.0)
+        } else {
+            Pinhole::new(f * zoom, f * zoom, model.cx(), model.cy())
+        };
+        let Ok(out_cam) = out_cam else {
+            return;
+        };
+        let view = periodic_shake(3, 60.0, 1.5);
+        let mats: Vec<_> = (0..6)
+            .map(|i| {
+                let r = periodic_shake(i, 60.0, 1.5).inverse() * view;
+                source_from_output_matrix(&model, &r, &out_cam)
+            })
+            .collect();
+        let maps: Vec<PixelMap> = mats.iter().map(PixelMap::new).collect();
+        let ref_maps: Vec<[f32; 9]> = mats.iter().map(reference::matrix).collect();
+        let ref_src: Vec<_> = frames.iter().map(reference::pack).collect();
+        let packed: Vec<PackedFrame> = frames.iter().map(PackedFrame::from_rgb).collect();
+        let (Ok(mut out_a), Ok(mut out_b), Ok(mut valid_b)) = (
+            RgbImage::new(ow, oh, [0; 3]),
+            RgbImage::new(ow, oh, [0; 3]),
+            Image::new(ow, oh, 0u8),
+        ) else {
+            return;
+        };
+        let mut valid_a = vec![0u8; ow * oh];
+        let mut p = packed[0].clone();
+        let mut rp = reference::pack(&frames[0]);
+        for _ in 0..4 {
+            let t_ref_pack = time_min(&mut || rp = reference::pack(&frames[1]));
+            let t_pack = time_min(&mut || p.pack_from(&frames[1], false));
+            let t_ref = time_min(&mut || {
+                reference::direct(&ref_src, &ref_maps, &mut out_a, &mut valid_a);
+            });
+            let t_new = time_min(&mut || {
+                let _ = direct_into(&packed, &maps, &mut out_b, &mut valid_b, false);
+            });
+            let t_new_par = time_min(&mut || {
+                let _ = direct_into(&packed, &maps, &mut out_b, &mut valid_b, true);
+            });
+            println!(
+                "{w}x{h} -> {ow}x{oh}: pack ref {:.3} ms new {:.3} ms | direct6 1 thread ref {:.3} ms new {:.3} ms, parallel new {:.3} ms",
+                1e3 * t_ref_pack,
+                1e3 * t_pack,
+                1e3 * t_ref,
+                1e3 * t_new,
+                1e3 * t_new_par
+            );
+        }
+        let same = out_a.as_slice() == out_b.as_slice() && valid_a == valid_b.as_slice();
+        let diff = out_a
+            .as_slice()
+            .iter()
+            .zip(out_b.as_slice())
+            .flat_map(|(a, b)| (0..3).map(move |c| (f64::from(a[c]) - f64::from(b[c])).powi(2)))
+            .sum::<f64>();
+        println!(
+            "  outputs bit-identical: {same}; RMS difference {:.4} grey levels",
+            (diff / (3 * ow * oh) as f64).sqrt()
+        );
+    }
+}
+
+fn main() {
+    if std::env::var_os("AMC_STAGE_PROFILE").is_some() {
+        stage_profile();
+        return;
+    }
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}

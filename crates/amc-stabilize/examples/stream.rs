@@ -93,6 +93,7 @@ fn main() {
     let mut status = BTreeMap::new();
     let (mut iters, mut err2, mut total_s) = (0usize, 0.0, 0.0);
     let mut level_iters: Vec<usize> = Vec::new();
+    let mut level_passes: Vec<usize> = Vec::new();
     let r0 = periodic_shake(0, 60.0, amp);
     for i in 0..n {
         let truth = periodic_shake(i, 60.0, amp);
@@ -108,12 +109,33 @@ fn main() {
             }
             level_iters[l] += k;
         }
+        for (l, &k) in stab.last_level_passes().iter().enumerate() {
+            if level_passes.len() <= l {
+                level_passes.resize(l + 1, 0);
+            }
+            level_passes[l] += k;
+        }
         let est = so3::quat_to_rotation(&so3::quat_from_wxyz(out.orientation_wxyz).unwrap());
         let e = so3::log(&(est.inverse() * (r0.inverse() * truth)))
             .norm()
             .to_degrees();
         err2 += e * e;
     }
+    let px = stab.level_pixels();
+    let mpix: f64 = level_passes
+        .iter()
+        .zip(&px)
+        .map(|(&p, &q)| (p * q) as f64)
+        .sum::<f64>()
+        / n as f64
+        / 1e6;
+    println!(
+        "LK passes per frame per level {:?} over {px:?} pixels: {mpix:.3} M pixel evaluations per frame",
+        level_passes
+            .iter()
+            .map(|&k| (100.0 * k as f64 / n as f64).round() / 100.0)
+            .collect::<Vec<_>>()
+    );
     println!(
         "{w}x{h} ds {ds} {mode:?} {output:?} -> {:?}: {:.3} ms/frame ({:.0} fps), mean LK iterations {:.2} (per level {:?}), statuses {status:?}, orientation RMS error {:.4} deg, rayon threads {}",
         stab.output_size(),

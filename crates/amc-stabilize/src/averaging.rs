@@ -16,7 +16,7 @@
 use embodied_core::image::{Image, RgbImage};
 use rayon::prelude::*;
 
-use crate::kernel::{self, CHUNK, Sums};
+use crate::kernel::{self, CHUNK};
 use crate::warp::{PixelMap, WarpSource, ensure_size, use_parallel};
 use crate::{Error, Result};
 
@@ -226,7 +226,6 @@ impl RecursiveAverage {
         kernel::dispatch(
             #[inline(always)]
             || {
-                let mut sums = Sums::new();
                 let mut nvalid = 0;
                 for (((o, m), rb), ga) in out
                     .as_mut_slice()
@@ -235,9 +234,7 @@ impl RecursiveAverage {
                     .zip(self.sums_rb.chunks(CHUNK))
                     .zip(self.sums_ga.chunks(CHUNK))
                 {
-                    sums.rb[..rb.len()].copy_from_slice(rb);
-                    sums.ga[..ga.len()].copy_from_slice(ga);
-                    nvalid += kernel::write_means(&sums, total, o, m);
+                    nvalid += kernel::write_means(rb, ga, total, o, m);
                 }
                 nvalid
             },

@@ -22,6 +22,8 @@ use crate::warp::{PixelMap, WarpSource};
 pub(crate) const CHUNK: usize = 64;
 /// Rows below the current taps that [`accumulate`] touches ahead of use.
 const AHEAD_ROWS: usize = 3;
+/// Whether [`accumulate`] touches rows ahead.
+const TOUCH_AHEAD: bool = true;
 /// The two byte lanes of a SWAR word.
 const LANES: u32 = 0x00FF_00FF;
 /// Half of 256 in both lanes (rounding).
@@ -47,26 +49,25 @@ fn lerp2(a: u32, b: u32, wa: u32, wb: u32) -> u32 {
     ((a * wa + b * wb + HALF) >> 8) & LANES
 }
 
-/// Sums of warped samples over one chunk: `rb = sum R | sum B << 16`,
+/// Output pixels per row segment: the sums of a segment stay in L1, and each source frame
+/// is swept over the whole segment in turn (long sequential streams for the hardware
+/// prefetcher instead of short interleaved ones).
+pub(crate) const SEGMENT: usize = 1024;
+
+/// Sums of warped samples over one row segment: `rb = sum R | sum B << 16`,
 /// `ga = sum G | count << 16` (16-bit lanes: at most 256 frames).
 pub(crate) struct Sums {
-    pub(crate) rb: [u32; CHUNK],
-    pub(crate) ga: [u32; CHUNK],
+    pub(crate) rb: [u32; SEGMENT],
+    pub(crate) ga: [u32; SEGMENT],
 }
 
 impl Sums {
     #[inline(always)]
     pub(crate) fn new() -> Self {
         Self {
-            rb: [0; CHUNK],
-            ga: [0; CHUNK],
+            rb: [0; SEGMENT],
+            ga: [0; SEGMENT],
         }
-    }
-
-    #[inline(always)]
-    pub(crate) fn clear(&mut self) {
-        self.rb = [0; CHUNK];
-        self.ga = [0; CHUNK];
     }
 }
 
@@ -80,9 +81,10 @@ pub(crate) fn accumulate<S: WarpSource + ?Sized>(
     map: &PixelMap,
     y: usize,
     x0: usize,
-    len: usize,
-    sums: &mut Sums,
+    rb_sums: &mut [u32],
+    ga_sums: &mut [u32],
 ) {
+    let len = rb_sums.len().min(ga_sums.len());
     let (w, h) = src.size();
     if w < 2 || h < 2 {
         return;
@@ -121,23 +123,17 @@ pub(crate) fn accumulate<S: WarpSource + ?Sized>(
     // Touch the source rows a few rows below (one load per cache line): the next output
     // rows read them, and a row segment of a few cache lines is too short a stream for
     // the hardware prefetcher, so without this the gathers below stall on L2 misses.
-    let last = w * h - 1;
-    for k in (0..len).step_by(16) {
-        std::hint::black_box(src.px((idx[k] as usize + AHEAD_ROWS * w).min(last)));
+    if TOUCH_AHEAD {
+        let last = w * h - 1;
+        for k in (0..len).step_by(16) {
+            std::hint::black_box(src.px((idx[k] as usize + AHEAD_ROWS * w).min(last)));
+        }
     }
     // Gather (indices are clamped in range, so every load is valid; uncovered samples
     // are masked afterwards).
-    let mut t00 = [0u32; CHUNK];
-    let mut t10 = [0u32; CHUNK];
-    let mut t01 = [0u32; CHUNK];
-    let mut t11 = [0u32; CHUNK];
-    for k in 0..len {
-        let [a, b, c, d] = src.quad(idx[k] as usize);
-        t00[k] = a;
-        t10[k] = b;
-        t01[k] = c;
-        t11[k] = d;
-    }
+    let mut t = [[0u32; CHUNK]; 4];
+    src.gather(&idx[..len], &mut t);
+    let [t00, t10, t01, t11] = &t;
     for k in 0..len {
         // A scalar weight multiplies both lanes of a word.
         let (fx, fy) = (wx[k], wy[k]);
@@ -149,8 +145,8 @@ pub(crate) fn accumulate<S: WarpSource + ?Sized>(
         let top = lerp2((a >> 8) & LANES, (b >> 8) & LANES, gx, fx);
         let bottom = lerp2((c >> 8) & LANES, (d >> 8) & LANES, gx, fx);
         let ga = lerp2(top, bottom, gy, fy);
-        sums.rb[k] += rb & ok[k];
-        sums.ga[k] += ga & ok[k];
+        rb_sums[k] += rb & ok[k];
+        ga_sums[k] += ga & ok[k];
     }
 }
 
@@ -163,23 +159,27 @@ fn div_round(s: u32, n: u32, inv: f32) -> u8 {
     (((s + n / 2) as f32 + 0.5) * inv) as u8
 }
 
-/// Writes the means of `sums[..out.len()]` to `out` and `valid` (1 where `total` frames
+/// Writes the means of the sums `rb`, `ga` to `out` and `valid` (1 where `total` frames
 /// covered the pixel); returns the number of valid pixels.
 #[inline(always)]
-pub(crate) fn write_means(sums: &Sums, total: u32, out: &mut [[u8; 3]], valid: &mut [u8]) -> usize {
-    let len = out.len().min(CHUNK).min(valid.len());
+pub(crate) fn write_means(
+    rb: &[u32],
+    ga: &[u32],
+    total: u32,
+    out: &mut [[u8; 3]],
+    valid: &mut [u8],
+) -> usize {
     let mut nvalid = 0;
-    for k in 0..len {
-        let (rb, ga) = (sums.rb[k], sums.ga[k]);
+    for (((o, m), &rb), &ga) in out.iter_mut().zip(valid.iter_mut()).zip(rb).zip(ga) {
         let n = ga >> 16;
         let inv = if n == 0 { 0.0 } else { 1.0 / n as f32 };
-        out[k] = [
+        *o = [
             div_round(rb & 0xFFFF, n, inv),
             div_round(ga & 0xFFFF, n, inv),
             div_round(rb >> 16, n, inv),
         ];
         let ok = n == total;
-        valid[k] = u8::from(ok);
+        *m = u8::from(ok);
         nvalid += usize::from(ok);
     }
     nvalid
@@ -207,16 +207,22 @@ pub(crate) fn direct_row<S: WarpSource>(
         || {
             let mut sums = Sums::new();
             let mut nvalid = 0;
-            for (ci, (oc, mc)) in out
-                .chunks_mut(CHUNK)
-                .zip(valid.chunks_mut(CHUNK))
+            for (si, (os, ms)) in out
+                .chunks_mut(SEGMENT)
+                .zip(valid.chunks_mut(SEGMENT))
                 .enumerate()
             {
-                sums.clear();
+                let len = os.len();
+                let (rb, ga) = (&mut sums.rb[..len], &mut sums.ga[..len]);
+                rb.fill(0);
+                ga.fill(0);
                 for (s, map) in sources.iter().zip(maps) {
-                    accumulate(s, map, y, ci * CHUNK, oc.len(), &mut sums);
+                    for (ci, (rb, ga)) in rb.chunks_mut(CHUNK).zip(ga.chunks_mut(CHUNK)).enumerate()
+                    {
+                        accumulate(s, map, y, si * SEGMENT + ci * CHUNK, rb, ga);
+                    }
                 }
-                nvalid += write_means(&sums, total, oc, mc);
+                nvalid += write_means(rb, ga, total, os, ms);
             }
             nvalid
         },
@@ -234,12 +240,15 @@ pub(crate) fn warp_row_packed<S: WarpSource + ?Sized>(
     dispatch(
         #[inline(always)]
         || {
-            let mut sums = Sums::new();
+            let mut rb = [0u32; CHUNK];
+            let mut ga = [0u32; CHUNK];
             let mut n = 0;
             for (ci, oc) in out.chunks_mut(CHUNK).enumerate() {
-                sums.clear();
-                accumulate(src, map, y, ci * CHUNK, oc.len(), &mut sums);
-                for (o, (&rb, &ga)) in oc.iter_mut().zip(sums.rb.iter().zip(&sums.ga)) {
+                let len = oc.len();
+                rb[..len].fill(0);
+                ga[..len].fill(0);
+                accumulate(src, map, y, ci * CHUNK, &mut rb[..len], &mut ga[..len]);
+                for (o, (&rb, &ga)) in oc.iter_mut().zip(rb.iter().zip(&ga)) {
                     *o = rb | (ga << 8);
                     n += (ga >> 16) as usize;
                 }

@@ -372,6 +372,21 @@ impl Stabilizer {
                 format!("the frame rate must be positive, got {fps}"),
             ));
         }
+        // TEMP-EXPERIMENT (removed before hand-off)
+        let mut params = params;
+        if let Ok(v) = std::env::var("AMC_LK") {
+            let f: Vec<f64> = v.split(',').filter_map(|x| x.parse().ok()).collect();
+            if f.len() == 5 {
+                params.lk_pyramid_levels = f[0] as usize;
+                params.lk_step_tol_px = f[1];
+                params.lk_coarse_step_tol_px = (f[2] > 0.0).then_some(f[2]);
+                params.lk_warm_start = if f[3] > 0.0 {
+                    LkWarmStart::Velocity { gain: f[3], frames: f[4] }
+                } else {
+                    LkWarmStart::Previous
+                };
+            }
+        }
         params.check()?;
         let (w, h) = (camera.width(), camera.height());
         let ds = params.downsample;
@@ -583,6 +598,22 @@ impl Stabilizer {
     /// [`LkWarmStart::Velocity`] a repeated solve reports its own levels.
     pub fn last_level_iterations(&self) -> &[usize] {
         self.tracker.as_ref().map_or(&[], |t| t.level_iterations())
+    }
+
+    /// Passes over the template pixels of the last rotation solve per pyramid level
+    /// (level 0 first), line-search trials included: the solve's cost is about
+    /// `sum passes_l * pixels_l`.
+    pub fn last_level_passes(&self) -> &[usize] {
+        self.tracker.as_ref().map_or(&[], |t| t.level_passes())
+    }
+
+    /// Template pixels of the rotation solver per pyramid level (level 0 first).
+    pub fn level_pixels(&self) -> Vec<usize> {
+        self.tracker.as_ref().map_or(Vec::new(), |t| {
+            (0..t.params().pyramid_levels)
+                .filter_map(|l| t.solver(l).map(|s| s.template_info().num_pixels))
+                .collect()
+        })
     }
 
     /// The current view `R^view_{0,j}`.

@@ -104,16 +104,19 @@ pub trait WarpSource: Sync {
     /// The pixel at row-major index `i` (`i < width * height`) packed as
     /// `R | G << 8 | B << 16 | 1 << 24`.
     fn px(&self, i: usize) -> u32;
-    /// The bilinear taps `i, i + 1, i + width, i + width + 1` (all in the image).
+    /// For each `k < idx.len()`, the bilinear taps `i, i + 1, i + width, i + width + 1`
+    /// of `i = idx[k]` into `t[0][k]`, `t[1][k]`, `t[2][k]`, `t[3][k]`; every `i` is at
+    /// most `(height - 2) * width + width - 2` (all taps in the image).
     #[inline(always)]
-    fn quad(&self, i: usize) -> [u32; 4] {
+    fn gather(&self, idx: &[u32], t: &mut [[u32; kernel::CHUNK]; 4]) {
         let w = self.size().0;
-        [
-            self.px(i),
-            self.px(i + 1),
-            self.px(i + w),
-            self.px(i + w + 1),
-        ]
+        for (k, &i) in idx.iter().enumerate().take(kernel::CHUNK) {
+            let i = i as usize;
+            t[0][k] = self.px(i);
+            t[1][k] = self.px(i + 1);
+            t[2][k] = self.px(i + w);
+            t[3][k] = self.px(i + w + 1);
+        }
     }
 }
 
@@ -136,8 +139,8 @@ impl<T: WarpSource + ?Sized> WarpSource for &T {
         (**self).px(i)
     }
     #[inline(always)]
-    fn quad(&self, i: usize) -> [u32; 4] {
-        (**self).quad(i)
+    fn gather(&self, idx: &[u32], t: &mut [[u32; kernel::CHUNK]; 4]) {
+        (**self).gather(idx, t);
     }
 }
 
@@ -213,10 +216,23 @@ impl WarpSource for PackedFrame {
         self.data[i]
     }
     #[inline(always)]
-    fn quad(&self, i: usize) -> [u32; 4] {
+    fn gather(&self, idx: &[u32], t: &mut [[u32; kernel::CHUNK]; 4]) {
         let w = self.width;
-        let (top, bottom) = (&self.data[i..i + 2], &self.data[i + w..i + w + 2]);
-        [top[0], top[1], bottom[0], bottom[1]]
+        if w < 2 || self.height < 2 {
+            return;
+        }
+        // Clamping to the last valid top-left tap lets the compiler drop the bounds
+        // checks of the four loads (`d.len() = max + w + 2`).
+        let max = (self.height - 2) * w + w - 2;
+        let d = &self.data[..max + w + 2];
+        let [t00, t10, t01, t11] = t;
+        for (k, &i) in idx.iter().enumerate().take(kernel::CHUNK) {
+            let i = (i as usize).min(max);
+            t00[k] = d[i];
+            t10[k] = d[i + 1];
+            t01[k] = d[i + w];
+            t11[k] = d[i + w + 1];
+        }
     }
 }
 

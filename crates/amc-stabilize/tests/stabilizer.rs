@@ -6,7 +6,7 @@
 use amc_stabilize::averaging::direct_into;
 use amc_stabilize::metrics;
 use amc_stabilize::warp::{PixelMap, source_from_output_matrix};
-use amc_stabilize::{Error, Mode, OutputSize, Stabilizer, StabilizerParams};
+use amc_stabilize::{Error, LkWarmStart, Mode, OutputSize, Stabilizer, StabilizerParams};
 use embodied_core::camera::{Camera, KannalaBrandt, Pinhole};
 use embodied_core::image::{GrayImage, Image, RgbImage};
 use embodied_core::so3;
@@ -410,6 +410,33 @@ fn bad_input_is_an_error() {
                 ..p()
             },
         ),
+        (
+            "lk_coarse_step_tol_px",
+            StabilizerParams {
+                lk_coarse_step_tol_px: Some(0.0),
+                ..p()
+            },
+        ),
+        (
+            "lk_warm_start",
+            StabilizerParams {
+                lk_warm_start: LkWarmStart::Velocity {
+                    gain: 1.0,
+                    frames: 0.5,
+                },
+                ..p()
+            },
+        ),
+        (
+            "lk_warm_start",
+            StabilizerParams {
+                lk_warm_start: LkWarmStart::Velocity {
+                    gain: f64::NAN,
+                    frames: 2.0,
+                },
+                ..p()
+            },
+        ),
     ] {
         match Stabilizer::new(cam, 60.0, params) {
             Err(Error::InvalidParameter { name: got, .. }) => assert_eq!(got, name),
@@ -441,4 +468,57 @@ fn push_into_reuses_the_output_and_matches_push() {
         assert!(b.push_into(&frame, &mut out).unwrap());
         assert_eq!(pa, out);
     }
+}
+
+/// A steady turn of 1.5 deg per frame (90 deg/s at 60 fps) about a tilted axis.
+fn turn(i: usize) -> Rotation3<f64> {
+    so3::exp(&(Vector3::new(0.2, 1.0, 0.1).normalize() * (1.5 * i as f64).to_radians()))
+}
+
+#[test]
+fn velocity_warm_start_tracks_a_steady_turn_with_fewer_iterations() {
+    // A wide world (+-71 deg horizontally) so that 30 deg of turn stay inside it.
+    let world = World {
+        tex: natural_texture(1800, 600, 21).unwrap(),
+        tex_cam: Pinhole::new(300.0, 300.0, 899.5, 299.5).unwrap(),
+    };
+    let cam = pinhole_camera();
+    let fps = 60.0;
+    let n = 20;
+    let truth: Vec<_> = (0..n).map(turn).collect();
+    let frames: Vec<_> = truth.iter().map(|r| world.render(&cam, r)).collect();
+    let run = |warm: LkWarmStart| {
+        let params = StabilizerParams {
+            downsample: 2,
+            lk_warm_start: warm,
+            ..StabilizerParams::default()
+        };
+        let mut stab = Stabilizer::new(cam, fps, params).unwrap();
+        let (mut est, mut iters) = (Vec::new(), 0usize);
+        for f in &frames {
+            let out = stab.push(f).unwrap().unwrap();
+            assert!(
+                out.track.is_usable(),
+                "{warm:?} frame {}: {:?}",
+                out.index,
+                out.track
+            );
+            est.push(out.orientation_wxyz);
+            iters += out.track_iterations;
+        }
+        (orientation_error_rms_deg(&truth, &est), iters)
+    };
+    let (err_prev, it_prev) = run(LkWarmStart::Previous);
+    let (err_vel, it_vel) = run(LkWarmStart::Velocity {
+        gain: 1.0,
+        frames: 2.0,
+    });
+    eprintln!(
+        "steady turn: previous R_kj {err_prev:.4} deg, {it_prev} iterations; velocity {err_vel:.4} deg, {it_vel} iterations"
+    );
+    assert!(err_prev < 0.2, "{err_prev}");
+    assert!(err_vel < 0.2, "{err_vel}");
+    // Constant velocity predicts a steady turn exactly: each solve starts about 1.5 deg
+    // (2.7 px) closer to the truth.
+    assert!(it_vel < it_prev, "{it_vel} vs {it_prev} iterations");
 }

@@ -59,6 +59,8 @@ pub struct Tracker<W: Warp> {
     frames_since_reset: usize,
     /// Gauss–Newton iterations of the last [`Tracker::track`] per level (level 0 first).
     level_iterations: Vec<usize>,
+    /// Passes over the template pixels of the last [`Tracker::track`] per level.
+    level_passes: Vec<usize>,
     /// Stopping tolerance of the coarse levels, when set apart from level 0's.
     coarse_step_tol_px: Option<f64>,
 }
@@ -95,6 +97,7 @@ impl<W: Warp> Tracker<W> {
             template_from_first: id,
             frames_since_reset: 0,
             level_iterations: vec![0; params.pyramid_levels],
+            level_passes: vec![0; params.pyramid_levels],
             coarse_step_tol_px: None,
             geometry,
             rect,
@@ -165,6 +168,7 @@ impl<W: Warp> Tracker<W> {
         let mut photo = self.photometric;
         let (mut iterations, mut passes) = (0usize, 0usize);
         self.level_iterations.iter_mut().for_each(|n| *n = 0);
+        self.level_passes.iter_mut().for_each(|n| *n = 0);
         if n_levels > 1 {
             match self.image_pyramid.as_mut() {
                 Some(p) if p.num_levels() == n_levels => p.rebuild(image),
@@ -187,6 +191,9 @@ impl<W: Warp> Tracker<W> {
             if let Some(n) = self.level_iterations.get_mut(l) {
                 *n = info.iterations;
             }
+            if let Some(n) = self.level_passes.get_mut(l) {
+                *n = info.passes;
+            }
             if info.status.is_usable() {
                 est = w.scaled(1.0 / f)?;
                 photo = info.photometric;
@@ -198,6 +205,9 @@ impl<W: Warp> Tracker<W> {
         let (w, mut info) = solver.solve_with_photometric(image, &est, photo)?;
         if let Some(n) = self.level_iterations.first_mut() {
             *n = info.iterations;
+        }
+        if let Some(n) = self.level_passes.first_mut() {
+            *n = info.passes;
         }
         info.iterations += iterations;
         info.passes += passes;
@@ -297,6 +307,12 @@ impl<W: Warp> Tracker<W> {
     /// (level 0, the full resolution, first; zeros before the first solve).
     pub fn level_iterations(&self) -> &[usize] {
         &self.level_iterations
+    }
+
+    /// Passes over the template pixels (image evaluations, line-search trials included) of
+    /// the last [`Tracker::track`] at each pyramid level (level 0 first).
+    pub fn level_passes(&self) -> &[usize] {
+        &self.level_passes
     }
 
     /// Sets the stopping tolerance of the coarse levels (`1..pyramid_levels`) to `tol_px`

@@ -26,7 +26,7 @@ fn main() {
     // none | noisy | accel (gyro noise-free) | gyro (accelerometer noise-free)
     let imu = args.get(2).map_or("none", String::as_str);
     let noisy = imu != "none";
-    let slant = !args.get(3).is_some_and(|s| s == "off");
+    let slant = args.get(3).is_none_or(|s| s != "off");
     let fronto = args.get(4).is_some_and(|s| s == "fronto");
     let mut config = SequenceConfig::default();
     let clean = ImuNoise::none();

@@ -419,6 +419,99 @@ mod tests {
         assert!((f0[2] - fz).abs() > 1e-3);
     }
 
+    /// Exact affine (Jacobian at `x0` and the centre) of the homography `I - c p^T` of the
+    /// plane `p^T X = 1`, optionally rotated in the image plane by `roll` (a gyro error).
+    fn slanted(p: [f64; 3], c: [f64; 3], x0: [f64; 2], roll: f64) -> Affine2 {
+        let h = nalgebra::Matrix3::new(
+            roll.cos(),
+            -roll.sin(),
+            0.0,
+            roll.sin(),
+            roll.cos(),
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+        ) * (nalgebra::Matrix3::identity()
+            - nalgebra::Vector3::from(c) * nalgebra::Vector3::from(p).transpose());
+        let xh = h * nalgebra::Vector3::new(x0[0], x0[1], 1.0);
+        let f = [xh.x / xh.z, xh.y / xh.z];
+        let mut a = [[0.0; 3]; 2];
+        for i in 0..2 {
+            for j in 0..2 {
+                a[i][j] = (h[(i, j)] - f[i] * h[(2, j)]) / xh.z;
+            }
+            a[i][2] = f[i] - a[i][0] * x0[0] - a[i][1] * x0[1];
+        }
+        a
+    }
+
+    #[test]
+    fn slanted_plane_phi_and_slant_estimate() {
+        // Plane tilted by ~0.15 rad through the point at depth 1.5 m on the ray x0.
+        let x0 = [0.05, -0.03];
+        let n = nalgebra::Vector3::new(0.15, -0.12, 1.0).normalize();
+        let z0 = 1.5;
+        let p = n / n.dot(&nalgebra::Vector3::new(x0[0] * z0, x0[1] * z0, z0));
+        let q = [z0 * p.x, z0 * p.y];
+        let motions = [
+            [0.3, -0.1, 0.2],
+            [-0.25, 0.2, -0.3],
+            [0.1, 0.3, 0.1],
+            [-0.2, 0.25, 0.25],
+        ];
+        let mut est = SlantEstimator::default();
+        for (k, c) in motions.iter().enumerate() {
+            // The true Phi column of the centre: ((X - X0)/Z0, Z/Z0) with X = X0 - c.
+            let want = [-c[0] / z0, -c[1] / z0, (z0 - c[2]) / z0];
+            let a = slanted(p.into(), *c, x0, 0.0);
+            let got = phi_from_affine_slanted(&a, x0, q).unwrap();
+            for i in 0..3 {
+                assert!((got.column[i] - want[i]).abs() < 1e-12, "{got:?} {want:?}");
+            }
+            // (2.3) literally is off by sqrt(1 + q . delta): here by 0.3-2 %.
+            let fronto = phi_from_affine(&a, x0).unwrap();
+            assert!((fronto.column[2] / want[2] - 1.0).abs() > 2e-3, "{k}");
+            // A small roll error (antisymmetric) does not disturb the slant estimate.
+            est.push(&slanted(p.into(), *c, x0, 1e-3 * k as f64), x0);
+        }
+        let e = est.q();
+        assert!(
+            (e[0] - q[0]).abs() < 2e-3 && (e[1] - q[1]).abs() < 2e-3,
+            "{e:?} {q:?}"
+        );
+    }
+
+    #[test]
+    fn slanted_plane_frequency_of_contact() {
+        // F from the central difference of two exact affines of a slanted plane.
+        let x0 = [0.0, 0.0];
+        let n = nalgebra::Vector3::new(-0.14, 0.1, 1.0).normalize();
+        let z0 = 1.6;
+        let p = n / (n.z * z0);
+        let q = [z0 * p.x, z0 * p.y];
+        let (c, v) = ([0.2, -0.15, 0.25], [0.8, 0.6, -0.7]);
+        let h = 1e-4;
+        let at = |s: f64| [c[0] + v[0] * s, c[1] + v[1] * s, c[2] + v[2] * s];
+        let (a0, a1) = (
+            slanted(p.into(), at(-h / 2.0), x0, 0.0),
+            slanted(p.into(), at(h / 2.0), x0, 0.0),
+        );
+        let b = flow_matrix(&a0, &a1, h).unwrap();
+        let (x_0, x_1) = (apply(&a0, x0), apply(&a1, x0));
+        let mid = [0.5 * (x_0[0] + x_1[0]), 0.5 * (x_0[1] + x_1[1])];
+        let vel = [(x_1[0] - x_0[0]) / h, (x_1[1] - x_0[1]) / h];
+        let f = frequency_of_contact_slanted(&b, mid, x0, vel, q);
+        // Truth: X = X0 - c, X' = -v, F = X'/Z.
+        let z = z0 - c[2];
+        let want = [-v[0] / z, -v[1] / z, -v[2] / z];
+        for i in 0..3 {
+            assert!((f[i] - want[i]).abs() < 1e-6, "{f:?} {want:?}");
+        }
+        let f0 = frequency_of_contact(&b, mid, SlantModel::FrontoParallel);
+        assert!((f0[2] - want[2]).abs() > 1e-2, "{f0:?} {want:?}");
+    }
+
     #[test]
     fn normalize_roundtrip() {
         let cam = Pinhole::new(400.0, 410.0, 320.0, 240.0).unwrap();

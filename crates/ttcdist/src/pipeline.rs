@@ -789,15 +789,11 @@ impl Estimator {
                 Constraint::Tau => self.cols[2][k] + k as f64 * h * first.f[2],
             };
         }
-        let fit = self.solver.solve_rate_known_depth(
-            col,
-            z0,
-            &self.acc[2][..n],
-            h,
-            &self.window,
-        );
+        let fit = self
+            .solver
+            .solve_rate_known_depth(col, z0, &self.acc[2][..n], h, &self.window);
         let dz_obs = match fit {
-            Ok((dz0, g)) if false && dz0.is_finite() && g.is_finite() => {
+            Ok((dz0, g)) if dz0.is_finite() && g.is_finite() => {
                 self.gravity[2] = Some(g);
                 cumulative_integral_into(&self.acc[2][..n], h, &mut rest[..n]);
                 dz0 - g * t_end - rest[n - 1]

@@ -110,10 +110,16 @@ fn slanted_patch_depth_is_unbiased() {
     let amp = [0.15, 0.12, 0.12];
     let (planar, axes) = worst_depth_error(Constraint::Phi, amp, normal, PhiSlant::Planar);
     assert_eq!(axes, 7);
-    assert!(planar < 1e-3, "slanted-plane model: worst depth error {planar}");
+    assert!(
+        planar < 1e-3,
+        "slanted-plane model: worst depth error {planar}"
+    );
     // (2.3) read literally is biased here: the test would catch the old behaviour.
     let (fronto, _) = worst_depth_error(Constraint::Phi, amp, normal, PhiSlant::FrontoParallel);
-    assert!(fronto > 5e-3, "fronto-parallel model: worst depth error {fronto}");
+    assert!(
+        fronto > 5e-3,
+        "fronto-parallel model: worst depth error {fronto}"
+    );
 }
 
 #[test]
@@ -122,7 +128,10 @@ fn depth_is_unbiased_when_z_is_gated_out() {
     // below the 2 m/s^2 gate: x and y observe depth, z never does.
     let amp = [0.15, 0.12, 0.05];
     let (worst, axes) = worst_depth_error(Constraint::Phi, amp, Vector3::z(), PhiSlant::Planar);
-    assert_eq!(axes, 3, "z must be gated out for this test to mean anything");
+    assert_eq!(
+        axes, 3,
+        "z must be gated out for this test to mean anything"
+    );
     assert!(worst < 1e-3, "worst depth error {worst}");
 }
 
@@ -135,6 +144,12 @@ fn slanted_patch_tau_depth_is_unbiased() {
     assert_eq!(axes, 7);
     let (fronto, _) = worst_depth_error(Constraint::Tau, amp, normal, PhiSlant::FrontoParallel);
     eprintln!("tau worst depth error: slanted model {planar}, fronto-parallel {fronto}");
-    assert!(planar < 2e-3, "slanted-plane model: worst depth error {planar}");
-    assert!(fronto > 5e-3, "fronto-parallel model: worst depth error {fronto}");
+    assert!(
+        planar < 2e-3,
+        "slanted-plane model: worst depth error {planar}"
+    );
+    assert!(
+        fronto > 5e-3,
+        "fronto-parallel model: worst depth error {fronto}"
+    );
 }
