@@ -106,8 +106,9 @@ fn quick_synthetic_run_writes_results_tum_files_and_plots() {
 /// The same data also go to the MCAP log `mcap` (topics `/cam0`, `/imu0` in the body
 /// frame, `/gt` camera poses).
 fn write_recordings(root: &Path, mcap: &Path, body_from_camera: &Isometry3<f64>) -> TtcSequence {
-    // 90 fps, the D435i's rate of chapter 2. (At EuRoC's lower rates, e.g. 30 fps, the
-    // pipeline's tracker currently loses the patch with a flipped affine warp.)
+    // 90 fps, the D435i's rate of chapter 2. (Since the track validation of the seq6 fix,
+    // 20 and 30 fps work too: `cargo run --release -p ttcdist --example fps_check -- 30`,
+    // results in docs/ttcdist.md.)
     let mut config = SequenceConfig {
         fps: 90.0,
         supersample: 1,

@@ -173,7 +173,6 @@ criterion_group! {
 /// The pre-issue-7 warp kernel (u64 SWAR, 16-bit lanes, chunk-major over the sources),
 /// kept here as the speed and bit-exactness reference of `stage_profile`.
 mod reference {
-    use amc_stabilize::warp::PixelMap;
     use embodied_core::image::RgbImage;
 
     const LANE_MASK: u64 = 0x0000_00FF_00FF_00FF;
@@ -298,8 +297,7 @@ mod reference {
         nvalid
     }
 
-    /// The matrix of a map (through its `Debug`-free public surface: `apply` at three
-    /// points would lose the projective part, so the bench builds the matrices itself).
+    /// A map's matrix in `f32` (as `PixelMap::new`).
     pub fn matrix(m: &nalgebra::Matrix3<f64>) -> [f32; 9] {
         let mut a = [0.0f32; 9];
         for r in 0..3 {
@@ -309,8 +307,6 @@ mod reference {
         }
         a
     }
-    #[allow(dead_code)]
-    pub fn unused(_: &PixelMap) {}
 }
 
 /// `AMC_STAGE_PROFILE=1 cargo bench -p amc-stabilize --bench stabilize`: per-stage

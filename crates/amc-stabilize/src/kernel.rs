@@ -22,8 +22,8 @@ use crate::warp::{PixelMap, WarpSource};
 pub(crate) const CHUNK: usize = 64;
 /// Rows below the current taps that [`accumulate`] touches ahead of use.
 const AHEAD_ROWS: usize = 3;
-/// Whether [`accumulate`] touches rows ahead.
-const TOUCH_AHEAD: bool = true;
+/// Whether [`accumulate`] prefetches rows ahead.
+const PREFETCH: bool = true;
 /// The two byte lanes of a SWAR word.
 const LANES: u32 = 0x00FF_00FF;
 /// Half of 256 in both lanes (rounding).
@@ -123,10 +123,9 @@ pub(crate) fn accumulate<S: WarpSource + ?Sized>(
     // Touch the source rows a few rows below (one load per cache line): the next output
     // rows read them, and a row segment of a few cache lines is too short a stream for
     // the hardware prefetcher, so without this the gathers below stall on L2 misses.
-    if TOUCH_AHEAD {
-        let last = w * h - 1;
+    if PREFETCH {
         for k in (0..len).step_by(16) {
-            std::hint::black_box(src.px((idx[k] as usize + AHEAD_ROWS * w).min(last)));
+            src.prefetch(idx[k] as usize + AHEAD_ROWS * w);
         }
     }
     // Gather (indices are clamped in range, so every load is valid; uncovered samples
@@ -256,4 +255,139 @@ pub(crate) fn warp_row_packed<S: WarpSource + ?Sized>(
             n
         },
     )
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use embodied_core::camera::Pinhole;
+    use embodied_core::image::{Image, RgbImage};
+    use nalgebra::{Rotation3, Vector3};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    use crate::averaging::direct_into;
+    use crate::warp::{
+        PackedFrame, PixelMap, sample_rgb_u8, source_from_output_matrix, warp_rgb_into,
+    };
+
+    fn random_image(w: usize, h: usize, rng: &mut ChaCha8Rng) -> RgbImage {
+        let mut img = RgbImage::new(w, h, [0; 3]).unwrap();
+        for p in img.as_mut_slice() {
+            *p = [rng.random(), rng.random(), rng.random()];
+        }
+        img
+    }
+
+    /// Rotations of up to ~6° (parts of the output uncovered) and one behind the camera.
+    fn random_maps(n: usize, rng: &mut ChaCha8Rng) -> Vec<PixelMap> {
+        let cam = Pinhole::new(80.0, 80.0, 49.5, 29.5).unwrap();
+        let out = Pinhole::new(80.0, 80.0, 39.5, 23.5).unwrap();
+        (0..n)
+            .map(|_| {
+                let w = Vector3::new(
+                    rng.random_range(-0.1..0.1),
+                    rng.random_range(-0.1..0.1),
+                    rng.random_range(-0.1..0.1),
+                );
+                PixelMap::new(&source_from_output_matrix(
+                    &cam,
+                    &Rotation3::from_scaled_axis(w),
+                    &out,
+                ))
+            })
+            .chain(std::iter::once(PixelMap::new(&source_from_output_matrix(
+                &cam,
+                &Rotation3::from_scaled_axis(Vector3::new(0.0, 3.0, 0.0)),
+                &out,
+            ))))
+            .collect()
+    }
+
+    /// The SWAR kernel against the scalar bilinear sampler `sample_rgb_u8` (its own
+    /// floor and weight rounding): coverage identical, values within one grey level
+    /// (weight rounding ties), nearly all equal.
+    #[test]
+    fn kernel_warp_matches_the_scalar_bilinear_sampler() {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let src = random_image(100, 60, &mut rng);
+        let packed = PackedFrame::from_rgb(&src);
+        let (mut equal, mut total) = (0usize, 0usize);
+        for map in random_maps(6, &mut rng) {
+            let mut out = RgbImage::new(80, 48, [0; 3]).unwrap();
+            let mut valid = Image::new(80, 48, 0u8).unwrap();
+            let n = warp_rgb_into(&packed, &map, &mut out, &mut valid, false).unwrap();
+            let mut covered = 0;
+            for y in 0..48 {
+                for x in 0..80 {
+                    let (u, v) = map.apply(x as f32, y as f32);
+                    let want = sample_rgb_u8(&src, u, v);
+                    let got = out.as_slice()[y * 80 + x];
+                    assert_eq!(
+                        valid.as_slice()[y * 80 + x] == 1,
+                        want.is_some(),
+                        "({x}, {y})"
+                    );
+                    let want = want.unwrap_or([0; 3]);
+                    covered += usize::from(valid.as_slice()[y * 80 + x] == 1);
+                    for c in 0..3 {
+                        assert!(
+                            (i32::from(got[c]) - i32::from(want[c])).abs() <= 1,
+                            "({x}, {y}) channel {c}: {} vs {}",
+                            got[c],
+                            want[c]
+                        );
+                    }
+                    equal += usize::from(got == want);
+                    total += 1;
+                }
+            }
+            assert_eq!(n, covered);
+        }
+        assert!(equal * 100 >= total * 99, "{equal} of {total} equal");
+    }
+
+    /// The direct average of the kernel against the mean of the scalar samples; the
+    /// validity mask is coverage by every frame.
+    #[test]
+    fn kernel_average_matches_the_mean_of_scalar_samples() {
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        let frames: Vec<RgbImage> = (0..6).map(|_| random_image(100, 60, &mut rng)).collect();
+        // Six partly covering rotations (without the map behind the camera).
+        let maps = &random_maps(6, &mut rng)[..6];
+        let packed: Vec<PackedFrame> = frames.iter().map(PackedFrame::from_rgb).collect();
+        let mut out = RgbImage::new(80, 48, [0; 3]).unwrap();
+        let mut valid = Image::new(80, 48, 0u8).unwrap();
+        let n = direct_into(&packed, maps, &mut out, &mut valid, false).unwrap();
+        let mut nvalid = 0;
+        for y in 0..48 {
+            for x in 0..80 {
+                let samples: Vec<[u8; 3]> = frames
+                    .iter()
+                    .zip(maps)
+                    .filter_map(|(f, m)| {
+                        let (u, v) = m.apply(x as f32, y as f32);
+                        sample_rgb_u8(f, u, v)
+                    })
+                    .collect();
+                let ok = samples.len() == frames.len();
+                assert_eq!(valid.as_slice()[y * 80 + x] == 1, ok);
+                nvalid += usize::from(ok);
+                let got = out.as_slice()[y * 80 + x];
+                for c in 0..3 {
+                    let want = if samples.is_empty() {
+                        0.0
+                    } else {
+                        samples.iter().map(|s| f64::from(s[c])).sum::<f64>() / samples.len() as f64
+                    };
+                    assert!(
+                        (f64::from(got[c]) - want).abs() <= 1.5,
+                        "({x}, {y}): {got:?}"
+                    );
+                }
+            }
+        }
+        assert_eq!(n, nvalid);
+        assert!(nvalid > 0 && nvalid < 80 * 48);
+    }
 }

@@ -121,8 +121,9 @@ pub struct StabilizerParams {
     pub output: OutputSize,
     /// Rotation solver pixel selection (default `All`, as the dissertation).
     pub lk_selection: LkSelection,
-    /// Rotation solver pyramid levels (1 = none; default 2: Algorithm 1 does not say, and
-    /// one level loses track on high-resolution texture at 4°/frame, see the docs).
+    /// Rotation solver pyramid levels (1 = none; default 3: Algorithm 1 does not say; one
+    /// level loses track on high-resolution texture at 4°/frame, and a third level moves
+    /// most Gauss–Newton iterations to 1/16 of the pixels, see the docs).
     pub lk_pyramid_levels: usize,
     /// Template rectangle of the rotation solver: the processing frame without this
     /// fraction of its width and height on each side (default 0: the whole frame).
@@ -130,11 +131,12 @@ pub struct StabilizerParams {
     /// Rotation solver iteration cap per frame (default 30).
     pub lk_max_iterations: usize,
     /// Rotation solver stopping tolerance: stop when the next Gauss–Newton step moves no
-    /// frame corner by more than this (processing pixels).
+    /// frame corner by more than this (processing pixels; default 0.005, about 0.0015° at
+    /// 320 x 180 and 80° field of view).
     pub lk_step_tol_px: f64,
-    /// Stopping tolerance of the coarse pyramid levels, in pixels of each level (`None`:
-    /// `lk_step_tol_px`, every level alike). A coarse level only initializes the next
-    /// finer one, so it need not converge to the final tolerance.
+    /// Stopping tolerance of the coarse pyramid levels, in pixels of each level (default
+    /// 0.05; `None`: `lk_step_tol_px`, every level alike). A coarse level only
+    /// initializes the next finer one, so it need not converge to the final tolerance.
     pub lk_coarse_step_tol_px: Option<f64>,
     /// Where each rotation solve starts (default [`LkWarmStart::Previous`], Algorithm 1).
     pub lk_warm_start: LkWarmStart,
@@ -157,11 +159,11 @@ impl Default for StabilizerParams {
             recenter_valid_fraction: 0.9,
             output: OutputSize::Processing,
             lk_selection: LkSelection::All,
-            lk_pyramid_levels: 2,
+            lk_pyramid_levels: 3,
             lk_template_margin: 0.0,
             lk_max_iterations: 30,
-            lk_step_tol_px: 2e-3,
-            lk_coarse_step_tol_px: None,
+            lk_step_tol_px: 5e-3,
+            lk_coarse_step_tol_px: Some(0.05),
             lk_warm_start: LkWarmStart::Previous,
             parallel: true,
         }
@@ -667,10 +669,9 @@ impl Stabilizer {
         // 1. Processing-resolution grey image (and the buffered render source).
         if self.full_output {
             frame.downsample_box_into(self.params.downsample, &mut self.small_rgb)?;
-            match &self.undistort_full {
-                Some(map) => remap_rgb_into(frame, map, &mut self.ring[slot], parallel)?,
-                // Packed straight from the frame below (no copy).
-                None => {}
+            // Without undistortion the frame is packed straight from `frame` below.
+            if let Some(map) = &self.undistort_full {
+                remap_rgb_into(frame, map, &mut self.ring[slot], parallel)?;
             }
         } else if self.undistort_processing.is_some() {
             frame.downsample_box_into(self.params.downsample, &mut self.small_rgb)?;

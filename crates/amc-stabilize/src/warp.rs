@@ -118,6 +118,9 @@ pub trait WarpSource: Sync {
             t[3][k] = self.px(i + w + 1);
         }
     }
+    /// Hints the cache to fetch pixel `i` (clamped to the image); a no-op by default.
+    #[inline(always)]
+    fn prefetch(&self, _i: usize) {}
 }
 
 impl WarpSource for RgbImage {
@@ -141,6 +144,10 @@ impl<T: WarpSource + ?Sized> WarpSource for &T {
     #[inline(always)]
     fn gather(&self, idx: &[u32], t: &mut [[u32; kernel::CHUNK]; 4]) {
         (**self).gather(idx, t);
+    }
+    #[inline(always)]
+    fn prefetch(&self, i: usize) {
+        (**self).prefetch(i);
     }
 }
 
@@ -233,6 +240,15 @@ impl WarpSource for PackedFrame {
             t01[k] = d[i + w];
             t11[k] = d[i + w + 1];
         }
+    }
+    #[inline(always)]
+    fn prefetch(&self, i: usize) {
+        #[cfg(target_arch = "x86_64")]
+        if let Some(p) = self.data.get(i.min(self.data.len().saturating_sub(1))) {
+            safe_arch::prefetch_t0(p);
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = i;
     }
 }
 

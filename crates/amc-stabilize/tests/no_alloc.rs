@@ -4,7 +4,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use amc_stabilize::synth::{RotationWorld, periodic_shake};
-use amc_stabilize::{Mode, OutputSize, Stabilizer, StabilizerParams};
+use amc_stabilize::{LkWarmStart, Mode, OutputSize, Stabilizer, StabilizerParams};
 use embodied_core::camera::{Camera, Pinhole};
 
 #[test]
@@ -14,11 +14,31 @@ fn push_into_allocates_nothing_after_warm_up() {
     let frames: Vec<_> = (0..16)
         .map(|i| world.render(&cam, &periodic_shake(i, 60.0, 1.0)).unwrap())
         .collect();
-    for (mode, output, levels) in [
-        (Mode::Smooth, OutputSize::Processing, 1),
-        (Mode::Smooth, OutputSize::Processing, 2),
-        (Mode::Saccade, OutputSize::Processing, 2),
-        (Mode::Smooth, OutputSize::Full, 2),
+    let velocity = LkWarmStart::Velocity {
+        gain: 1.0,
+        frames: 3.0,
+    };
+    for (mode, output, levels, warm) in [
+        (
+            Mode::Smooth,
+            OutputSize::Processing,
+            1,
+            LkWarmStart::Previous,
+        ),
+        (
+            Mode::Smooth,
+            OutputSize::Processing,
+            2,
+            LkWarmStart::Previous,
+        ),
+        (Mode::Smooth, OutputSize::Processing, 3, velocity),
+        (
+            Mode::Saccade,
+            OutputSize::Processing,
+            2,
+            LkWarmStart::Previous,
+        ),
+        (Mode::Smooth, OutputSize::Full, 2, LkWarmStart::Previous),
     ] {
         let params = StabilizerParams {
             mode,
@@ -26,6 +46,7 @@ fn push_into_allocates_nothing_after_warm_up() {
             downsample: 2,
             parallel: false,
             lk_pyramid_levels: levels,
+            lk_warm_start: warm,
             ..StabilizerParams::default()
         };
         let mut stab = Stabilizer::new(cam, 60.0, params).unwrap();

@@ -373,10 +373,11 @@ impl TemplateData {
         self.ys.clear();
         self.t.clear();
         self.sd.clear();
-        self.xs.reserve(n);
-        self.ys.reserve(n);
-        self.t.reserve(n);
         let n_blocks = n.div_ceil(SD_BLOCK);
+        let padded = n_blocks * SD_BLOCK;
+        self.xs.resize(padded, f32::NAN);
+        self.ys.resize(padded, f32::NAN);
+        self.t.resize(padded, 0.0);
         self.sd.resize(n_blocks * n_cols * SD_BLOCK, 0.0);
         let sums = {
             macro_rules! go {
@@ -406,10 +407,6 @@ impl TemplateData {
         let mean = sum_t / nf;
         self.template_std = (sum_t2 / nf - mean * mean).max(0.0).sqrt();
         self.n = n;
-        let padded = n.div_ceil(SD_BLOCK) * SD_BLOCK;
-        self.xs.resize(padded, f32::NAN);
-        self.ys.resize(padded, f32::NAN);
-        self.t.resize(padded, 0.0);
         self.t_range = self.t[..n]
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
@@ -443,6 +440,7 @@ impl TemplateData {
         let mut hl = [[0.0f64; C]; C];
         let (mut sum_g2, mut sum_t, mut sum_t2) = (0.0f64, 0.0f64, 0.0f64);
         let mut row = [0.0f32; C];
+        let (xs, ys, ts) = (&mut self.xs, &mut self.ys, &mut self.t);
         // Raster index -> (column, row) without a division per pixel: the indices
         // increase, so track the start of the current rectangle row.
         let (mut row_start, mut ry) = (0usize, 0usize);
@@ -495,9 +493,11 @@ impl TemplateData {
                     hl[a][b] += ra * f64::from(row[b]);
                 }
             }
-            self.xs.push(x as f32);
-            self.ys.push(y as f32);
-            self.t.push(t);
+            if let (Some(xo), Some(yo), Some(to)) =
+                (xs.get_mut(pix), ys.get_mut(pix), ts.get_mut(pix))
+            {
+                (*xo, *yo, *to) = (x as f32, y as f32, t);
+            }
             let (b, kb) = (pix / SD_BLOCK, pix % SD_BLOCK);
             if let Some(block) = self.sd.get_mut(b * C * SD_BLOCK..(b + 1) * C * SD_BLOCK) {
                 for (c, &v) in row.iter().enumerate() {
