@@ -18,6 +18,11 @@
 //!   stabilization;
 //! - **stab**: the smooth-mode output; **sacc**: the saccade-mode output.
 //!
+//! Frames are rendered with the benchmark's 8 ms exposure (motion blur; `exposure_s` 0
+//! renders instantaneous frames). With [`BenchmarkOptions::oracle`] the sharpness loss is
+//! decomposed into resampling, averaging with true rotations and estimation (streams
+//! `gt1`, `gt6`, `gt1s`, `gt6s`, `est6s`: [`SHARPNESS_NOTE`], [`sharpness_text`]).
+//!
 //! Orientation error: per frame, the angle of `R̂_0i^T R_0i` between the estimate and the
 //! ground truth (camera rotation relative to frame 0 at the frames' middle rows), RMS over
 //! the frames. Speed (`fps_stab`, `fps_sacc`): frames over the time spent in
@@ -518,7 +523,7 @@ impl Reference {
 }
 
 /// How the sharpness decomposition streams are made.
-pub const SHARPNESS_NOTE: &str = "gt1 = the current frame's unstabilized reference image before the crop (downsampled, undistorted) warped by its true rotation (middle row) to a view that the stabilizer's SO(3) filter (5.11) computes from the TRUE orientations, bilinear like the stabilizer: none -> gt1 is the resampling loss; gt6 = the last N_avg such warps averaged (5.14): gt1 -> gt6 is the loss of averaging perfectly estimated global rotations (rolling shutter within frames, translation parallax, noise); gt6 -> stab adds the estimation error (and the estimated view)";
+pub const SHARPNESS_NOTE: &str = "gt1 = the current frame's unstabilized reference image before the crop (downsampled, undistorted) warped by its true rotation (middle row) to a view that the stabilizer's SO(3) filter (5.11) computes from the TRUE orientations, bilinear like the stabilizer: none -> gt1 is the resampling loss; gt6 = the last N_avg such warps averaged (5.14): gt1 -> gt6 is the loss of averaging perfectly estimated global rotations (rolling shutter within frames, translation parallax, noise); gt6 -> stab adds the estimation error (and the estimated view); gt1s/gt6s = gt1/gt6 sampling the distorted downsampled frame ONCE per output pixel (the rotated ray projected through the fisheye) instead of undistorting first and warping the undistorted frame (two bilinear passes); est6s = the stabilizer's own estimates and view rendered that way (what the stabilizer would output with a single resampling)";
 
 /// The sharpness decomposition streams (see [`SHARPNESS_NOTE`]).
 pub const ORACLE_STREAMS: [&str; 5] = ["gt1", "gt6", "gt1s", "gt6s", "est6s"];

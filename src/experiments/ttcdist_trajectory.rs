@@ -303,7 +303,8 @@ pub struct SyntheticConfig {
 }
 
 impl SyntheticConfig {
-    /// Default settings (all ten sequences, both constraints, dissertation parameters).
+    /// Default settings (all ten sequences, both constraints, [`PipelineParams::default`]:
+    /// the dissertation's parameters but the slanted-plane Phi of issue 5).
     pub fn new(quick: bool, seed: u64) -> Self {
         Self {
             quick,

@@ -71,6 +71,30 @@ impl Sums {
     }
 }
 
+/// Per-chunk scratch of [`accumulate`] (reused across chunks: no zeroing per call).
+pub(crate) struct Scratch {
+    idx: [u32; CHUNK],
+    wx: [u32; CHUNK],
+    wy: [u32; CHUNK],
+    ok: [u32; CHUNK],
+    top: [u64; CHUNK],
+    bottom: [u64; CHUNK],
+}
+
+impl Scratch {
+    #[inline(always)]
+    pub(crate) fn new() -> Self {
+        Self {
+            idx: [0; CHUNK],
+            wx: [0; CHUNK],
+            wy: [0; CHUNK],
+            ok: [0; CHUNK],
+            top: [0; CHUNK],
+            bottom: [0; CHUNK],
+        }
+    }
+}
+
 /// Adds the bilinear samples of `src` at `map(x0 + k, y)`, `k < len`, to `sums` (the
 /// coverage count in the high lane of `ga`). A position covers the pixel when it lies in
 /// `[0, w - 1] x [0, h - 1]` in front of the camera. Sources smaller than 2 x 2 cover
@@ -83,6 +107,7 @@ pub(crate) fn accumulate<S: WarpSource + ?Sized>(
     x0: usize,
     rb_sums: &mut [u32],
     ga_sums: &mut [u32],
+    scratch: &mut Scratch,
 ) {
     let len = rb_sums.len().min(ga_sums.len());
     let (w, h) = src.size();
@@ -95,10 +120,14 @@ pub(crate) fn accumulate<S: WarpSource + ?Sized>(
     let m = &map.m;
     let yf = y as f32;
     let (c0, c1, c2) = (m[1] * yf + m[2], m[4] * yf + m[5], m[7] * yf + m[8]);
-    let mut idx = [0u32; CHUNK];
-    let mut wx = [0u32; CHUNK];
-    let mut wy = [0u32; CHUNK];
-    let mut ok = [0u32; CHUNK];
+    let Scratch {
+        idx,
+        wx,
+        wy,
+        ok,
+        top,
+        bottom,
+    } = scratch;
     for k in 0..len {
         let xf = (x0 + k) as f32;
         let hz = m[6] * xf + c2;
@@ -130,14 +159,13 @@ pub(crate) fn accumulate<S: WarpSource + ?Sized>(
     }
     // Gather (indices are clamped in range, so every load is valid; uncovered samples
     // are masked afterwards).
-    let mut t = [[0u32; CHUNK]; 4];
-    src.gather(&idx[..len], &mut t);
-    let [t00, t10, t01, t11] = &t;
+    src.gather(&idx[..len], top, bottom);
     for k in 0..len {
         // A scalar weight multiplies both lanes of a word.
         let (fx, fy) = (wx[k], wy[k]);
         let (gx, gy) = (256 - fx, 256 - fy);
-        let (a, b, c, d) = (t00[k], t10[k], t01[k], t11[k]);
+        let (a, b) = (top[k] as u32, (top[k] >> 32) as u32);
+        let (c, d) = (bottom[k] as u32, (bottom[k] >> 32) as u32);
         let top = lerp2(a & LANES, b & LANES, gx, fx);
         let bottom = lerp2(c & LANES, d & LANES, gx, fx);
         let rb = lerp2(top, bottom, gy, fy);
@@ -205,6 +233,7 @@ pub(crate) fn direct_row<S: WarpSource>(
         #[inline(always)]
         || {
             let mut sums = Sums::new();
+            let mut scratch = Scratch::new();
             let mut nvalid = 0;
             for (si, (os, ms)) in out
                 .chunks_mut(SEGMENT)
@@ -218,7 +247,7 @@ pub(crate) fn direct_row<S: WarpSource>(
                 for (s, map) in sources.iter().zip(maps) {
                     for (ci, (rb, ga)) in rb.chunks_mut(CHUNK).zip(ga.chunks_mut(CHUNK)).enumerate()
                     {
-                        accumulate(s, map, y, si * SEGMENT + ci * CHUNK, rb, ga);
+                        accumulate(s, map, y, si * SEGMENT + ci * CHUNK, rb, ga, &mut scratch);
                     }
                 }
                 nvalid += write_means(rb, ga, total, os, ms);
@@ -241,12 +270,21 @@ pub(crate) fn warp_row_packed<S: WarpSource + ?Sized>(
         || {
             let mut rb = [0u32; CHUNK];
             let mut ga = [0u32; CHUNK];
+            let mut scratch = Scratch::new();
             let mut n = 0;
             for (ci, oc) in out.chunks_mut(CHUNK).enumerate() {
                 let len = oc.len();
                 rb[..len].fill(0);
                 ga[..len].fill(0);
-                accumulate(src, map, y, ci * CHUNK, &mut rb[..len], &mut ga[..len]);
+                accumulate(
+                    src,
+                    map,
+                    y,
+                    ci * CHUNK,
+                    &mut rb[..len],
+                    &mut ga[..len],
+                    &mut scratch,
+                );
                 for (o, (&rb, &ga)) in oc.iter_mut().zip(rb.iter().zip(&ga)) {
                     *o = rb | (ga << 8);
                     n += (ga >> 16) as usize;
@@ -268,7 +306,8 @@ mod tests {
 
     use crate::averaging::direct_into;
     use crate::warp::{
-        PackedFrame, PixelMap, sample_rgb_u8, source_from_output_matrix, warp_rgb_into,
+        PackedFrame, PixelMap, downsample_box_rgb_into, sample_rgb_u8, source_from_output_matrix,
+        warp_rgb_into,
     };
 
     fn random_image(w: usize, h: usize, rng: &mut ChaCha8Rng) -> RgbImage {
@@ -389,5 +428,24 @@ mod tests {
         }
         assert_eq!(n, nvalid);
         assert!(nvalid > 0 && nvalid < 80 * 48);
+    }
+
+    /// The parallel box downsampling gives the values of `embodied_core`'s.
+    #[test]
+    fn box_downsampling_matches_embodied_core() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let img = random_image(301, 263, &mut rng);
+        for factor in [1, 2, 3, 4, 5, 8] {
+            let mut want = RgbImage::new(1, 1, [0; 3]).unwrap();
+            img.downsample_box_into(factor, &mut want).unwrap();
+            for parallel in [false, true] {
+                let mut got = RgbImage::new(1, 1, [0; 3]).unwrap();
+                downsample_box_rgb_into(&img, factor, &mut got, parallel).unwrap();
+                assert_eq!(got, want, "factor {factor}");
+            }
+        }
+        let mut out = RgbImage::new(1, 1, [0; 3]).unwrap();
+        assert!(downsample_box_rgb_into(&img, 0, &mut out, false).is_err());
+        assert!(downsample_box_rgb_into(&img, 400, &mut out, false).is_err());
     }
 }

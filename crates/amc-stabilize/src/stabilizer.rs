@@ -25,7 +25,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::averaging::{RecursiveAverage, direct_into};
 use crate::view_filter::ViewFilter;
-use crate::warp::{PackedFrame, PixelMap, ensure_size, remap_rgb_into, source_from_output_matrix};
+use crate::warp::{
+    PackedFrame, PixelMap, downsample_box_rgb_into, ensure_size, remap_rgb_into,
+    source_from_output_matrix,
+};
 use crate::{Error, Result};
 
 /// How the stable view is chosen.
@@ -374,21 +377,6 @@ impl Stabilizer {
                 format!("the frame rate must be positive, got {fps}"),
             ));
         }
-        // TEMP-EXPERIMENT (removed before hand-off)
-        let mut params = params;
-        if let Ok(v) = std::env::var("AMC_LK") {
-            let f: Vec<f64> = v.split(',').filter_map(|x| x.parse().ok()).collect();
-            if f.len() == 5 {
-                params.lk_pyramid_levels = f[0] as usize;
-                params.lk_step_tol_px = f[1];
-                params.lk_coarse_step_tol_px = (f[2] > 0.0).then_some(f[2]);
-                params.lk_warm_start = if f[3] > 0.0 {
-                    LkWarmStart::Velocity { gain: f[3], frames: f[4] }
-                } else {
-                    LkWarmStart::Previous
-                };
-            }
-        }
         params.check()?;
         let (w, h) = (camera.width(), camera.height());
         let ds = params.downsample;
@@ -668,7 +656,7 @@ impl Stabilizer {
         let parallel = self.params.parallel;
         // 1. Processing-resolution grey image (and the buffered render source).
         if self.full_output {
-            frame.downsample_box_into(self.params.downsample, &mut self.small_rgb)?;
+            downsample_box_rgb_into(frame, self.params.downsample, &mut self.small_rgb, parallel)?;
             // Without undistortion the frame is packed straight from `frame` below.
             if let Some(map) = &self.undistort_full {
                 remap_rgb_into(frame, map, &mut self.ring[slot], parallel)?;

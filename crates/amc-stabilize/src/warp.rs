@@ -104,18 +104,23 @@ pub trait WarpSource: Sync {
     /// The pixel at row-major index `i` (`i < width * height`) packed as
     /// `R | G << 8 | B << 16 | 1 << 24`.
     fn px(&self, i: usize) -> u32;
-    /// For each `k < idx.len()`, the bilinear taps `i, i + 1, i + width, i + width + 1`
-    /// of `i = idx[k]` into `t[0][k]`, `t[1][k]`, `t[2][k]`, `t[3][k]`; every `i` is at
-    /// most `(height - 2) * width + width - 2` (all taps in the image).
+    /// For each `k < idx.len()`, the bilinear taps of `i = idx[k]` as pairs of packed
+    /// pixels: `top[k] = px(i) | px(i + 1) << 32` and
+    /// `bottom[k] = px(i + w) | px(i + w + 1) << 32`; every `i` is at most
+    /// `(height - 2) * width + width - 2` (all taps in the image).
     #[inline(always)]
-    fn gather(&self, idx: &[u32], t: &mut [[u32; kernel::CHUNK]; 4]) {
+    fn gather(
+        &self,
+        idx: &[u32],
+        top: &mut [u64; kernel::CHUNK],
+        bottom: &mut [u64; kernel::CHUNK],
+    ) {
         let w = self.size().0;
+        let pair = |i: usize| u64::from(self.px(i)) | (u64::from(self.px(i + 1)) << 32);
         for (k, &i) in idx.iter().enumerate().take(kernel::CHUNK) {
             let i = i as usize;
-            t[0][k] = self.px(i);
-            t[1][k] = self.px(i + 1);
-            t[2][k] = self.px(i + w);
-            t[3][k] = self.px(i + w + 1);
+            top[k] = pair(i);
+            bottom[k] = pair(i + w);
         }
     }
     /// Hints the cache to fetch pixel `i` (clamped to the image); a no-op by default.
@@ -142,8 +147,13 @@ impl<T: WarpSource + ?Sized> WarpSource for &T {
         (**self).px(i)
     }
     #[inline(always)]
-    fn gather(&self, idx: &[u32], t: &mut [[u32; kernel::CHUNK]; 4]) {
-        (**self).gather(idx, t);
+    fn gather(
+        &self,
+        idx: &[u32],
+        top: &mut [u64; kernel::CHUNK],
+        bottom: &mut [u64; kernel::CHUNK],
+    ) {
+        (**self).gather(idx, top, bottom);
     }
     #[inline(always)]
     fn prefetch(&self, i: usize) {
@@ -223,22 +233,25 @@ impl WarpSource for PackedFrame {
         self.data[i]
     }
     #[inline(always)]
-    fn gather(&self, idx: &[u32], t: &mut [[u32; kernel::CHUNK]; 4]) {
+    fn gather(
+        &self,
+        idx: &[u32],
+        top: &mut [u64; kernel::CHUNK],
+        bottom: &mut [u64; kernel::CHUNK],
+    ) {
         let w = self.width;
         if w < 2 || self.height < 2 {
             return;
         }
-        // Clamping to the last valid top-left tap lets the compiler drop the bounds
-        // checks of the four loads (`d.len() = max + w + 2`).
+        // Clamping to the last valid top-left tap bounds every load (`d.len() = max + w +
+        // 2`); the two taps of a row are one 8-byte load.
         let max = (self.height - 2) * w + w - 2;
         let d = &self.data[..max + w + 2];
-        let [t00, t10, t01, t11] = t;
+        let pair = |s: &[u32]| u64::from(s[0]) | (u64::from(s[1]) << 32);
         for (k, &i) in idx.iter().enumerate().take(kernel::CHUNK) {
             let i = (i as usize).min(max);
-            t00[k] = d[i];
-            t10[k] = d[i + 1];
-            t01[k] = d[i + w];
-            t11[k] = d[i + w + 1];
+            top[k] = pair(&d[i..i + 2]);
+            bottom[k] = pair(&d[i + w..i + w + 2]);
         }
     }
     #[inline(always)]
@@ -383,4 +396,63 @@ pub fn remap_rgb_into(
             .for_each(|(o, e)| row(o, e));
     }
     Ok(())
+}
+
+/// Area (box) downsampling of an RGB frame by an integer `factor` into `out` (resized if
+/// needed), each channel `round_half_up(block sum / factor^2)`: the same values as
+/// `embodied_core::image::Image::<[u8; 3]>::downsample_box_into`, with output rows in
+/// parallel on the current rayon pool for inputs of at least [`PARALLEL_MIN_PIXELS`]
+/// pixels when `parallel`. Factors other than 2, 3, 4 and 8 use the `embodied_core`
+/// version.
+///
+/// # Errors
+/// [`Error::Core`] when `factor` is 0 or larger than the image.
+pub fn downsample_box_rgb_into(
+    src: &RgbImage,
+    factor: usize,
+    out: &mut RgbImage,
+    parallel: bool,
+) -> Result<()> {
+    let (w, h) = src.dimensions();
+    if !matches!(factor, 2 | 3 | 4 | 8) || w < factor || h < factor {
+        return Ok(src.downsample_box_into(factor, out)?);
+    }
+    let (w1, h1) = (w / factor, h / factor);
+    ensure_size(out, w1, h1, [0; 3]);
+    let data = src.as_slice();
+    let rows = |(yo, o): (usize, &mut [[u8; 3]])| match factor {
+        2 => box_row::<2>(data, w, yo, o),
+        3 => box_row::<3>(data, w, yo, o),
+        4 => box_row::<4>(data, w, yo, o),
+        _ => box_row::<8>(data, w, yo, o),
+    };
+    if use_parallel(parallel, w * h) {
+        out.as_mut_slice()
+            .par_chunks_mut(w1)
+            .enumerate()
+            .for_each(rows);
+    } else {
+        out.as_mut_slice().chunks_mut(w1).enumerate().for_each(rows);
+    }
+    Ok(())
+}
+
+/// Output row `yo` of the `F x F` box downsampling of a `w`-wide RGB image.
+#[inline(always)]
+fn box_row<const F: usize>(data: &[[u8; 3]], w: usize, yo: usize, out: &mut [[u8; 3]]) {
+    let n = (F * F) as u32;
+    let rows = &data[yo * F * w..(yo * F + F) * w];
+    for (xo, o) in out.iter_mut().enumerate() {
+        let mut s = [0u32; 3];
+        for dy in 0..F {
+            let block = &rows[dy * w + xo * F..dy * w + xo * F + F];
+            for p in block {
+                s[0] += u32::from(p[0]);
+                s[1] += u32::from(p[1]);
+                s[2] += u32::from(p[2]);
+            }
+        }
+        // A mean of bytes is at most 255.
+        *o = s.map(|v| ((v + n / 2) / n) as u8);
+    }
 }

@@ -23,6 +23,11 @@
 //!   horizontal (153 deg diagonal) field of view ([`BenchmarkConfig::camera`]), rolling
 //!   shutter with an 8 ms readout (row `v` is exposed at `t_i + v * line_time`), Gaussian
 //!   noise and occasional corrupted rows (a wireless link's dropouts).
+//! - **Exposure (motion blur)**: a real 60 fps camera integrates light over an exposure,
+//!   so a shaking camera's frames are blurred; each row averages
+//!   [`BenchmarkConfig::exposure_samples`] renders spread over
+//!   `[t_v - exposure/2, t_v + exposure/2]` (default 8 ms, [`DEFAULT_EXPOSURE_S`]; 0
+//!   renders instantaneous rows exactly as before exposures were simulated).
 //!
 //! Ground truth: frame `i` starts its readout at `t_i = i / fps`; its orientation is the
 //! camera's at the middle row, `t_i + (h - 1) / 2 * line_time`, and

@@ -6,7 +6,8 @@
 //! integration), each ray coloured by a bilinear texture lookup. Then, optionally,
 //! additive Gaussian noise (seeded) and corrupted rows (a wireless link's dropouts) are
 //! applied; values are clamped to `[0, 1]`. A rolling shutter takes one camera pose per
-//! image row.
+//! image row; an exposure ([`Renderer::render_rgb_exposure`], motion blur) takes several
+//! per row and averages their radiance before the noise.
 //!
 //! Pixel convention (embodied-core's): pixel centres on integer coordinates, pixel `(u,
 //! v)` covers `[u - 0.5, u + 0.5] x [v - 0.5, v + 0.5]`. Rays whose pixel lies outside a

@@ -419,8 +419,48 @@ fn round_i32(f: f32) -> i32 {
 /// (1) warp, inside-mask, clamped cell index and fractions; (2) the four-tap gather
 /// (scalar loads); (3) interpolation and masked residuals; then `SD^T r` as `C` dot
 /// products with the block's steepest-descent columns.
+///
+/// The loops run inside a `pulp` dispatch: compiled for AVX2/FMA when the CPU has them
+/// (safe code, runtime detection; baseline x86-64 otherwise). The sums use fixed 8-lane
+/// accumulators, so the result does not depend on the instruction set.
 #[inline(never)]
 fn pass<W: Warp, const C: usize, const ROBUST: bool>(
+    tpl: &TemplateData,
+    warp: &W,
+    model: PixelModel,
+    img: &GrayImage,
+    out: &mut Eval,
+) {
+    pulp::Arch::new().dispatch(PassOp::<W, C, ROBUST> {
+        tpl,
+        warp,
+        model,
+        img,
+        out,
+    });
+}
+
+/// [`pass_impl`] as a `pulp` operation (monomorphized and inlined per instruction set).
+struct PassOp<'a, W, const C: usize, const ROBUST: bool> {
+    tpl: &'a TemplateData,
+    warp: &'a W,
+    model: PixelModel,
+    img: &'a GrayImage,
+    out: &'a mut Eval,
+}
+
+impl<W: Warp, const C: usize, const ROBUST: bool> pulp::WithSimd for PassOp<'_, W, C, ROBUST> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        pass_impl::<W, C, ROBUST>(self.tpl, self.warp, self.model, self.img, self.out);
+    }
+}
+
+/// The body of [`pass`].
+#[inline(always)]
+fn pass_impl<W: Warp, const C: usize, const ROBUST: bool>(
     tpl: &TemplateData,
     warp: &W,
     model: PixelModel,

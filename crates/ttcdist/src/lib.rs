@@ -10,7 +10,7 @@
 //! | --- | --- | --- |
 //! | [`gyro`] | `R(t)` = fixed_from_camera integrated on SO(3) | section 2.4 |
 //! | [`warp`] | tracker warp `K R^T K^-1 A` (rotation-compensated affine) | (2.3), Fig. 2.2 |
-//! | [`homography`] | Phi and F from affine homographies, slant correction eta | (2.1)-(2.5) |
+//! | [`homography`] | Phi and F from affine homographies, slanted-plane Phi and F, eta | (2.1)-(2.5) |
 //! | [`constraints`] | window least squares per axis, excitation gate | (2.6)-(2.8), 2.9 |
 //! | [`observer`] | Luenberger observer, dead reckoning | (2.9) |
 //! | [`control`] | PD law on the estimate, efference copies | Corollary 2.5.1 |

@@ -54,7 +54,8 @@ pub enum Feedback {
 }
 
 /// Parameters of [`Pipeline`] and [`Estimator`]; `Default` gives the dissertation's
-/// values (section 2.6.1).
+/// values (section 2.6.1), except `phi_slant` (the slanted-plane reading of (2.3),
+/// measured in docs/ttcdist.md; [`PhiSlant::FrontoParallel`] is the dissertation's).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PipelineParams {
     /// Constraint: [`Constraint::Phi`].
