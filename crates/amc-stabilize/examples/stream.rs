@@ -5,13 +5,20 @@
 //!
 //! `cargo run --release -p amc-stabilize --example stream -- [WIDTH HEIGHT DOWNSAMPLE
 //! smooth|saccade processing|full FRAMES AMPLITUDE_DEG SUBSAMPLE STEP_TOL LEVELS
-//! TEMPLATE_MARGIN COARSE_TOL WARM_GAIN WARM_FRAMES]`
+//! TEMPLATE_MARGIN COARSE_TOL WARM_GAIN WARM_FRAMES REPS]`
 //!
 //! Defaults: `320 180 1 smooth processing 300 1.5 0` and the library defaults after
 //! that. `SUBSAMPLE 0` = all pixels; `COARSE_TOL 0` = `lk_coarse_step_tol_px: None`;
 //! `WARM_GAIN 0` = `LkWarmStart::Previous` (Algorithm 1), else
 //! `LkWarmStart::Velocity { gain, frames }`. Prints the mean LK iterations per frame in
 //! total and per pyramid level (level 0 first).
+//!
+//! `REPS > 0` (default 0) adds a load-robust timing for the shared, busy development
+//! machine: the frames are pre-rendered, the whole stream is pushed `REPS` times through
+//! fresh stabilizers, and each frame's time is the minimum over the repetitions; the
+//! same for the estimation part alone (grey conversion, pyramid, rotation solve and
+//! template rebuilds: an `lk_tracker::Tracker<Rotation>` with the stabilizer's solver
+//! parameters, `LkWarmStart::Previous` only, input at the processing resolution).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -21,8 +28,9 @@ use std::time::Instant;
 use amc_stabilize::synth::{RotationWorld, periodic_shake};
 use amc_stabilize::{LkSelection, LkWarmStart, Mode, OutputSize, Stabilizer, StabilizerParams};
 use embodied_core::camera::{Camera, Pinhole};
-use embodied_core::image::RgbImage;
+use embodied_core::image::{GrayImage, RgbImage};
 use embodied_core::so3;
+use lk_tracker::{Rect, Rotation, SolverParams, Tracker, TrackerParams};
 
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
@@ -56,6 +64,7 @@ fn main() {
     };
     let warm_gain: f64 = arg(12, &dg.to_string()).parse().unwrap();
     let warm_frames: f64 = arg(13, &dfr.to_string()).parse().unwrap();
+    let reps: usize = arg(14, "0").parse().unwrap();
     let f = 0.578 * w as f64; // ~81 deg horizontal field of view
     let cam = Camera::new(
         w,
@@ -87,6 +96,9 @@ fn main() {
         },
         ..StabilizerParams::default()
     };
+    if reps > 0 {
+        robust_timing(cam, &params, &world, n, amp, reps);
+    }
     let mut stab = Stabilizer::new(cam, 60.0, params).unwrap();
     let mut out = stab.output_buffer();
     let mut frame = RgbImage::new(w, h, [0; 3]).unwrap();
@@ -148,5 +160,91 @@ fn main() {
             .collect::<Vec<_>>(),
         (err2 / n as f64).sqrt(),
         rayon::current_num_threads()
+    );
+}
+
+/// Per-frame minimum over `reps` runs of `run` (which returns per-frame seconds); the sum
+/// over frames divided by their number (ms per frame).
+fn min_of_reps(reps: usize, mut run: impl FnMut() -> Vec<f64>) -> f64 {
+    let mut best: Vec<f64> = Vec::new();
+    for _ in 0..reps {
+        let t = run();
+        if best.is_empty() {
+            best = t;
+        } else {
+            best.iter_mut().zip(&t).for_each(|(b, &x)| *b = b.min(x));
+        }
+    }
+    1e3 * best.iter().sum::<f64>() / best.len().max(1) as f64
+}
+
+/// The load-robust timing of `REPS` (see the module docs).
+fn robust_timing(
+    cam: Camera,
+    params: &StabilizerParams,
+    world: &RotationWorld,
+    n: usize,
+    amp: f64,
+    reps: usize,
+) {
+    let frames: Vec<RgbImage> = (0..n)
+        .map(|i| {
+            let mut f = RgbImage::new(cam.width(), cam.height(), [0; 3]).unwrap();
+            world.render_into(&cam, &periodic_shake(i, 60.0, amp), &mut f);
+            f
+        })
+        .collect();
+    let push_ms = min_of_reps(reps, || {
+        let mut stab = Stabilizer::new(cam, 60.0, params.clone()).unwrap();
+        let mut out = stab.output_buffer();
+        frames
+            .iter()
+            .map(|f| {
+                let t = Instant::now();
+                stab.push_into(f, &mut out).unwrap();
+                t.elapsed().as_secs_f64()
+            })
+            .collect()
+    });
+    let stab = Stabilizer::new(cam, 60.0, params.clone()).unwrap();
+    let (pw, ph) = stab.processing_size();
+    if (pw, ph) != (cam.width(), cam.height()) {
+        println!("robust timing: push_into {push_ms:.3} ms/frame (min of {reps} runs per frame)");
+        return;
+    }
+    let tracker_params = TrackerParams {
+        solver: SolverParams {
+            selection: params.lk_selection.into(),
+            max_iterations: params.lk_max_iterations,
+            step_tol_px: params.lk_step_tol_px,
+            ..SolverParams::default()
+        },
+        pyramid_levels: params.lk_pyramid_levels,
+        reset_every: Some(params.n_track),
+    };
+    let mut gray = GrayImage::new(pw, ph, 0.0).unwrap();
+    let lk_ms = min_of_reps(reps, || {
+        frames[0].to_gray_into(&mut gray);
+        let mut t = Tracker::<Rotation>::new(
+            &gray,
+            Rect::new(0, 0, pw, ph),
+            *stab.processing_camera(),
+            tracker_params.clone(),
+        )
+        .unwrap();
+        if let Some(tol) = params.lk_coarse_step_tol_px {
+            t.set_coarse_step_tol_px(tol).unwrap();
+        }
+        let mut times = vec![0.0];
+        for f in &frames[1..] {
+            let s = Instant::now();
+            f.to_gray_into(&mut gray);
+            t.track(&gray).unwrap();
+            times.push(s.elapsed().as_secs_f64());
+        }
+        times
+    });
+    println!(
+        "robust timing (min of {reps} runs per frame): push_into {push_ms:.3} ms/frame, estimation part {lk_ms:.3} ms/frame"
     );
 }

@@ -297,3 +297,54 @@ fn tracker_warm_starts_and_rebases() {
     // Rebased after frames 3 and 6.
     assert_eq!(t.frames_since_reset(), 2);
 }
+
+#[test]
+fn coarse_levels_with_a_looser_tolerance_reach_the_same_rotation_in_fewer_iterations() {
+    let p = synth::rotation_problem(31).unwrap();
+    // 2 deg about a tilted axis: about 6 px at this 320 x 180 frame's f = 185 px.
+    let truth = Rotation::from_params(&p.geometry, &[0.012, 0.03, 0.008]).unwrap();
+    let image = p.render(&truth).unwrap();
+    let track = |coarse_tol: Option<f64>| {
+        let params = TrackerParams {
+            solver: p.params.clone(),
+            pyramid_levels: 3,
+            reset_every: None,
+        };
+        let mut t = Tracker::<Rotation>::new(p.template(), p.rect, p.geometry, params).unwrap();
+        if let Some(tol) = coarse_tol {
+            t.set_coarse_step_tol_px(tol).unwrap();
+        }
+        let (w, info) = t.track(&image).unwrap();
+        assert!(info.status.is_usable(), "{info:?}");
+        // The per-level counts add up to the reported total.
+        assert_eq!(t.level_iterations().len(), 3);
+        assert_eq!(t.level_iterations().iter().sum::<usize>(), info.iterations);
+        assert_eq!(t.level_passes().iter().sum::<usize>(), info.passes);
+        let coarse: usize = t.level_iterations()[1..].iter().sum();
+        (corner_rms_px(&w, &truth, &p.rect), coarse)
+    };
+    let (err_tight, it_tight) = track(None);
+    let (err_loose, it_loose) = track(Some(0.1));
+    eprintln!(
+        "coarse levels: tight {it_tight} it, {err_tight:.5} px; loose {it_loose} it, {err_loose:.5} px"
+    );
+    assert!(err_tight < 0.02, "{err_tight}");
+    assert!(err_loose < 0.02, "{err_loose}");
+    assert!(
+        it_loose < it_tight,
+        "{it_loose} vs {it_tight} coarse iterations"
+    );
+    let mut t = Tracker::<Rotation>::new(
+        p.template(),
+        p.rect,
+        p.geometry,
+        TrackerParams {
+            solver: p.params.clone(),
+            pyramid_levels: 2,
+            reset_every: None,
+        },
+    )
+    .unwrap();
+    assert!(t.set_coarse_step_tol_px(0.0).is_err());
+    assert!(t.set_coarse_step_tol_px(f64::NAN).is_err());
+}
