@@ -6,13 +6,16 @@
 //! `ga = G | 1 << 16` (`(p >> 8) & 0x00FF_00FF`), so a bilinear sample of all three
 //! channels is 12 `u32` multiplies in SWAR form, and the constant 1 in the fourth lane
 //! interpolates to exactly 1: masked by coverage, it is the count of covering frames.
-//! Weights are quantized to 1/256 and each direction is rounded to a byte, exactly as
-//! [`crate::warp::sample_packed`].
+//! Weights are quantized to 1/256 and each direction is rounded to a byte, bit for bit as
+//! the previous scalar u64-SWAR kernel (the bench's `AMC_STAGE_PROFILE` mode compares
+//! them) and as [`crate::warp::sample_packed`] up to the rounding of weight ties.
 //!
-//! Per output row the work goes in chunks of [`CHUNK`] pixels and, per chunk, per source
-//! frame: (1) the homography positions, weights, tap indices and coverage masks in a
-//! branch-free loop (vectorized); (2) the four taps gathered (scalar loads, the only
-//! non-vectorized step); (3) the interpolation and accumulation (vectorized). The row
+//! Per output row segment of [`SEGMENT`] pixels, each source frame is swept over the
+//! segment in chunks of [`CHUNK`] pixels: (1) the homography positions (exact division),
+//! weights, tap indices and coverage masks in a branch-free loop (vectorized), and a
+//! prefetch of the source rows [`AHEAD_ROWS`] below; (2) the taps gathered, the two of a
+//! source row as one 8-byte load (scalar loads, the only non-vectorized step); (3) the
+//! interpolation and masked accumulation (vectorized). The row
 //! functions run inside a `pulp` dispatch, so the loops are compiled for AVX2/FMA when
 //! the CPU has them (safe code; the binary still runs on any x86-64).
 
@@ -20,7 +23,7 @@ use crate::warp::{PixelMap, WarpSource};
 
 /// Output pixels per chunk.
 pub(crate) const CHUNK: usize = 64;
-/// Rows below the current taps that [`accumulate`] touches ahead of use.
+/// Rows below the current taps that [`accumulate`] prefetches ahead of use.
 const AHEAD_ROWS: usize = 3;
 /// Whether [`accumulate`] prefetches rows ahead.
 const PREFETCH: bool = true;
@@ -149,9 +152,9 @@ pub(crate) fn accumulate<S: WarpSource + ?Sized>(
     if ok[..len].iter().all(|&o| o == 0) {
         return;
     }
-    // Touch the source rows a few rows below (one load per cache line): the next output
+    // Prefetch the source rows a few rows below (one per cache line): the next output
     // rows read them, and a row segment of a few cache lines is too short a stream for
-    // the hardware prefetcher, so without this the gathers below stall on L2 misses.
+    // the hardware prefetcher (at 720p the gathers stalled on cache misses without this).
     if PREFETCH {
         for k in (0..len).step_by(16) {
             src.prefetch(idx[k] as usize + AHEAD_ROWS * w);
@@ -447,5 +450,15 @@ mod tests {
         let mut out = RgbImage::new(1, 1, [0; 3]).unwrap();
         assert!(downsample_box_rgb_into(&img, 0, &mut out, false).is_err());
         assert!(downsample_box_rgb_into(&img, 400, &mut out, false).is_err());
+    }
+
+    /// The 16-bit lane sums hold at most `MAX_FRAMES` frames: larger windows are errors.
+    #[test]
+    fn recursive_window_capacity_is_bounded_by_the_lane_width() {
+        use crate::averaging::{MAX_FRAMES, RecursiveAverage};
+        assert!(RecursiveAverage::new(8, 8, MAX_FRAMES).is_ok());
+        assert!(RecursiveAverage::new(8, 8, MAX_FRAMES + 1).is_err());
+        assert!(RecursiveAverage::new(8, 8, 0).is_err());
+        assert!(RecursiveAverage::new(0, 8, 4).is_err());
     }
 }
