@@ -13,6 +13,7 @@
 //! average by `N` again; the recursion meant (and implemented) is on sums,
 //! `S_{j+1} = S_j + I_new - I_old`, `I_{j+1} = S_{j+1} / N`.
 
+use embodied_core::camera::UndistortMap;
 use embodied_core::image::{Image, RgbImage};
 use rayon::prelude::*;
 
@@ -33,6 +34,41 @@ pub const MAX_FRAMES: usize = 256;
 pub fn direct_into<S: WarpSource>(
     sources: &[S],
     maps: &[PixelMap],
+    out: &mut RgbImage,
+    valid: &mut Image<u8>,
+    parallel: bool,
+) -> Result<usize> {
+    direct_into_with(sources, maps, None, out, valid, parallel)
+}
+
+/// [`direct_into`] for DISTORTED source frames (e.g. fisheye, at the size of `lut`'s
+/// source camera), each sampled once: `maps[i]` takes output pixels to pixels of the
+/// pinhole virtual camera (the target of `lut`), and the source position is the
+/// bilinear interpolation of `lut`'s source coordinates there
+/// ([`crate::warp::distorted_source_position`]). This replaces undistorting each frame
+/// to the virtual camera and warping that image (two bilinear resamplings).
+///
+/// # Errors
+/// As [`direct_into`]; [`Error::FrameSize`] when a source is not the size of `lut`'s
+/// source camera.
+pub fn direct_into_distorted<S: WarpSource>(
+    sources: &[S],
+    maps: &[PixelMap],
+    lut: &UndistortMap,
+    out: &mut RgbImage,
+    valid: &mut Image<u8>,
+    parallel: bool,
+) -> Result<usize> {
+    for s in sources {
+        Error::check_size("distorted source frame", lut.source_dimensions(), s.size())?;
+    }
+    direct_into_with(sources, maps, Some(lut), out, valid, parallel)
+}
+
+fn direct_into_with<S: WarpSource>(
+    sources: &[S],
+    maps: &[PixelMap],
+    lut: Option<&UndistortMap>,
     out: &mut RgbImage,
     valid: &mut Image<u8>,
     parallel: bool,
@@ -58,7 +94,10 @@ pub fn direct_into<S: WarpSource>(
     // Rows in chunks of `kernel::CHUNK` pixels: per chunk, each source frame in turn
     // (sequential reads of the map and the sums; no per-pixel loop over frames).
     let row = |y: usize, o: &mut [[u8; 3]], m: &mut [u8]| -> usize {
-        kernel::direct_row(sources, maps, y, o, m)
+        match lut {
+            None => kernel::direct_row(sources, &kernel::Homography, maps, y, o, m),
+            Some(l) => kernel::direct_row(sources, &kernel::Distorted(l), maps, y, o, m),
+        }
     };
     let n = if use_parallel(parallel, out.len()) {
         out.as_mut_slice()
@@ -164,6 +203,37 @@ impl RecursiveAverage {
         map: &PixelMap,
         parallel: bool,
     ) -> Result<()> {
+        self.push_with(source, map, None, parallel)
+    }
+
+    /// [`RecursiveAverage::push`] of a DISTORTED source frame sampled once through the
+    /// undistortion table `lut`, as [`direct_into_distorted`] (`map` takes output pixels
+    /// to pixels of `lut`'s pinhole virtual camera).
+    ///
+    /// # Errors
+    /// [`Error::FrameSize`] when `source` is not the size of `lut`'s source camera.
+    pub fn push_distorted<S: WarpSource + ?Sized>(
+        &mut self,
+        source: &S,
+        map: &PixelMap,
+        lut: &UndistortMap,
+        parallel: bool,
+    ) -> Result<()> {
+        Error::check_size(
+            "distorted source frame",
+            lut.source_dimensions(),
+            source.size(),
+        )?;
+        self.push_with(source, map, Some(lut), parallel)
+    }
+
+    fn push_with<S: WarpSource + ?Sized>(
+        &mut self,
+        source: &S,
+        map: &PixelMap,
+        lut: Option<&UndistortMap>,
+        parallel: bool,
+    ) -> Result<()> {
         let slot = self.next;
         let full = self.len == self.capacity;
         let w = self.width;
@@ -181,7 +251,10 @@ impl RecursiveAverage {
                     }
                 },
             );
-            kernel::warp_row_packed(source, map, y, wp);
+            match lut {
+                None => kernel::warp_row_packed(source, &kernel::Homography, map, y, wp),
+                Some(l) => kernel::warp_row_packed(source, &kernel::Distorted(l), map, y, wp),
+            };
             kernel::dispatch(
                 #[inline(always)]
                 || {

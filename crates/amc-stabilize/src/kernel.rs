@@ -19,6 +19,8 @@
 //! functions run inside a `pulp` dispatch, so the loops are compiled for AVX2/FMA when
 //! the CPU has them (safe code; the binary still runs on any x86-64).
 
+use embodied_core::camera::UndistortMap;
+
 use crate::warp::{PixelMap, WarpSource};
 
 /// Output pixels per chunk.
@@ -98,13 +100,152 @@ impl Scratch {
     }
 }
 
-/// Adds the bilinear samples of `src` at `map(x0 + k, y)`, `k < len`, to `sums` (the
-/// coverage count in the high lane of `ga`). A position covers the pixel when it lies in
+/// How the kernel turns an output pixel into a source position: the homography alone
+/// ([`Homography`], pinhole sources) or the homography followed by an undistortion
+/// table ([`Distorted`], distorted sources sampled once). Selected once per row, so the
+/// pinhole loop carries no per-sample work for the distorted case.
+pub(crate) trait Coords: Sync {
+    /// Fills `idx`, `wx`, `wy`, `ok` of `scratch` for output pixels `(x0 + k, y)`,
+    /// `k < len <= CHUNK`, of a `w x h` source (`w, h >= 2`).
+    fn positions(
+        &self,
+        map: &PixelMap,
+        y: usize,
+        x0: usize,
+        len: usize,
+        size: (usize, usize),
+        scratch: &mut Scratch,
+    );
+}
+
+/// Pinhole sources: the homography gives the source position (5.13).
+pub(crate) struct Homography;
+
+/// Distorted sources: the homography gives a position `q` in the pinhole virtual camera,
+/// and the source position is the bilinear interpolation at `q` of the undistortion
+/// table's per-pixel source coordinates ([`distorted_position`]).
+pub(crate) struct Distorted<'a>(pub(crate) &'a UndistortMap);
+
+/// Integer tap and 1/256 weights of a source position (shared tail of both [`Coords`]).
+#[inline(always)]
+fn taps(
+    u: f32,
+    v: f32,
+    inside: bool,
+    w: usize,
+    wm2: i32,
+    hm2: i32,
+    k: usize,
+    scratch: &mut Scratch,
+) {
+    let (u, v) = if inside { (u, v) } else { (0.0, 0.0) };
+    // floor by the 2^23 trick (branch-free, vectorizable): round-to-nearest of
+    // `u - 0.5`; at an exact integer it may give `u - 1` with weight 256, the same
+    // bilinear value. (`u - 0.5` in [-0.5, 0) can give -1: clamped.)
+    let xi = (magic_round(u - 0.5) as i32).clamp(0, wm2);
+    let yi = (magic_round(v - 0.5) as i32).clamp(0, hm2);
+    scratch.wx[k] = magic_round((u - xi as f32) * 256.0).min(256);
+    scratch.wy[k] = magic_round((v - yi as f32) * 256.0).min(256);
+    scratch.idx[k] = (yi as u32) * (w as u32) + xi as u32;
+    scratch.ok[k] = if inside { u32::MAX } else { 0 };
+}
+
+impl Coords for Homography {
+    #[inline(always)]
+    fn positions(
+        &self,
+        map: &PixelMap,
+        y: usize,
+        x0: usize,
+        len: usize,
+        (w, h): (usize, usize),
+        scratch: &mut Scratch,
+    ) {
+        let (wm1, hm1) = ((w - 1) as f32, (h - 1) as f32);
+        let (wm2, hm2) = ((w - 2) as i32, (h - 2) as i32);
+        let m = &map.m;
+        let yf = y as f32;
+        let (c0, c1, c2) = (m[1] * yf + m[2], m[4] * yf + m[5], m[7] * yf + m[8]);
+        for k in 0..len.min(CHUNK) {
+            let xf = (x0 + k) as f32;
+            let hz = m[6] * xf + c2;
+            let iz = 1.0 / hz;
+            let u = (m[0] * xf + c0) * iz;
+            let v = (m[3] * xf + c1) * iz;
+            let inside = hz > 0.0 && u >= 0.0 && v >= 0.0 && u <= wm1 && v <= hm1;
+            taps(u, v, inside, w, wm2, hm2, k, scratch);
+        }
+    }
+}
+
+/// The source position of virtual-pinhole position `(qu, qv)` through the undistortion
+/// table `entries` (`lw x lh`, row-major source coordinates of each virtual pixel, NaN
+/// where there is none): the bilinear interpolation of the four surrounding entries, NaN
+/// outside `[0, lw - 1] x [0, lh - 1]` or next to an entry without source. The table is
+/// smooth, so this is the composed map to ~1e-3 px (tested against the camera model).
+#[inline(always)]
+pub(crate) fn lut_position(
+    entries: &[[f32; 2]],
+    lw: usize,
+    lh: usize,
+    qu: f32,
+    qv: f32,
+) -> (f32, f32) {
+    if lw < 2 || lh < 2 || entries.len() < lw * lh {
+        return (f32::NAN, f32::NAN);
+    }
+    let inq = qu >= 0.0 && qv >= 0.0 && qu <= (lw - 1) as f32 && qv <= (lh - 1) as f32;
+    let (qu, qv) = if inq { (qu, qv) } else { (0.0, 0.0) };
+    let qx = (qu as usize).min(lw - 2);
+    let qy = (qv as usize).min(lh - 2);
+    let (fx, fy) = (qu - qx as f32, qv - qy as f32);
+    let i = qy * lw + qx;
+    let (a, b, c, d) = (
+        entries[i],
+        entries[i + 1],
+        entries[i + lw],
+        entries[i + lw + 1],
+    );
+    let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
+    let u = lerp(lerp(a[0], b[0], fx), lerp(c[0], d[0], fx), fy);
+    let v = lerp(lerp(a[1], b[1], fx), lerp(c[1], d[1], fx), fy);
+    if inq { (u, v) } else { (f32::NAN, f32::NAN) }
+}
+
+impl Coords for Distorted<'_> {
+    #[inline(always)]
+    fn positions(
+        &self,
+        map: &PixelMap,
+        y: usize,
+        x0: usize,
+        len: usize,
+        (w, h): (usize, usize),
+        scratch: &mut Scratch,
+    ) {
+        let (wm1, hm1) = ((w - 1) as f32, (h - 1) as f32);
+        let (wm2, hm2) = ((w - 2) as i32, (h - 2) as i32);
+        let (entries, lw, lh) = (self.0.map(), self.0.width(), self.0.height());
+        for k in 0..len.min(CHUNK) {
+            let (qu, qv) = map.apply((x0 + k) as f32, y as f32);
+            let (u, v) = lut_position(entries, lw, lh, qu, qv);
+            // NaN (behind the camera, outside the table) fails every comparison.
+            let inside = u >= 0.0 && v >= 0.0 && u <= wm1 && v <= hm1;
+            taps(u, v, inside, w, wm2, hm2, k, scratch);
+        }
+    }
+}
+
+/// Adds the bilinear samples of `src` at the source positions of output pixels
+/// `(x0 + k, y)`, `k < len`, given by `coords` and `map`, to `sums` (the coverage count
+/// in the high lane of `ga`). A position covers the pixel when it lies in
 /// `[0, w - 1] x [0, h - 1]` in front of the camera. Sources smaller than 2 x 2 cover
 /// nothing.
 #[inline(always)]
-pub(crate) fn accumulate<S: WarpSource + ?Sized>(
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn accumulate<S: WarpSource + ?Sized, C: Coords + ?Sized>(
     src: &S,
+    coords: &C,
     map: &PixelMap,
     y: usize,
     x0: usize,
@@ -118,11 +259,7 @@ pub(crate) fn accumulate<S: WarpSource + ?Sized>(
         return;
     }
     let len = len.min(CHUNK);
-    let (wm1, hm1) = ((w - 1) as f32, (h - 1) as f32);
-    let (wm2, hm2) = ((w - 2) as i32, (h - 2) as i32);
-    let m = &map.m;
-    let yf = y as f32;
-    let (c0, c1, c2) = (m[1] * yf + m[2], m[4] * yf + m[5], m[7] * yf + m[8]);
+    coords.positions(map, y, x0, len, (w, h), scratch);
     let Scratch {
         idx,
         wx,
@@ -131,24 +268,6 @@ pub(crate) fn accumulate<S: WarpSource + ?Sized>(
         top,
         bottom,
     } = scratch;
-    for k in 0..len {
-        let xf = (x0 + k) as f32;
-        let hz = m[6] * xf + c2;
-        let iz = 1.0 / hz;
-        let u = (m[0] * xf + c0) * iz;
-        let v = (m[3] * xf + c1) * iz;
-        let inside = hz > 0.0 && u >= 0.0 && v >= 0.0 && u <= wm1 && v <= hm1;
-        let (u, v) = if inside { (u, v) } else { (0.0, 0.0) };
-        // floor by the 2^23 trick (branch-free, vectorizable): round-to-nearest of
-        // `u - 0.5`; at an exact integer it may give `u - 1` with weight 256, the same
-        // bilinear value. (`u - 0.5` in [-0.5, 0) can give -1: clamped.)
-        let xi = (magic_round(u - 0.5) as i32).clamp(0, wm2);
-        let yi = (magic_round(v - 0.5) as i32).clamp(0, hm2);
-        wx[k] = magic_round((u - xi as f32) * 256.0).min(256);
-        wy[k] = magic_round((v - yi as f32) * 256.0).min(256);
-        idx[k] = (yi as u32) * (w as u32) + xi as u32;
-        ok[k] = if inside { u32::MAX } else { 0 };
-    }
     if ok[..len].iter().all(|&o| o == 0) {
         return;
     }
@@ -224,8 +343,9 @@ pub(crate) fn dispatch<R>(f: impl FnOnce() -> R) -> R {
 
 /// One output row of the direct average (5.14): `out`, `valid` of row `y`; returns the
 /// number of valid pixels (covered by all `sources.len()` frames).
-pub(crate) fn direct_row<S: WarpSource>(
+pub(crate) fn direct_row<S: WarpSource, C: Coords + ?Sized>(
     sources: &[S],
+    coords: &C,
     maps: &[PixelMap],
     y: usize,
     out: &mut [[u8; 3]],
@@ -250,7 +370,16 @@ pub(crate) fn direct_row<S: WarpSource>(
                 for (s, map) in sources.iter().zip(maps) {
                     for (ci, (rb, ga)) in rb.chunks_mut(CHUNK).zip(ga.chunks_mut(CHUNK)).enumerate()
                     {
-                        accumulate(s, map, y, si * SEGMENT + ci * CHUNK, rb, ga, &mut scratch);
+                        accumulate(
+                            s,
+                            coords,
+                            map,
+                            y,
+                            si * SEGMENT + ci * CHUNK,
+                            rb,
+                            ga,
+                            &mut scratch,
+                        );
                     }
                 }
                 nvalid += write_means(rb, ga, total, os, ms);
@@ -262,8 +391,9 @@ pub(crate) fn direct_row<S: WarpSource>(
 
 /// One output row of a single warp (5.13) into packed words `R | G << 8 | B << 16 |
 /// covered << 24` (0 where not covered); returns the number of covered pixels.
-pub(crate) fn warp_row_packed<S: WarpSource + ?Sized>(
+pub(crate) fn warp_row_packed<S: WarpSource + ?Sized, C: Coords + ?Sized>(
     src: &S,
+    coords: &C,
     map: &PixelMap,
     y: usize,
     out: &mut [u32],
@@ -281,6 +411,7 @@ pub(crate) fn warp_row_packed<S: WarpSource + ?Sized>(
                 ga[..len].fill(0);
                 accumulate(
                     src,
+                    coords,
                     map,
                     y,
                     ci * CHUNK,

@@ -331,6 +331,7 @@ pub fn warp_rgb_into<S: WarpSource + ?Sized>(
     let row = |y: usize, o: &mut [[u8; 3]], m: &mut [u8]| -> usize {
         kernel::direct_row(
             std::slice::from_ref(&src),
+            &kernel::Homography,
             std::slice::from_ref(map),
             y,
             o,
@@ -353,6 +354,25 @@ pub fn warp_rgb_into<S: WarpSource + ?Sized>(
             .sum()
     };
     Ok(n)
+}
+
+/// The source position, in a DISTORTED frame, of output pixel `(x, y)` rendered through
+/// `map` (output pixels to pixels of the pinhole virtual camera, the target of `lut`) and
+/// the undistortion table `lut` (virtual pixels to source pixels): `q = map(x, y)`, then
+/// the bilinear interpolation of `lut`'s entries at `q`; `None` behind the camera,
+/// outside the table or where the table has no source pixel. The same computation as the
+/// single-pass warps [`crate::averaging::direct_into_distorted`] and
+/// [`crate::averaging::RecursiveAverage::push_distorted`] (before their coverage test
+/// against the source size).
+pub fn distorted_source_position(
+    map: &PixelMap,
+    lut: &UndistortMap,
+    x: f32,
+    y: f32,
+) -> Option<(f32, f32)> {
+    let (qu, qv) = map.apply(x, y);
+    let (u, v) = kernel::lut_position(lut.map(), lut.width(), lut.height(), qu, qv);
+    (u.is_finite() && v.is_finite()).then_some((u, v))
 }
 
 /// Resamples an RGB image through an [`UndistortMap`] (e.g. a fisheye frame into its
