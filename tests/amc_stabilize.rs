@@ -122,12 +122,13 @@ fn sharpness_study_separates_resampling_averaging_and_motion_blur() {
     assert!(s("gt6s") > s("gt6"), "{} vs {}", s("gt6s"), s("gt6"));
     // Averaging never sharpens (the gradient RMS of a mean is at most the mean RMS).
     assert!(s("gt6") <= 1.01 * s("gt1") && s("gt6s") <= 1.01 * s("gt1s"));
-    // With exact rotations to find, the estimator's output is the true-rotation average.
+    // With exact rotations to find, the estimator's output is the true-rotation average
+    // (the stabilizer samples each distorted frame once, like gt6s).
     assert!(
-        (s("stab") / s("gt6") - 1.0).abs() < 0.03,
-        "stab {} vs gt6 {}",
+        (s("stab") / s("gt6s") - 1.0).abs() < 0.03,
+        "stab {} vs gt6s {}",
         s("stab"),
-        s("gt6")
+        s("gt6s")
     );
     assert!((s("est6s") / s("gt6s") - 1.0).abs() < 0.03);
     // A 16 ms exposure of the shaking camera blurs the input.

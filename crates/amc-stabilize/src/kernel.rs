@@ -11,7 +11,8 @@
 //! them) and as [`crate::warp::sample_packed`] up to the rounding of weight ties.
 //!
 //! Per output row segment of [`SEGMENT`] pixels, each source frame is swept over the
-//! segment in chunks of [`CHUNK`] pixels: (1) the homography positions (exact division),
+//! segment in chunks of [`CHUNK`] pixels: (1) the homography positions (exact division;
+//! for a distorted source followed by the interpolated undistortion table, [`Distorted`]),
 //! weights, tap indices and coverage masks in a branch-free loop (vectorized), and a
 //! prefetch of the source rows [`AHEAD_ROWS`] below; (2) the taps gathered, the two of a
 //! source row as one 8-byte load (scalar loads, the only non-vectorized step); (3) the
@@ -128,6 +129,7 @@ pub(crate) struct Distorted<'a>(pub(crate) &'a UndistortMap);
 
 /// Integer tap and 1/256 weights of a source position (shared tail of both [`Coords`]).
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn taps(
     u: f32,
     v: f32,
@@ -194,18 +196,29 @@ pub(crate) fn lut_position(
     if lw < 2 || lh < 2 || entries.len() < lw * lh {
         return (f32::NAN, f32::NAN);
     }
-    let inq = qu >= 0.0 && qv >= 0.0 && qu <= (lw - 1) as f32 && qv <= (lh - 1) as f32;
+    lut_lookup(entries, lw, lh, qu, qv, true)
+}
+
+/// [`lut_position`] for a table already checked (`lw, lh >= 2`, `lw * lh` entries), with
+/// `front` false giving NaN (behind the camera).
+#[inline(always)]
+fn lut_lookup(
+    entries: &[[f32; 2]],
+    lw: usize,
+    lh: usize,
+    qu: f32,
+    qv: f32,
+    front: bool,
+) -> (f32, f32) {
+    let inq = front && qu >= 0.0 && qv >= 0.0 && qu <= (lw - 1) as f32 && qv <= (lh - 1) as f32;
     let (qu, qv) = if inq { (qu, qv) } else { (0.0, 0.0) };
     let qx = (qu as usize).min(lw - 2);
     let qy = (qv as usize).min(lh - 2);
     let (fx, fy) = (qu - qx as f32, qv - qy as f32);
     let i = qy * lw + qx;
-    let (a, b, c, d) = (
-        entries[i],
-        entries[i + 1],
-        entries[i + lw],
-        entries[i + lw + 1],
-    );
+    // One bounds check for the four taps (`i + lw + 1 < lw * lh`).
+    let e = &entries[i..i + lw + 2];
+    let (a, b, c, d) = (e[0], e[1], e[lw], e[lw + 1]);
     let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
     let u = lerp(lerp(a[0], b[0], fx), lerp(c[0], d[0], fx), fy);
     let v = lerp(lerp(a[1], b[1], fx), lerp(c[1], d[1], fx), fy);
@@ -226,9 +239,21 @@ impl Coords for Distorted<'_> {
         let (wm1, hm1) = ((w - 1) as f32, (h - 1) as f32);
         let (wm2, hm2) = ((w - 2) as i32, (h - 2) as i32);
         let (entries, lw, lh) = (self.0.map(), self.0.width(), self.0.height());
-        for k in 0..len.min(CHUNK) {
-            let (qu, qv) = map.apply((x0 + k) as f32, y as f32);
-            let (u, v) = lut_position(entries, lw, lh, qu, qv);
+        let len = len.min(CHUNK);
+        if lw < 2 || lh < 2 || entries.len() < lw * lh {
+            scratch.ok[..len].fill(0);
+            return;
+        }
+        let m = &map.m;
+        let yf = y as f32;
+        // The operation order of `PixelMap::apply` (so `distorted_source_position` is exact).
+        let (c0, c1, c2) = (m[1] * yf + m[2], m[4] * yf + m[5], m[7] * yf + m[8]);
+        for k in 0..len {
+            let xf = (x0 + k) as f32;
+            let hz = m[6] * xf + c2;
+            let iz = 1.0 / hz;
+            let (qu, qv) = ((m[0] * xf + c0) * iz, (m[3] * xf + c1) * iz);
+            let (u, v) = lut_lookup(entries, lw, lh, qu, qv, hz > 0.0);
             // NaN (behind the camera, outside the table) fails every comparison.
             let inside = u >= 0.0 && v >= 0.0 && u <= wm1 && v <= hm1;
             taps(u, v, inside, w, wm2, hm2, k, scratch);

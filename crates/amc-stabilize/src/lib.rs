@@ -35,9 +35,12 @@
 //! - Averaging window: frames `j - N_avg + 1 ..= j` (`N_avg` frames, as the text and
 //!   (5.14)'s `1/N_avg`; Algorithm 1's loop `j - N_avg ..= j` would be `N_avg + 1`).
 //!   The first frames average the `j + 1` frames available. Latency is zero frames.
-//! - Distorted cameras (fisheye): each frame is undistorted once to the pinhole virtual
-//!   camera with the same `fx, fy, cx, cy` (precomputed `UndistortMap`), so the rotation
-//!   warp is exactly `K R K^-1` for both estimation and rendering.
+//! - Distorted cameras (fisheye): the grey frame for the estimate is undistorted to the
+//!   pinhole virtual camera with the same `fx, fy, cx, cy` (precomputed `UndistortMap`),
+//!   so the rotation warp is exactly `K R K^-1`. The RGB frame is buffered distorted and
+//!   sampled ONCE at render time: output pixel -> `K R K^-1` -> virtual pixel `q` ->
+//!   bilinear interpolation of the map's source coordinates at `q` -> bilinear sample of
+//!   the distorted frame (undistorting and then warping would resample twice and blur).
 //! - Output size: `Processing` crops `round(margin w)` and `round(margin h)` pixels per
 //!   side of the processing frame (240 x 134 for 320 x 180 at 12.5%).
 //! - Rotation solve: warm start from the previous `R_kj` (Algorithm 1) on a 2-level

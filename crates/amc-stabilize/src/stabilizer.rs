@@ -2,7 +2,8 @@
 //!
 //! Per pushed frame `j`:
 //! 1. box-downsample to the processing resolution, grey levels (and, for a distorted
-//!    camera, undistortion to the pinhole virtual camera of the processing resolution);
+//!    camera, undistortion of the grey image to the pinhole virtual camera of the
+//!    processing resolution; the RGB frame is buffered distorted);
 //! 2. `R_kj` by inverse-compositional Lucas–Kanade on SO(3) against the template `I_k`,
 //!    warm-started from the previous `R_kj` (5.5, 5.6); `R_0j = R_0k R_kj`; the template is
 //!    replaced by the current frame every `N_track` frames (`R_0k <- R_0j`);
@@ -23,11 +24,10 @@ use lk_tracker::{PixelSelection, Rect, Rotation, SolverParams, Status, Tracker, 
 use nalgebra::Rotation3;
 use serde::{Deserialize, Serialize};
 
-use crate::averaging::{RecursiveAverage, direct_into};
+use crate::averaging::{RecursiveAverage, direct_into, direct_into_distorted};
 use crate::view_filter::ViewFilter;
 use crate::warp::{
-    PackedFrame, PixelMap, downsample_box_rgb_into, ensure_size, remap_rgb_into,
-    source_from_output_matrix,
+    PackedFrame, PixelMap, downsample_box_rgb_into, ensure_size, source_from_output_matrix,
 };
 use crate::{Error, Result};
 
@@ -361,9 +361,11 @@ impl Stabilizer {
     /// or distorted: [`embodied_core::camera::Camera`]) at `fps` frames per second
     /// (`dt = 1 / fps`).
     ///
-    /// A distorted camera (fisheye, radial-tangential) is undistorted once per frame to
-    /// the pinhole virtual camera with the same `fx, fy, cx, cy` (at processing resolution
-    /// for the rotation estimate, and at full resolution for full-resolution output).
+    /// For a distorted camera (fisheye, radial-tangential) the grey processing frame is
+    /// undistorted to the pinhole virtual camera with the same `fx, fy, cx, cy` for the
+    /// rotation estimate; the output samples each distorted RGB frame once through the
+    /// undistortion table of the render resolution
+    /// ([`crate::averaging::direct_into_distorted`]).
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] on a non-positive `fps`, invalid parameters, a
@@ -654,18 +656,13 @@ impl Stabilizer {
         let j = self.index;
         let slot = self.ring_next;
         let parallel = self.params.parallel;
-        // 1. Processing-resolution grey image (and the buffered render source).
+        // 1. Processing-resolution grey image (and the buffered render source). A
+        // distorted frame is buffered as it is (at render resolution) and sampled once
+        // through the undistortion table at render time.
         if self.full_output {
             downsample_box_rgb_into(frame, self.params.downsample, &mut self.small_rgb, parallel)?;
-            // Without undistortion the frame is packed straight from `frame` below.
-            if let Some(map) = &self.undistort_full {
-                remap_rgb_into(frame, map, &mut self.ring[slot], parallel)?;
-            }
         } else if self.undistort_processing.is_some() {
             frame.downsample_box_into(self.params.downsample, &mut self.small_rgb)?;
-            if let Some(map) = &self.undistort_processing {
-                remap_rgb_into(&self.small_rgb, map, &mut self.ring[slot], false)?;
-            }
         } else if self.params.downsample == 1 {
             self.ring[slot]
                 .as_mut_slice()
@@ -689,8 +686,10 @@ impl Stabilizer {
                 &self.gray
             }
         };
-        let render_src = if self.full_output && self.undistort_full.is_none() {
+        let render_src = if self.full_output {
             frame
+        } else if self.undistort_processing.is_some() {
+            &self.small_rgb
         } else {
             &self.ring[slot]
         };
@@ -773,23 +772,42 @@ impl Stabilizer {
         ensure_size(&mut out.valid, ow, oh, 0);
         let n_pix = (ow * oh) as f64;
         let mut saccade = false;
+        // The undistortion table of a distorted render source (sampled once).
+        let lut = if self.full_output {
+            self.undistort_full.as_ref()
+        } else {
+            self.undistort_processing.as_ref()
+        };
         let nvalid = match self.params.mode {
             Mode::Smooth => {
-                self.fill_maps();
-                direct_into(
-                    &self.packed[..self.ring_len],
-                    &self.maps,
-                    &mut out.image,
-                    &mut out.valid,
-                    parallel,
-                )?
+                self.maps.clear();
+                for r in &self.ring_orientation[..self.ring_len] {
+                    self.maps.push(map_for(&self.render, self.filter.view(), r));
+                }
+                match lut {
+                    None => direct_into(
+                        &self.packed[..self.ring_len],
+                        &self.maps,
+                        &mut out.image,
+                        &mut out.valid,
+                        parallel,
+                    )?,
+                    Some(lut) => direct_into_distorted(
+                        &self.packed[..self.ring_len],
+                        &self.maps,
+                        lut,
+                        &mut out.image,
+                        &mut out.valid,
+                        parallel,
+                    )?,
+                }
             }
             Mode::Saccade => {
                 let map = self.map_for(&self.ring_orientation[slot]);
                 let Some(rec) = self.recursive.as_mut() else {
                     return Err(Error::invalid("mode", "saccade state missing"));
                 };
-                rec.push(&self.packed[slot], &map, parallel)?;
+                push_frame(rec, &self.packed[slot], &map, lut, parallel)?;
                 let mut n = rec.render_into(&mut out.image, &mut out.valid);
                 if (n as f64) < self.params.recenter_valid_fraction * n_pix {
                     // A saccade: the view jumps to the current orientation, and the window
@@ -802,7 +820,7 @@ impl Stabilizer {
                             % self.params.n_avg;
                         let map =
                             map_for(&self.render, self.filter.view(), &self.ring_orientation[i]);
-                        rec.push(&self.packed[i], &map, parallel)?;
+                        push_frame(rec, &self.packed[i], &map, lut, parallel)?;
                     }
                     n = rec.render_into(&mut out.image, &mut out.valid);
                 }
@@ -825,13 +843,19 @@ impl Stabilizer {
     fn map_for(&self, r_0i: &Rotation3<f64>) -> PixelMap {
         map_for(&self.render, self.filter.view(), r_0i)
     }
+}
 
-    /// The maps of the buffered frames to the current view (ring order).
-    fn fill_maps(&mut self) {
-        self.maps.clear();
-        for r in &self.ring_orientation[..self.ring_len] {
-            self.maps.push(map_for(&self.render, self.filter.view(), r));
-        }
+/// Pushes a buffered frame into the recursive average, through `lut` when distorted.
+fn push_frame(
+    rec: &mut RecursiveAverage,
+    frame: &PackedFrame,
+    map: &PixelMap,
+    lut: Option<&UndistortMap>,
+    parallel: bool,
+) -> Result<()> {
+    match lut {
+        None => rec.push(frame, map, parallel),
+        Some(lut) => rec.push_distorted(frame, map, lut, parallel),
     }
 }
 

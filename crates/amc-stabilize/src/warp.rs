@@ -1,10 +1,11 @@
 //! Rendering a frame through a rotation (5.13): `I^stab_{j,i}(p_j) = I_i(R^stab_{i,j} p_j)`.
 //!
-//! Both the buffered source frames and the output view are pinhole cameras (a distorted
-//! input is undistorted once per frame to a pinhole virtual camera, see the crate
-//! documentation), so the map from an output pixel to a source pixel is the homography
+//! The output view and the source frames' (virtual) cameras are pinhole cameras, so the
+//! map from an output pixel to a source pixel is the homography
 //! `p_src ~ K_src R_src_from_out K_out^-1 p_out` (5.3, 5.4) and a frame is warped by one
-//! 3x3 matrix, [`PixelMap`].
+//! 3x3 matrix, [`PixelMap`]. A distorted source frame is sampled once: the homography
+//! gives its pinhole virtual camera's pixel, and the undistortion table's interpolated
+//! source coordinates there the distorted pixel ([`distorted_source_position`]).
 //!
 //! Sampling is bilinear with pixel centres on integer coordinates (`embodied_core::image`
 //! convention); a source position outside `[0, w - 1] x [0, h - 1]` does not cover the

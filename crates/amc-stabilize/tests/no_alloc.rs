@@ -1,11 +1,12 @@
 //! `Stabilizer::push_into` allocates nothing per frame after warm-up (ring buffers, reused
 //! outputs), in both modes and with full-resolution output on one thread, except in the
-//! frames where the rotation solver's template is replaced (every `N_track` frames).
+//! frames where the rotation solver's template is replaced (every `N_track` frames); also
+//! for a fisheye camera (distorted frames sampled once through the undistortion table).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use amc_stabilize::synth::{RotationWorld, periodic_shake};
 use amc_stabilize::{LkWarmStart, Mode, OutputSize, Stabilizer, StabilizerParams};
-use embodied_core::camera::{Camera, Pinhole};
+use embodied_core::camera::{Camera, KannalaBrandt, Pinhole};
 
 #[test]
 fn push_into_allocates_nothing_after_warm_up() {
@@ -67,6 +68,49 @@ fn push_into_allocates_nothing_after_warm_up() {
                 assert_eq!(
                     n, 0,
                     "{mode:?} {output:?} {levels} levels: frame {j} allocated {n} times"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn fisheye_push_into_allocates_nothing_after_warm_up() {
+    let fe = KannalaBrandt::new(74.0, 74.0, 63.5, 35.5, [0.03, -0.01, 0.0, 0.0]).unwrap();
+    let cam = Camera::new(128, 72, fe).unwrap();
+    let world = RotationWorld::new(260, 180, 74.0, 2).unwrap();
+    let frames: Vec<_> = (0..16)
+        .map(|i| world.render(&cam, &periodic_shake(i, 60.0, 1.0)).unwrap())
+        .collect();
+    for (mode, output) in [
+        (Mode::Smooth, OutputSize::Processing),
+        (Mode::Saccade, OutputSize::Processing),
+        (Mode::Smooth, OutputSize::Full),
+        (Mode::Saccade, OutputSize::Full),
+    ] {
+        let params = StabilizerParams {
+            mode,
+            output,
+            downsample: 2,
+            parallel: false,
+            lk_pyramid_levels: 2,
+            ..StabilizerParams::default()
+        };
+        let mut stab = Stabilizer::new(cam, 60.0, params).unwrap();
+        let mut out = stab.output_buffer();
+        for f in &frames[..8] {
+            stab.push_into(f, &mut out).unwrap();
+        }
+        for (j, f) in frames.iter().enumerate().skip(8) {
+            let n = allocation_counter::measure(|| {
+                stab.push_into(f, &mut out).unwrap();
+            })
+            .count_total;
+            // Template replacements (every N_track = 5 frames) allocate in lk-tracker.
+            if j % 5 != 0 {
+                assert_eq!(
+                    n, 0,
+                    "fisheye {mode:?} {output:?}: frame {j} allocated {n} times"
                 );
             }
         }
