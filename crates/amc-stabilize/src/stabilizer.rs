@@ -656,6 +656,8 @@ impl Stabilizer {
         let j = self.index;
         let slot = self.ring_next;
         let parallel = self.params.parallel;
+        let direct =
+            !self.full_output && self.undistort_processing.is_none() && self.params.downsample == 1;
         // 1. Processing-resolution grey image (and the buffered render source). A
         // distorted frame is buffered as it is (at render resolution) and sampled once
         // through the undistortion table at render time.
@@ -663,10 +665,9 @@ impl Stabilizer {
             downsample_box_rgb_into(frame, self.params.downsample, &mut self.small_rgb, parallel)?;
         } else if self.undistort_processing.is_some() {
             frame.downsample_box_into(self.params.downsample, &mut self.small_rgb)?;
-        } else if self.params.downsample == 1 {
-            self.ring[slot]
-                .as_mut_slice()
-                .copy_from_slice(frame.as_slice());
+        } else if direct {
+            // Pinhole at the processing resolution: the frame itself is the grey source
+            // and the render source; nothing to copy.
         } else {
             frame.downsample_box_into(self.params.downsample, &mut self.ring[slot])?;
         }
@@ -679,6 +680,8 @@ impl Stabilizer {
             None => {
                 let src = if self.full_output {
                     &self.small_rgb
+                } else if direct {
+                    frame
                 } else {
                     &self.ring[slot]
                 };
@@ -686,7 +689,7 @@ impl Stabilizer {
                 &self.gray
             }
         };
-        let render_src = if self.full_output {
+        let render_src = if self.full_output || direct {
             frame
         } else if self.undistort_processing.is_some() {
             &self.small_rgb
