@@ -349,6 +349,31 @@ pub struct SequenceResult {
     pub saccades: usize,
 }
 
+impl SequenceResult {
+    /// The row of one stream's metrics (5.4.2) alone: the estimator's fields (orientation
+    /// errors, speed, failures, saccades) empty; callers that have them fill them in.
+    fn from_metrics(name: &str, mode: &str, metrics: &SequenceMetrics) -> Self {
+        let s = metrics.summary();
+        Self {
+            name: name.to_string(),
+            mode: mode.to_string(),
+            nf_rms: s.normal_flow_rms_px,
+            di_rms: s.rms_difference,
+            sharpness: s.sharpness,
+            valid_pct: s.valid_fraction.map(|v| 100.0 * v),
+            w_rms_dps: s.angular_velocity_rms_dps,
+            w_view_rms_dps: s.view_angular_velocity_rms_dps,
+            orientation_error_deg_rms: None,
+            orientation_error_deg_max: None,
+            frame_rotation_error_deg_rms: None,
+            frames: s.frames,
+            fps: None,
+            track_failures: 0,
+            saccades: 0,
+        }
+    }
+}
+
 /// Ground-truth properties of one rendered sequence.
 #[derive(Debug, Clone, Serialize)]
 pub struct SequenceTruth {
@@ -1152,48 +1177,22 @@ fn run_sequence(
     };
     let mut results = Vec::new();
     for (k, run) in runs.iter().enumerate() {
-        let s = run.metrics.summary();
         let has_stab = run.stab.is_some();
         results.push(SequenceResult {
-            name: spec.name.to_string(),
-            mode: MODES[k].to_string(),
-            nf_rms: s.normal_flow_rms_px,
-            di_rms: s.rms_difference,
-            sharpness: s.sharpness,
-            valid_pct: s.valid_fraction.map(|v| 100.0 * v),
-            w_rms_dps: s.angular_velocity_rms_dps,
-            w_view_rms_dps: s.view_angular_velocity_rms_dps,
             orientation_error_deg_rms: (run.n_err > 0)
                 .then(|| (run.err2 / run.n_err as f64).sqrt()),
             orientation_error_deg_max: (run.n_err > 0).then_some(run.err_max),
             frame_rotation_error_deg_rms: (run.n_rel > 0)
                 .then(|| (run.rel2 / run.n_rel as f64).sqrt()),
-            frames: s.frames,
             fps: (has_stab && run.time > Duration::ZERO).then(|| n as f64 / run.time.as_secs_f64()),
             track_failures: run.failures,
             saccades: run.saccades,
+            ..SequenceResult::from_metrics(spec.name, MODES[k], &run.metrics)
         });
     }
     if let Some(o) = &oracle {
         for (name, m) in ORACLE_STREAMS.iter().zip(&o.metrics) {
-            let s = m.summary();
-            results.push(SequenceResult {
-                name: spec.name.to_string(),
-                mode: name.to_string(),
-                nf_rms: s.normal_flow_rms_px,
-                di_rms: s.rms_difference,
-                sharpness: s.sharpness,
-                valid_pct: s.valid_fraction.map(|v| 100.0 * v),
-                w_rms_dps: s.angular_velocity_rms_dps,
-                w_view_rms_dps: s.view_angular_velocity_rms_dps,
-                orientation_error_deg_rms: None,
-                orientation_error_deg_max: None,
-                frame_rotation_error_deg_rms: None,
-                frames: s.frames,
-                fps: None,
-                track_failures: 0,
-                saccades: 0,
-            });
+            results.push(SequenceResult::from_metrics(spec.name, name, m));
         }
     }
     Ok((results, truth, plot_data, [runs[1].time, runs[2].time], n))
@@ -1999,25 +1998,11 @@ pub fn compare_vidstab(
     let rows = metrics
         .iter()
         .zip(names)
-        .map(|(m, mode)| {
-            let s = m.summary();
-            SequenceResult {
-                name: spec.name.to_string(),
-                mode: mode.to_string(),
-                nf_rms: s.normal_flow_rms_px,
-                di_rms: s.rms_difference,
-                sharpness: s.sharpness,
-                valid_pct: s.valid_fraction.map(|v| 100.0 * v),
-                w_rms_dps: None,
-                w_view_rms_dps: None,
-                orientation_error_deg_rms: None,
-                orientation_error_deg_max: None,
-                frame_rotation_error_deg_rms: None,
-                frames: s.frames,
-                fps: None,
-                track_failures: 0,
-                saccades: 0,
-            }
+        .map(|(m, mode)| SequenceResult {
+            // vidstab's outputs have no estimated orientation to report.
+            w_rms_dps: None,
+            w_view_rms_dps: None,
+            ..SequenceResult::from_metrics(spec.name, mode, m)
         })
         .collect();
     Ok(VidstabComparison {
@@ -2451,26 +2436,7 @@ pub fn stabilize_input(opts: &InputOptions) -> Result<InputReport> {
         )
         .write_png(&p, (1400, 1100))?;
     files.push(p.display().to_string());
-    let summary = |m: &SequenceMetrics, mode: &str| {
-        let s = m.summary();
-        SequenceResult {
-            name: stem.clone(),
-            mode: mode.into(),
-            nf_rms: s.normal_flow_rms_px,
-            di_rms: s.rms_difference,
-            sharpness: s.sharpness,
-            valid_pct: s.valid_fraction.map(|v| 100.0 * v),
-            w_rms_dps: s.angular_velocity_rms_dps,
-            w_view_rms_dps: s.view_angular_velocity_rms_dps,
-            orientation_error_deg_rms: None,
-            orientation_error_deg_max: None,
-            frame_rotation_error_deg_rms: None,
-            frames: s.frames,
-            fps: None,
-            track_failures: 0,
-            saccades: 0,
-        }
-    };
+    let summary = |m: &SequenceMetrics, mode: &str| SequenceResult::from_metrics(&stem, mode, m);
     let report = InputReport {
         binary: "amc-stabilize",
         machine: machine_description(),

@@ -30,7 +30,7 @@ use amc_stabilize::{LkSelection, LkWarmStart, Mode, OutputSize, Stabilizer, Stab
 use embodied_core::camera::{Camera, Pinhole};
 use embodied_core::image::{GrayImage, RgbImage};
 use embodied_core::so3;
-use lk_tracker::{Rect, Rotation, SolverParams, Tracker, TrackerParams};
+use lk_tracker::{Rect, Rotation, Tracker};
 
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
@@ -212,16 +212,7 @@ fn robust_timing(
         println!("robust timing: push_into {push_ms:.3} ms/frame (min of {reps} runs per frame)");
         return;
     }
-    let tracker_params = TrackerParams {
-        solver: SolverParams {
-            selection: params.lk_selection.into(),
-            max_iterations: params.lk_max_iterations,
-            step_tol_px: params.lk_step_tol_px,
-            ..SolverParams::default()
-        },
-        pyramid_levels: params.lk_pyramid_levels,
-        reset_every: Some(params.n_track),
-    };
+    let tracker_params = params.tracker_params();
     let mut gray = GrayImage::new(pw, ph, 0.0).unwrap();
     let lk_ms = min_of_reps(reps, || {
         frames[0].to_gray_into(&mut gray);

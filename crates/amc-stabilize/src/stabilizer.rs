@@ -174,6 +174,22 @@ impl Default for StabilizerParams {
 }
 
 impl StabilizerParams {
+    /// The rotation tracker's parameters these settings give (Algorithm 1: template reset
+    /// every `n_track` frames; the coarse-level tolerance is set on the tracker itself,
+    /// `lk_tracker::Tracker::set_coarse_step_tol_px`).
+    pub fn tracker_params(&self) -> TrackerParams {
+        TrackerParams {
+            solver: SolverParams {
+                selection: self.lk_selection.into(),
+                max_iterations: self.lk_max_iterations,
+                step_tol_px: self.lk_step_tol_px,
+                ..SolverParams::default()
+            },
+            pyramid_levels: self.lk_pyramid_levels,
+            reset_every: Some(self.n_track),
+        }
+    }
+
     fn check(&self) -> Result<()> {
         if self.n_track == 0 {
             return Err(Error::invalid("n_track", "at least 1 frame"));
@@ -468,16 +484,7 @@ impl Stabilizer {
                 )
             }
         };
-        let tracker_params = TrackerParams {
-            solver: SolverParams {
-                selection: params.lk_selection.into(),
-                max_iterations: params.lk_max_iterations,
-                step_tol_px: params.lk_step_tol_px,
-                ..SolverParams::default()
-            },
-            pyramid_levels: params.lk_pyramid_levels,
-            reset_every: Some(params.n_track),
-        };
+        let tracker_params = params.tracker_params();
         let dt = 1.0 / fps;
         let filter = ViewFilter::for_frame_period(dt, params.alpha_a_per_dt, params.alpha_b_per_dt)
             .map_err(|e| match e {
