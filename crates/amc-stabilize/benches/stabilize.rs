@@ -310,13 +310,17 @@ mod reference {
 }
 
 /// `AMC_STAGE_PROFILE=1 cargo bench -p amc-stabilize --bench stabilize`: per-stage
-/// minimum-of-N wall times, the reference (pre-issue-7) and the current kernel
+/// minimum-of-N wall times (N = `AMC_STAGE_REPS`, default 5), the reference (pre-issue-7) and the current kernel
 /// interleaved (robust on a shared, loaded machine), and their outputs compared.
 fn stage_profile() {
     use std::time::Instant;
+    let reps: usize = std::env::var("AMC_STAGE_REPS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(5);
     let time_min = |f: &mut dyn FnMut()| {
         let mut best = f64::INFINITY;
-        for _ in 0..5 {
+        for _ in 0..reps {
             let t = Instant::now();
             f();
             best = best.min(t.elapsed().as_secs_f64());

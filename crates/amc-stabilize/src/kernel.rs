@@ -83,8 +83,8 @@ pub(crate) struct Scratch {
     wx: [u32; CHUNK],
     wy: [u32; CHUNK],
     ok: [u32; CHUNK],
-    top: [u64; CHUNK],
-    bottom: [u64; CHUNK],
+    /// The four taps of each sample: top-left, top-right, bottom-left, bottom-right.
+    taps: [[u32; CHUNK]; 4],
 }
 
 impl Scratch {
@@ -95,8 +95,7 @@ impl Scratch {
             wx: [0; CHUNK],
             wy: [0; CHUNK],
             ok: [0; CHUNK],
-            top: [0; CHUNK],
-            bottom: [0; CHUNK],
+            taps: [[0; CHUNK]; 4],
         }
     }
 }
@@ -127,7 +126,11 @@ pub(crate) struct Homography;
 /// table's per-pixel source coordinates ([`distorted_position`]).
 pub(crate) struct Distorted<'a>(pub(crate) &'a UndistortMap);
 
-/// Integer tap and 1/256 weights of a source position (shared tail of both [`Coords`]).
+/// Integer tap and 1/256 weights of a source position (shared tail of both [`Coords`]),
+/// in fixed point: `U = round(256 u)` (exact scaling, then round to nearest even), the
+/// tap `U >> 8` clamped to `w - 2` and the weight `U - 256 * tap` (256 at the last
+/// column). This is `round(256 (u - floor u))` exactly (`u - floor u` and the scaling are
+/// exact in `f32`), so the same bilinear value as rounding the fraction.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn taps(
@@ -141,13 +144,12 @@ fn taps(
     scratch: &mut Scratch,
 ) {
     let (u, v) = if inside { (u, v) } else { (0.0, 0.0) };
-    // floor by the 2^23 trick (branch-free, vectorizable): round-to-nearest of
-    // `u - 0.5`; at an exact integer it may give `u - 1` with weight 256, the same
-    // bilinear value. (`u - 0.5` in [-0.5, 0) can give -1: clamped.)
-    let xi = (magic_round(u - 0.5) as i32).clamp(0, wm2);
-    let yi = (magic_round(v - 0.5) as i32).clamp(0, hm2);
-    scratch.wx[k] = magic_round((u - xi as f32) * 256.0).min(256);
-    scratch.wy[k] = magic_round((v - yi as f32) * 256.0).min(256);
+    // In range, 256 u <= 256 (w - 1) < 2^22: `magic_round` is exact round-to-nearest.
+    let (uu, vv) = (magic_round(u * 256.0) as i32, magic_round(v * 256.0) as i32);
+    let xi = (uu >> 8).min(wm2);
+    let yi = (vv >> 8).min(hm2);
+    scratch.wx[k] = (uu - (xi << 8)) as u32;
+    scratch.wy[k] = (vv - (yi << 8)) as u32;
     scratch.idx[k] = (yi as u32) * (w as u32) + xi as u32;
     scratch.ok[k] = if inside { u32::MAX } else { 0 };
 }
@@ -168,8 +170,10 @@ impl Coords for Homography {
         let m = &map.m;
         let yf = y as f32;
         let (c0, c1, c2) = (m[1] * yf + m[2], m[4] * yf + m[5], m[7] * yf + m[8]);
+        // `i32` to `f32` is one instruction per 8 lanes (`usize` to `f32` is emulated).
+        let x0 = x0 as i32;
         for k in 0..len.min(CHUNK) {
-            let xf = (x0 + k) as f32;
+            let xf = (x0 + k as i32) as f32;
             let hz = m[6] * xf + c2;
             let iz = 1.0 / hz;
             let u = (m[0] * xf + c0) * iz;
@@ -248,8 +252,9 @@ impl Coords for Distorted<'_> {
         let yf = y as f32;
         // The operation order of `PixelMap::apply` (so `distorted_source_position` is exact).
         let (c0, c1, c2) = (m[1] * yf + m[2], m[4] * yf + m[5], m[7] * yf + m[8]);
+        let x0 = x0 as i32;
         for k in 0..len {
-            let xf = (x0 + k) as f32;
+            let xf = (x0 + k as i32) as f32;
             let hz = m[6] * xf + c2;
             let iz = 1.0 / hz;
             let (qu, qv) = ((m[0] * xf + c0) * iz, (m[3] * xf + c1) * iz);
@@ -290,8 +295,7 @@ pub(crate) fn accumulate<S: WarpSource + ?Sized, C: Coords + ?Sized>(
         wx,
         wy,
         ok,
-        top,
-        bottom,
+        taps,
     } = scratch;
     if ok[..len].iter().all(|&o| o == 0) {
         return;
@@ -306,13 +310,13 @@ pub(crate) fn accumulate<S: WarpSource + ?Sized, C: Coords + ?Sized>(
     }
     // Gather (indices are clamped in range, so every load is valid; uncovered samples
     // are masked afterwards).
-    src.gather(&idx[..len], top, bottom);
+    src.gather(&idx[..len], taps);
+    let [ta, tb, tc, td] = &*taps;
     for k in 0..len {
         // A scalar weight multiplies both lanes of a word.
         let (fx, fy) = (wx[k], wy[k]);
         let (gx, gy) = (256 - fx, 256 - fy);
-        let (a, b) = (top[k] as u32, (top[k] >> 32) as u32);
-        let (c, d) = (bottom[k] as u32, (bottom[k] >> 32) as u32);
+        let (a, b, c, d) = (ta[k], tb[k], tc[k], td[k]);
         let top = lerp2(a & LANES, b & LANES, gx, fx);
         let bottom = lerp2(c & LANES, d & LANES, gx, fx);
         let rb = lerp2(top, bottom, gy, fy);

@@ -105,23 +105,18 @@ pub trait WarpSource: Sync {
     /// The pixel at row-major index `i` (`i < width * height`) packed as
     /// `R | G << 8 | B << 16 | 1 << 24`.
     fn px(&self, i: usize) -> u32;
-    /// For each `k < idx.len()`, the bilinear taps of `i = idx[k]` as pairs of packed
-    /// pixels: `top[k] = px(i) | px(i + 1) << 32` and
-    /// `bottom[k] = px(i + w) | px(i + w + 1) << 32`; every `i` is at most
+    /// For each `k < idx.len()`, the four bilinear taps of `i = idx[k]`:
+    /// `taps[0][k] = px(i)`, `taps[1][k] = px(i + 1)`, `taps[2][k] = px(i + w)`,
+    /// `taps[3][k] = px(i + w + 1)`; every `i` is at most
     /// `(height - 2) * width + width - 2` (all taps in the image).
     #[inline(always)]
-    fn gather(
-        &self,
-        idx: &[u32],
-        top: &mut [u64; kernel::CHUNK],
-        bottom: &mut [u64; kernel::CHUNK],
-    ) {
+    fn gather(&self, idx: &[u32], taps: &mut [[u32; kernel::CHUNK]; 4]) {
         let w = self.size().0;
-        let pair = |i: usize| u64::from(self.px(i)) | (u64::from(self.px(i + 1)) << 32);
+        let [a, b, c, d] = taps;
         for (k, &i) in idx.iter().enumerate().take(kernel::CHUNK) {
             let i = i as usize;
-            top[k] = pair(i);
-            bottom[k] = pair(i + w);
+            (a[k], b[k]) = (self.px(i), self.px(i + 1));
+            (c[k], d[k]) = (self.px(i + w), self.px(i + w + 1));
         }
     }
     /// Hints the cache to fetch pixel `i` (clamped to the image); a no-op by default.
@@ -148,13 +143,8 @@ impl<T: WarpSource + ?Sized> WarpSource for &T {
         (**self).px(i)
     }
     #[inline(always)]
-    fn gather(
-        &self,
-        idx: &[u32],
-        top: &mut [u64; kernel::CHUNK],
-        bottom: &mut [u64; kernel::CHUNK],
-    ) {
-        (**self).gather(idx, top, bottom);
+    fn gather(&self, idx: &[u32], taps: &mut [[u32; kernel::CHUNK]; 4]) {
+        (**self).gather(idx, taps);
     }
     #[inline(always)]
     fn prefetch(&self, i: usize) {
@@ -234,25 +224,20 @@ impl WarpSource for PackedFrame {
         self.data[i]
     }
     #[inline(always)]
-    fn gather(
-        &self,
-        idx: &[u32],
-        top: &mut [u64; kernel::CHUNK],
-        bottom: &mut [u64; kernel::CHUNK],
-    ) {
+    fn gather(&self, idx: &[u32], taps: &mut [[u32; kernel::CHUNK]; 4]) {
         let w = self.width;
         if w < 2 || self.height < 2 {
             return;
         }
         // Clamping to the last valid top-left tap bounds every load (`d.len() = max + w +
-        // 2`); the two taps of a row are one 8-byte load.
+        // 2`); one range check per sample covers its four taps.
         let max = (self.height - 2) * w + w - 2;
         let d = &self.data[..max + w + 2];
-        let pair = |s: &[u32]| u64::from(s[0]) | (u64::from(s[1]) << 32);
+        let [a, b, c, e] = taps;
         for (k, &i) in idx.iter().enumerate().take(kernel::CHUNK) {
             let i = (i as usize).min(max);
-            top[k] = pair(&d[i..i + 2]);
-            bottom[k] = pair(&d[i + w..i + w + 2]);
+            let t = &d[i..i + w + 2];
+            (a[k], b[k], c[k], e[k]) = (t[0], t[1], t[w], t[w + 1]);
         }
     }
     #[inline(always)]
