@@ -83,6 +83,9 @@ pub(crate) struct Scratch {
     wx: [u32; CHUNK],
     wy: [u32; CHUNK],
     ok: [u32; CHUNK],
+    /// Tap column and row of each sample (0 where not covered).
+    xs: [u32; CHUNK],
+    ys: [u32; CHUNK],
     /// The four taps of each sample: top-left, top-right, bottom-left, bottom-right.
     taps: [[u32; CHUNK]; 4],
 }
@@ -95,6 +98,8 @@ impl Scratch {
             wx: [0; CHUNK],
             wy: [0; CHUNK],
             ok: [0; CHUNK],
+            xs: [0; CHUNK],
+            ys: [0; CHUNK],
             taps: [[0; CHUNK]; 4],
         }
     }
@@ -151,6 +156,8 @@ fn taps(
     scratch.wx[k] = (uu - (xi << 8)) as u32;
     scratch.wy[k] = (vv - (yi << 8)) as u32;
     scratch.idx[k] = (yi as u32) * (w as u32) + xi as u32;
+    scratch.xs[k] = xi as u32;
+    scratch.ys[k] = yi as u32;
     scratch.ok[k] = if inside { u32::MAX } else { 0 };
 }
 
@@ -266,6 +273,163 @@ impl Coords for Distorted<'_> {
     }
 }
 
+/// The AVX2 token when this CPU has AVX2 (`pulp`'s safe runtime detection): the taps of
+/// a [`WarpSource::packed_rows`] source are then gathered by [`gather_rows`].
+#[derive(Clone, Copy)]
+pub(crate) struct Simd(
+    #[cfg(target_arch = "x86_64")] Option<pulp::x86::V3>,
+    #[cfg(not(target_arch = "x86_64"))] Option<()>,
+);
+
+impl Simd {
+    /// Detects AVX2 (cached by the standard library after the first call).
+    #[inline(always)]
+    pub(crate) fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        return Self(pulp::x86::V3::try_new());
+        #[cfg(not(target_arch = "x86_64"))]
+        Self(None)
+    }
+}
+
+/// The four taps of each sample, as [`WarpSource::gather`], from row-major packed pixels
+/// `d` of width `w`, eight samples at a time: when the eight taps lie in one or two
+/// adjacent rows and span at most 15 columns, three rows of 16 pixels are loaded and the
+/// taps picked by lane permutes (`vpermd`), instead of 32 scalar loads and stores.
+/// Other groups, and the tail, take the scalar loads. `xs`, `ys` are the tap columns and
+/// rows, `idx = ys * w + xs`; uncovered samples (`ok` 0) get arbitrary in-image taps.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn gather_rows(
+    simd: pulp::x86::V3,
+    d: &[u32],
+    w: usize,
+    (idx, xs, ys, ok): (&[u32], &[u32], &[u32], &[u32]),
+    taps: &mut [[u32; CHUNK]; 4],
+) {
+    use core::arch::x86_64::__m256i;
+    use pulp::bytemuck::cast;
+    let (avx, avx2) = (simd.avx, simd.avx2);
+    let len = idx
+        .len()
+        .min(xs.len())
+        .min(ys.len())
+        .min(ok.len())
+        .min(CHUNK);
+    let rows = if w >= 16 { d.len() / w } else { 0 };
+    let load16 = |r: usize| -> Option<(__m256i, __m256i)> {
+        let s = d.get(r..r + 16)?;
+        let (lo, hi) = s.split_first_chunk::<8>()?;
+        let hi = hi.first_chunk::<8>()?;
+        Some((cast(*lo), cast(*hi)))
+    };
+    // Lane `j` of the 16 pixels `(lo, hi)` at offsets `o` (0..16): `vpermd` uses the low
+    // three bits, the blend picks the half.
+    let seven = avx._mm256_set1_epi32(7);
+    let pick = |(lo, hi): (__m256i, __m256i), o: __m256i| {
+        avx2._mm256_blendv_epi8(
+            avx2._mm256_permutevar8x32_epi32(lo, o),
+            avx2._mm256_permutevar8x32_epi32(hi, o),
+            avx2._mm256_cmpgt_epi32(o, seven),
+        )
+    };
+    let one = avx._mm256_set1_epi32(1);
+    let fourteen = avx._mm256_set1_epi32(14);
+    let zero = avx._mm256_setzero_si256();
+    let [ta, tb, tc, td] = taps;
+    let mut k = 0;
+    while k + 8 <= len && rows >= 2 {
+        let lanes = |a: &[u32]| -> [u32; 8] { core::array::from_fn(|j| a[k + j]) };
+        let (x, y, m) = (lanes(xs), lanes(ys), lanes(ok));
+        // Base column and row guessed from the ends of the group (monotonic for
+        // near-identity maps), then every lane checked.
+        let xb = x[0].min(x[7]).min((w - 16) as u32);
+        let y0 = y[0].min(y[7]);
+        let r0 = y0 as usize * w + xb as usize;
+        let (xv, yv, mv): (__m256i, __m256i, __m256i) = (cast(x), cast(y), cast(m));
+        let o = avx2._mm256_and_si256(
+            avx2._mm256_sub_epi32(xv, avx._mm256_set1_epi32(xb as i32)),
+            mv,
+        );
+        let dy = avx2._mm256_and_si256(
+            avx2._mm256_sub_epi32(yv, avx._mm256_set1_epi32(y0 as i32)),
+            mv,
+        );
+        // Unsigned o <= 14 and dy <= 1 in every lane (negative differences are huge).
+        let fits = avx2._mm256_and_si256(
+            avx2._mm256_cmpeq_epi32(avx2._mm256_max_epu32(o, fourteen), fourteen),
+            avx2._mm256_cmpeq_epi32(avx2._mm256_max_epu32(dy, one), one),
+        );
+        let two_rows = avx2._mm256_movemask_epi8(avx2._mm256_cmpgt_epi32(dy, zero)) != 0;
+        let rows_needed = if two_rows { 3 } else { 2 };
+        let loaded = if avx2._mm256_movemask_epi8(fits) == -1 && (y0 as usize) + rows_needed <= rows
+        {
+            match (load16(r0), load16(r0 + w)) {
+                (Some(row0), Some(row1)) => {
+                    let o1 = avx2._mm256_add_epi32(o, one);
+                    let (mut a, mut b) = (pick(row0, o), pick(row0, o1));
+                    let (mut c, mut e) = (pick(row1, o), pick(row1, o1));
+                    let mut ok2 = true;
+                    if two_rows {
+                        if let Some(row2) = load16(r0 + 2 * w) {
+                            let lower = avx2._mm256_cmpgt_epi32(dy, zero);
+                            let (c2, e2) = (pick(row2, o), pick(row2, o1));
+                            a = avx2._mm256_blendv_epi8(a, c, lower);
+                            b = avx2._mm256_blendv_epi8(b, e, lower);
+                            c = avx2._mm256_blendv_epi8(c, c2, lower);
+                            e = avx2._mm256_blendv_epi8(e, e2, lower);
+                        } else {
+                            ok2 = false;
+                        }
+                    }
+                    if ok2 {
+                        for (t, v) in [(&mut *ta, a), (&mut *tb, b), (&mut *tc, c), (&mut *td, e)] {
+                            let v: [u32; 8] = cast(v);
+                            t[k..k + 8].copy_from_slice(&v);
+                        }
+                    }
+                    ok2
+                }
+                _ => false,
+            }
+        } else {
+            false
+        };
+        if !loaded {
+            gather_scalar(
+                d,
+                w,
+                &idx[k..k + 8],
+                k,
+                [&mut *ta, &mut *tb, &mut *tc, &mut *td],
+            );
+        }
+        k += 8;
+    }
+    if k < len {
+        gather_scalar(d, w, &idx[k..len], k, [ta, tb, tc, td]);
+    }
+}
+
+/// Scalar tap loads for samples `k0 + j` at `idx[j]` (clamped into `d`).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn gather_scalar(d: &[u32], w: usize, idx: &[u32], k0: usize, taps: [&mut [u32; CHUNK]; 4]) {
+    let [a, b, c, e] = taps;
+    let Some(max) = d.len().checked_sub(w + 2) else {
+        return;
+    };
+    for (j, &i) in idx.iter().enumerate() {
+        let k = k0 + j;
+        if k >= CHUNK {
+            break;
+        }
+        let i = (i as usize).min(max);
+        let t = &d[i..i + w + 2];
+        (a[k], b[k], c[k], e[k]) = (t[0], t[1], t[w], t[w + 1]);
+    }
+}
+
 /// Adds the bilinear samples of `src` at the source positions of output pixels
 /// `(x0 + k, y)`, `k < len`, given by `coords` and `map`, to `sums` (the coverage count
 /// in the high lane of `ga`). A position covers the pixel when it lies in
@@ -274,6 +438,7 @@ impl Coords for Distorted<'_> {
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn accumulate<S: WarpSource + ?Sized, C: Coords + ?Sized>(
+    simd: Simd,
     src: &S,
     coords: &C,
     map: &PixelMap,
@@ -295,6 +460,8 @@ pub(crate) fn accumulate<S: WarpSource + ?Sized, C: Coords + ?Sized>(
         wx,
         wy,
         ok,
+        xs,
+        ys,
         taps,
     } = scratch;
     if ok[..len].iter().all(|&o| o == 0) {
@@ -310,7 +477,19 @@ pub(crate) fn accumulate<S: WarpSource + ?Sized, C: Coords + ?Sized>(
     }
     // Gather (indices are clamped in range, so every load is valid; uncovered samples
     // are masked afterwards).
-    src.gather(&idx[..len], taps);
+    match (simd.0, src.packed_rows()) {
+        #[cfg(target_arch = "x86_64")]
+        (Some(v3), Some(data)) => {
+            gather_rows(
+                v3,
+                data,
+                w,
+                (&idx[..len], &xs[..len], &ys[..len], &ok[..len]),
+                taps,
+            );
+        }
+        _ => src.gather(&idx[..len], taps),
+    }
     let [ta, tb, tc, td] = &*taps;
     for k in 0..len {
         // A scalar weight multiplies both lanes of a word.
@@ -331,10 +510,11 @@ pub(crate) fn accumulate<S: WarpSource + ?Sized, C: Coords + ?Sized>(
 /// `round(sum / n)` (half up) of 16-bit lane sums of `n <= 256` bytes, exactly, in `f32`:
 /// `floor((s + floor(n / 2) + 0.5) / n)`; the quotient is at most 255, so the `f32`
 /// error (< 1e-4) stays far below the `0.5 / n` distance to the next integer. 0 for
-/// `n = 0`.
+/// `n = 0`. (Conversions go through `i32`, one instruction per 8 lanes; the values are
+/// below 2^24.)
 #[inline(always)]
-fn div_round(s: u32, n: u32, inv: f32) -> u8 {
-    (((s + n / 2) as f32 + 0.5) * inv) as u8
+fn div_round(s: u32, n: u32, inv: f32) -> u32 {
+    ((((s + n / 2) as i32) as f32 + 0.5) * inv) as i32 as u32
 }
 
 /// Writes the means of the sums `rb`, `ga` to `out` and `valid` (1 where `total` frames
@@ -347,20 +527,32 @@ pub(crate) fn write_means(
     out: &mut [[u8; 3]],
     valid: &mut [u8],
 ) -> usize {
-    let mut nvalid = 0;
-    for (((o, m), &rb), &ga) in out.iter_mut().zip(valid.iter_mut()).zip(rb).zip(ga) {
+    let len = rb
+        .len()
+        .min(ga.len())
+        .min(out.len())
+        .min(valid.len())
+        .min(SEGMENT);
+    // The means packed as `R | G << 8 | B << 16` in a vectorized pass, then stored as
+    // bytes (the 3-byte stores do not vectorize).
+    let mut packed = [0u32; SEGMENT];
+    let mut nvalid = 0u32;
+    for k in 0..len {
+        let (rb, ga) = (rb[k], ga[k]);
         let n = ga >> 16;
-        let inv = if n == 0 { 0.0 } else { 1.0 / n as f32 };
-        *o = [
-            div_round(rb & 0xFFFF, n, inv),
-            div_round(ga & 0xFFFF, n, inv),
-            div_round(rb >> 16, n, inv),
-        ];
-        let ok = n == total;
-        *m = u8::from(ok);
-        nvalid += usize::from(ok);
+        let inv = if n == 0 { 0.0 } else { 1.0 / (n as i32) as f32 };
+        packed[k] = div_round(rb & 0xFFFF, n, inv)
+            | div_round(ga & 0xFFFF, n, inv) << 8
+            | div_round(rb >> 16, n, inv) << 16;
+        let ok = u32::from(n == total);
+        valid[k] = ok as u8;
+        nvalid += ok;
     }
-    nvalid
+    for (o, &p) in out.iter_mut().zip(&packed[..len]) {
+        let [r, g, b, _] = p.to_le_bytes();
+        *o = [r, g, b];
+    }
+    nvalid as usize
 }
 
 /// Runs `f` compiled for the best instruction set of this CPU (AVX2/FMA or AVX-512 when
@@ -386,6 +578,7 @@ pub(crate) fn direct_row<S: WarpSource, C: Coords + ?Sized>(
         || {
             let mut sums = Sums::new();
             let mut scratch = Scratch::new();
+            let simd = Simd::detect();
             let mut nvalid = 0;
             for (si, (os, ms)) in out
                 .chunks_mut(SEGMENT)
@@ -400,6 +593,7 @@ pub(crate) fn direct_row<S: WarpSource, C: Coords + ?Sized>(
                     for (ci, (rb, ga)) in rb.chunks_mut(CHUNK).zip(ga.chunks_mut(CHUNK)).enumerate()
                     {
                         accumulate(
+                            simd,
                             s,
                             coords,
                             map,
@@ -433,12 +627,14 @@ pub(crate) fn warp_row_packed<S: WarpSource + ?Sized, C: Coords + ?Sized>(
             let mut rb = [0u32; CHUNK];
             let mut ga = [0u32; CHUNK];
             let mut scratch = Scratch::new();
+            let simd = Simd::detect();
             let mut n = 0;
             for (ci, oc) in out.chunks_mut(CHUNK).enumerate() {
                 let len = oc.len();
                 rb[..len].fill(0);
                 ga[..len].fill(0);
                 accumulate(
+                    simd,
                     src,
                     coords,
                     map,

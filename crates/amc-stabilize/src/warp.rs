@@ -122,6 +122,12 @@ pub trait WarpSource: Sync {
     /// Hints the cache to fetch pixel `i` (clamped to the image); a no-op by default.
     #[inline(always)]
     fn prefetch(&self, _i: usize) {}
+    /// The row-major packed pixels (`width * height` of [`WarpSource::px`]) when the
+    /// source stores them so; the kernel then gathers taps with vector permutes.
+    #[inline(always)]
+    fn packed_rows(&self) -> Option<&[u32]> {
+        None
+    }
 }
 
 impl WarpSource for RgbImage {
@@ -149,6 +155,10 @@ impl<T: WarpSource + ?Sized> WarpSource for &T {
     #[inline(always)]
     fn prefetch(&self, i: usize) {
         (**self).prefetch(i);
+    }
+    #[inline(always)]
+    fn packed_rows(&self) -> Option<&[u32]> {
+        (**self).packed_rows()
     }
 }
 
@@ -248,6 +258,10 @@ impl WarpSource for PackedFrame {
         }
         #[cfg(not(target_arch = "x86_64"))]
         let _ = i;
+    }
+    #[inline(always)]
+    fn packed_rows(&self) -> Option<&[u32]> {
+        self.data.get(..self.width * self.height)
     }
 }
 
