@@ -789,6 +789,49 @@ mod tests {
         assert!(nvalid > 0 && nvalid < 80 * 48);
     }
 
+    /// The vector tap gather of packed frames (permutes within one or two rows, scalar
+    /// fallback for wider spans) gives exactly the taps of the per-pixel path (an
+    /// `RgbImage` source, which has no packed rows): same outputs bit for bit, for
+    /// rolls up to ~45 degrees (groups over two or more rows), a 2.5x minification
+    /// (spans over 15 columns) and partial coverage.
+    #[test]
+    fn vector_gather_equals_the_per_pixel_gather() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let src = random_image(100, 60, &mut rng);
+        let packed = PackedFrame::from_rgb(&src);
+        let cam = Pinhole::new(80.0, 80.0, 49.5, 29.5).unwrap();
+        let mut maps = random_maps(6, &mut rng);
+        for (roll, f_out) in [
+            (0.02, 80.0),
+            (0.3, 80.0),
+            (0.8, 80.0),
+            (0.05, 32.0),
+            (0.0, 120.0),
+        ] {
+            let out = Pinhole::new(f_out, f_out, 39.5, 23.5).unwrap();
+            maps.push(PixelMap::new(&source_from_output_matrix(
+                &cam,
+                &Rotation3::from_scaled_axis(Vector3::new(0.01, -0.02, roll)),
+                &out,
+            )));
+        }
+        // Every map but the one behind the camera covers part of the output.
+        let mut covered = 0;
+        for map in &maps {
+            let mut a = RgbImage::new(80, 48, [0; 3]).unwrap();
+            let mut b = RgbImage::new(80, 48, [0; 3]).unwrap();
+            let mut va = Image::new(80, 48, 0u8).unwrap();
+            let mut vb = Image::new(80, 48, 0u8).unwrap();
+            let na = warp_rgb_into(&packed, map, &mut a, &mut va, false).unwrap();
+            let nb = warp_rgb_into(&src, map, &mut b, &mut vb, false).unwrap();
+            assert_eq!(na, nb);
+            covered += usize::from(na > 0);
+            assert_eq!(va.as_slice(), vb.as_slice());
+            assert_eq!(a.as_slice(), b.as_slice());
+        }
+        assert_eq!(covered, maps.len() - 1);
+    }
+
     /// The parallel box downsampling gives the values of `embodied_core`'s.
     #[test]
     fn box_downsampling_matches_embodied_core() {
