@@ -1,6 +1,8 @@
 //! Criterion benchmarks of `Stabilizer::push_into` (Algorithm 1): 320x180 input processed
 //! at full resolution (downsample 1) to the 240x134 processing output, smooth and saccade,
-//! on one thread; 1280x720 input (downsample 4) to 1280x720 output on all threads.
+//! on one thread; the synthetic benchmark's 1280x720 fisheye input (downsample 4) to the
+//! processing output on one thread; 1280x720 input (downsample 4) to 1280x720 output on
+//! all threads.
 
 #![allow(missing_docs)]
 
@@ -10,7 +12,7 @@ use amc_stabilize::synth::{RotationWorld, shaking_frames};
 use amc_stabilize::warp::{PackedFrame, PixelMap, source_from_output_matrix};
 use amc_stabilize::{LkSelection, Mode, OutputSize, Stabilizer, StabilizerParams};
 use criterion::{Criterion, criterion_group};
-use embodied_core::camera::{Camera, Pinhole};
+use embodied_core::camera::{Camera, KannalaBrandt, Pinhole};
 use embodied_core::image::{Image, RgbImage};
 
 /// The render stages alone (per-stage profile): packing one frame, the direct average
@@ -130,6 +132,26 @@ fn bench(c: &mut Criterion) {
         );
     }
     drop(frames);
+    // The synthetic benchmark's camera (`embodied_sim::flight_benchmark`): a ~133 deg
+    // Kannala–Brandt fisheye, 1280 x 720 input downsampled 4x, the processing output
+    // (240 x 134) rendered from the distorted frames in one pass; one thread.
+    if let (Ok(world), Ok(model)) = (
+        RotationWorld::new(2400, 1600, 560.0, 4),
+        KannalaBrandt::new(560.0, 560.0, 639.5, 359.5, [-0.01, 0.0, 0.0, 0.0]),
+    ) && let Ok(cam) = Camera::new(1280, 720, model)
+        && let Ok(frames) = shaking_frames(&world, &cam, 60.0, 1.5, 30)
+    {
+        run(
+            c,
+            "smooth_fisheye_1280x720_processing",
+            cam,
+            &frames,
+            StabilizerParams {
+                parallel: false,
+                ..StabilizerParams::default()
+            },
+        );
+    }
     let Ok(world) = RotationWorld::new(1600, 1000, 740.0, 2) else {
         return;
     };

@@ -112,8 +112,10 @@ impl Scratch {
 pub(crate) trait Coords: Sync {
     /// Fills `idx`, `wx`, `wy`, `ok` of `scratch` for output pixels `(x0 + k, y)`,
     /// `k < len <= CHUNK`, of a `w x h` source (`w, h >= 2`).
+    #[allow(clippy::too_many_arguments)]
     fn positions(
         &self,
+        simd: Simd,
         map: &PixelMap,
         y: usize,
         x0: usize,
@@ -165,6 +167,7 @@ impl Coords for Homography {
     #[inline(always)]
     fn positions(
         &self,
+        _simd: Simd,
         map: &PixelMap,
         y: usize,
         x0: usize,
@@ -240,6 +243,7 @@ impl Coords for Distorted<'_> {
     #[inline(always)]
     fn positions(
         &self,
+        simd: Simd,
         map: &PixelMap,
         y: usize,
         x0: usize,
@@ -249,25 +253,68 @@ impl Coords for Distorted<'_> {
     ) {
         let (wm1, hm1) = ((w - 1) as f32, (h - 1) as f32);
         let (wm2, hm2) = ((w - 2) as i32, (h - 2) as i32);
-        let (entries, lw, lh) = (self.0.map(), self.0.width(), self.0.height());
+        let (lw, lh) = (self.0.width(), self.0.height());
+        let (us, vs) = self.0.planes();
         let len = len.min(CHUNK);
-        if lw < 2 || lh < 2 || entries.len() < lw * lh {
+        if lw < 2 || lh < 2 || us.len() < lw * lh || vs.len() < lw * lh {
             scratch.ok[..len].fill(0);
             return;
         }
+        let (us, vs) = (&us[..lw * lh], &vs[..lw * lh]);
         let m = &map.m;
         let yf = y as f32;
-        // The operation order of `PixelMap::apply` (so `distorted_source_position` is exact).
+        // (1) The virtual-pinhole position `q` and its table cell, as `lut_lookup` (the
+        // operation order of `PixelMap::apply`, so `distorted_source_position` is exact).
+        let mut cell = [0u32; CHUNK];
+        let (mut qx, mut qy, mut inq) = ([0u32; CHUNK], [0u32; CHUNK], [0u32; CHUNK]);
+        let (mut fx, mut fy) = ([0f32; CHUNK], [0f32; CHUNK]);
         let (c0, c1, c2) = (m[1] * yf + m[2], m[4] * yf + m[5], m[7] * yf + m[8]);
+        let (lwm1, lhm1) = ((lw - 1) as f32, (lh - 1) as f32);
+        let (lwm2, lhm2) = ((lw - 2) as i32, (lh - 2) as i32);
         let x0 = x0 as i32;
         for k in 0..len {
             let xf = (x0 + k as i32) as f32;
             let hz = m[6] * xf + c2;
             let iz = 1.0 / hz;
             let (qu, qv) = ((m[0] * xf + c0) * iz, (m[3] * xf + c1) * iz);
-            let (u, v) = lut_lookup(entries, lw, lh, qu, qv, hz > 0.0);
-            // NaN (behind the camera, outside the table) fails every comparison.
-            let inside = u >= 0.0 && v >= 0.0 && u <= wm1 && v <= hm1;
+            let ok = hz > 0.0 && qu >= 0.0 && qv >= 0.0 && qu <= lwm1 && qv <= lhm1;
+            let (qu, qv) = if ok { (qu, qv) } else { (0.0, 0.0) };
+            // `qu, qv >= 0`: truncation is the floor.
+            let (cx, cy) = ((qu as i32).min(lwm2), (qv as i32).min(lhm2));
+            (fx[k], fy[k]) = (qu - cx as f32, qv - cy as f32);
+            (qx[k], qy[k]) = (cx as u32, cy as u32);
+            cell[k] = (cy as u32) * (lw as u32) + cx as u32;
+            inq[k] = if ok { u32::MAX } else { 0 };
+        }
+        // (2) The four table entries of each cell, `u` and `v` planes.
+        let mut tu = [[0u32; CHUNK]; 4];
+        let mut tv = [[0u32; CHUNK]; 4];
+        let lanes = (&cell[..len], &qx[..len], &qy[..len], &inq[..len]);
+        for (plane, taps) in [(us, &mut tu), (vs, &mut tv)] {
+            let bits: &[u32] = pulp::bytemuck::cast_slice(plane);
+            match simd.0 {
+                #[cfg(target_arch = "x86_64")]
+                Some(v3) => gather_rows(v3, bits, lw, lanes, taps),
+                _ => gather_scalar(bits, lw, &cell[..len], 0, taps),
+            }
+        }
+        // (3) Bilinear interpolation of the entries, then the source taps.
+        let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
+        let f = f32::from_bits;
+        for k in 0..len {
+            let u = lerp(
+                lerp(f(tu[0][k]), f(tu[1][k]), fx[k]),
+                lerp(f(tu[2][k]), f(tu[3][k]), fx[k]),
+                fy[k],
+            );
+            let v = lerp(
+                lerp(f(tv[0][k]), f(tv[1][k]), fx[k]),
+                lerp(f(tv[2][k]), f(tv[3][k]), fx[k]),
+                fy[k],
+            );
+            // NaN (behind the camera, outside the table, an entry without source) fails
+            // every comparison.
+            let inside = inq[k] != 0 && u >= 0.0 && v >= 0.0 && u <= wm1 && v <= hm1;
             taps(u, v, inside, w, wm2, hm2, k, scratch);
         }
     }
@@ -336,7 +383,10 @@ fn gather_rows(
     let one = avx._mm256_set1_epi32(1);
     let fourteen = avx._mm256_set1_epi32(14);
     let zero = avx._mm256_setzero_si256();
-    let [ta, tb, tc, td] = taps;
+    let [ta, tb, tc, td] = &mut *taps;
+    // Groups that do not fit one or two rows: gathered by scalar loads afterwards.
+    let mut fallback = [0usize; CHUNK / 8];
+    let mut n_fallback = 0;
     let mut k = 0;
     while k + 8 <= len && rows >= 2 {
         let lanes = |a: &[u32]| -> [u32; 8] { core::array::from_fn(|j| a[k + j]) };
@@ -396,25 +446,22 @@ fn gather_rows(
             false
         };
         if !loaded {
-            gather_scalar(
-                d,
-                w,
-                &idx[k..k + 8],
-                k,
-                [&mut *ta, &mut *tb, &mut *tc, &mut *td],
-            );
+            fallback[n_fallback] = k;
+            n_fallback += 1;
         }
         k += 8;
     }
+    for &k in &fallback[..n_fallback] {
+        gather_scalar(d, w, &idx[k..k + 8], k, taps);
+    }
     if k < len {
-        gather_scalar(d, w, &idx[k..len], k, [ta, tb, tc, td]);
+        gather_scalar(d, w, &idx[k..len], k, taps);
     }
 }
 
 /// Scalar tap loads for samples `k0 + j` at `idx[j]` (clamped into `d`).
-#[cfg(target_arch = "x86_64")]
 #[inline(always)]
-fn gather_scalar(d: &[u32], w: usize, idx: &[u32], k0: usize, taps: [&mut [u32; CHUNK]; 4]) {
+fn gather_scalar(d: &[u32], w: usize, idx: &[u32], k0: usize, taps: &mut [[u32; CHUNK]; 4]) {
     let [a, b, c, e] = taps;
     let Some(max) = d.len().checked_sub(w + 2) else {
         return;
@@ -454,7 +501,7 @@ pub(crate) fn accumulate<S: WarpSource + ?Sized, C: Coords + ?Sized>(
         return;
     }
     let len = len.min(CHUNK);
-    coords.positions(map, y, x0, len, (w, h), scratch);
+    coords.positions(simd, map, y, x0, len, (w, h), scratch);
     let Scratch {
         idx,
         wx,

@@ -1082,6 +1082,8 @@ pub struct UndistortMap {
     source_width: usize,
     source_height: usize,
     map: Vec<[f32; 2]>,
+    /// The `u` and the `v` of every entry, as two planes (vectorized lookups).
+    planes: (Vec<f32>, Vec<f32>),
 }
 
 impl UndistortMap {
@@ -1134,12 +1136,14 @@ impl UndistortMap {
                 });
             }
         }
+        let planes = map.iter().map(|&[u, v]| (u, v)).unzip();
         Ok(Self {
             width,
             height,
             source_width: source.width(),
             source_height: source.height(),
             map,
+            planes,
         })
     }
 
@@ -1161,6 +1165,13 @@ impl UndistortMap {
     /// The entries, row-major (`y * width + x`).
     pub fn map(&self) -> &[[f32; 2]] {
         &self.map
+    }
+
+    /// The entries as two row-major planes, `(all u, all v)`: the same values as
+    /// [`UndistortMap::map`] in the layout of vectorized lookups (eight neighbouring
+    /// entries of one coordinate in one vector).
+    pub fn planes(&self) -> (&[f32], &[f32]) {
+        (&self.planes.0, &self.planes.1)
     }
 
     /// The source pixel of target pixel `(x, y)`, or `None` outside the target or where
