@@ -671,12 +671,17 @@ impl Stabilizer {
         if self.full_output {
             downsample_box_rgb_into(frame, self.params.downsample, &mut self.small_rgb, parallel)?;
         } else if self.undistort_processing.is_some() {
-            frame.downsample_box_into(self.params.downsample, &mut self.small_rgb)?;
+            downsample_box_rgb_into(frame, self.params.downsample, &mut self.small_rgb, parallel)?;
         } else if direct {
             // Pinhole at the processing resolution: the frame itself is the grey source
             // and the render source; nothing to copy.
         } else {
-            frame.downsample_box_into(self.params.downsample, &mut self.ring[slot])?;
+            downsample_box_rgb_into(
+                frame,
+                self.params.downsample,
+                &mut self.ring[slot],
+                parallel,
+            )?;
         }
         let lk_gray = match &self.undistort_processing {
             Some(map) => {

@@ -1075,7 +1075,7 @@ const BORDER_SLACK_PX: f32 = 1e-3;
 /// `[u, v]` (f32) seen by target pixel `(x, y)`, or `[NaN, NaN]` where the target ray has
 /// no source pixel (not unprojectable in the target, or not projectable in the source).
 /// Source pixels outside the source image are kept; the sampler decides about borders.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct UndistortMap {
     width: usize,
     height: usize,
@@ -1084,6 +1084,37 @@ pub struct UndistortMap {
     map: Vec<[f32; 2]>,
     /// The `u` and the `v` of every entry, as two planes (vectorized lookups).
     planes: (Vec<f32>, Vec<f32>),
+    /// The bilinear taps of every entry in the source image, built by the first
+    /// [`UndistortMap::apply_into`] (the map is fixed, so each frame only interpolates).
+    taps: std::sync::OnceLock<Vec<SourceTap>>,
+}
+
+/// Equal when the tables are (the tap cache is a function of them).
+impl PartialEq for UndistortMap {
+    fn eq(&self, other: &Self) -> bool {
+        (
+            self.width,
+            self.height,
+            self.source_width,
+            self.source_height,
+        ) == (
+            other.width,
+            other.height,
+            other.source_width,
+            other.source_height,
+        ) && self.map == other.map
+    }
+}
+
+/// One entry of [`UndistortMap`]'s tap cache: the top-left source pixel `i00` (`u32::MAX`
+/// where the entry samples nothing) and the bilinear fractions, as
+/// [`Image::sample_bilinear`] computes them (same cell choice on the last row and
+/// column, same operation order, so the same values bit for bit).
+#[derive(Debug, Clone, Copy)]
+struct SourceTap {
+    i00: u32,
+    fx: f32,
+    fy: f32,
 }
 
 impl UndistortMap {
@@ -1144,6 +1175,7 @@ impl UndistortMap {
             source_height: source.height(),
             map,
             planes,
+            taps: std::sync::OnceLock::new(),
         })
     }
 
@@ -1230,12 +1262,37 @@ impl UndistortMap {
         check("source image height", self.source_height, source.height())?;
         check("output image width", self.width, out.width())?;
         check("output image height", self.height, out.height())?;
-        // Entries up to BORDER_SLACK_PX outside the border are rounding (an identity map's
-        // last column is 639.00006, not 639): clamp them onto it.
-        let (max_u, max_v) = (
-            (self.source_width - 1) as f32,
-            (self.source_height - 1) as f32,
-        );
+        let (sw, sh) = (self.source_width, self.source_height);
+        let taps = self.taps.get_or_init(|| self.source_taps());
+        let d = source.as_slice();
+        // As `Image::sample_bilinear` (degenerate 1-pixel-wide or -high sources included).
+        let (dx, dy) = (usize::from(sw > 1), if sh > 1 { sw } else { 0 });
+        let Some(max) = d.len().checked_sub(dx + dy + 1) else {
+            out.as_mut_slice().fill(fill);
+            return Ok(());
+        };
+        let lerp = |a: f32, b: f32, t: f32| a + t * (b - a);
+        for (o, t) in out.as_mut_slice().iter_mut().zip(taps) {
+            *o = if t.i00 == u32::MAX {
+                fill
+            } else {
+                let i = (t.i00 as usize).min(max);
+                let s = &d[i..=i + dx + dy];
+                let top = lerp(s[0], s[dx], t.fx);
+                let bottom = lerp(s[dy], s[dy + dx], t.fx);
+                lerp(top, bottom, t.fy)
+            };
+        }
+        Ok(())
+    }
+
+    /// The tap cache: for each entry, the cell and fractions of
+    /// [`Image::sample_bilinear`] at the entry, entries up to `BORDER_SLACK_PX` outside
+    /// the border clamped onto it (they are f32 rounding: an identity map's last column
+    /// is 639.00006, not 639); `u32::MAX` where the entry is NaN or outside the source.
+    fn source_taps(&self) -> Vec<SourceTap> {
+        let (sw, sh) = (self.source_width, self.source_height);
+        let (max_u, max_v) = (sw.saturating_sub(1) as f32, sh.saturating_sub(1) as f32);
         let clamp = |c: f32, max: f32| {
             if (-BORDER_SLACK_PX..=max + BORDER_SLACK_PX).contains(&c) {
                 c.clamp(0.0, max)
@@ -1243,11 +1300,30 @@ impl UndistortMap {
                 c
             }
         };
-        for (o, &[u, v]) in out.as_mut_slice().iter_mut().zip(&self.map) {
-            *o = source
-                .sample_bilinear(clamp(u, max_u), clamp(v, max_v))
-                .unwrap_or(fill);
-        }
-        Ok(())
+        let none = SourceTap {
+            i00: u32::MAX,
+            fx: 0.0,
+            fy: 0.0,
+        };
+        self.map
+            .iter()
+            .map(|&[u, v]| {
+                let (x, y) = (clamp(u, max_u), clamp(v, max_v));
+                // Written so that NaN fails the test.
+                if !(x >= 0.0 && x <= max_u && y >= 0.0 && y <= max_v) {
+                    return none;
+                }
+                let x0 = (x as usize).min(sw.saturating_sub(2));
+                let y0 = (y as usize).min(sh.saturating_sub(2));
+                match u32::try_from(y0 * sw + x0) {
+                    Ok(i00) if i00 != u32::MAX => SourceTap {
+                        i00,
+                        fx: x - x0 as f32,
+                        fy: y - y0 as f32,
+                    },
+                    _ => none,
+                }
+            })
+            .collect()
     }
 }

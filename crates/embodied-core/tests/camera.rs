@@ -603,6 +603,58 @@ fn undistort_map_apply_resamples_a_ramp_and_checks_sizes() {
     ));
 }
 
+/// `apply_into` (cached taps) gives exactly `Image::sample_bilinear` at every entry
+/// (clamped within the rounding slack), the fill where that is `None`, on a fisheye-to-
+/// pinhole map with invalid corners, twice (the cache built, then reused), and on a
+/// one-pixel-high source.
+#[test]
+fn undistort_map_apply_equals_bilinear_sampling_at_the_entries() {
+    use embodied_core::image::Image;
+    let kb = KannalaBrandt::new(100.0, 100.0, 79.5, 44.5, [0.05, -0.02, 0.005, -0.001]).unwrap();
+    let source = Camera::new(160, 90, kb).unwrap();
+    let target = Camera::pinhole_with_hfov(150, 84, 85f64.to_radians()).unwrap();
+    let map = UndistortMap::new(&source, &target, None).unwrap();
+    let mut state = 12345u64;
+    let img = Image::from_fn(160, 90, |_, _| {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 40) as f32 / (1u64 << 24) as f32
+    })
+    .unwrap();
+    let want = |u: f32, v: f32| {
+        let c = |c: f32, max: f32| {
+            if (-1e-3..=max + 1e-3).contains(&c) {
+                c.clamp(0.0, max)
+            } else {
+                c
+            }
+        };
+        img.sample_bilinear(c(u, 159.0), c(v, 89.0)).unwrap_or(-1.0)
+    };
+    let mut out = Image::new(150, 84, 0.0f32).unwrap();
+    for _ in 0..2 {
+        map.apply_into(&img, -1.0, &mut out).unwrap();
+        let mut filled = 0;
+        for (o, &[u, v]) in out.as_slice().iter().zip(map.map()) {
+            assert_eq!(o.to_bits(), want(u, v).to_bits(), "entry ({u}, {v})");
+            filled += usize::from(*o == -1.0);
+        }
+        assert!(filled > 0 && filled < 150 * 84 / 2, "{filled} filled");
+    }
+    // A 1-pixel-high source: the cell is the row itself (no row below).
+    let line = Camera::new(20, 1, Pinhole::new(10.0, 10.0, 9.5, 0.0).unwrap()).unwrap();
+    let map = UndistortMap::new(&line, &line, None).unwrap();
+    let img = Image::from_fn(20, 1, |x, _| x as f32).unwrap();
+    let out = map.apply(&img, -1.0).unwrap();
+    for (o, &[u, v]) in out.as_slice().iter().zip(map.map()) {
+        assert_eq!(
+            Some(*o),
+            img.sample_bilinear(u.clamp(0.0, 19.0), v.clamp(0.0, 0.0))
+        );
+    }
+}
+
 #[test]
 fn radtan_validity_radius_is_where_the_model_folds() {
     // Radial only: d(r radial)/dr = 1 - 1.2 r^2 vanishes at 1/sqrt(1.2).
