@@ -429,9 +429,94 @@ fn stage_profile() {
     }
 }
 
+/// `AMC_PUSH_PROFILE=1 cargo bench -p amc-stabilize --bench stabilize`: `push_into` per
+/// frame, minimum over `AMC_STAGE_REPS` (default 7) identical runs from a fresh
+/// stabilizer (deterministic, so run `r` repeats run 0), summed over frames 6..90: robust
+/// to other jobs on a shared machine, unlike a median. The criterion benches'
+/// configurations.
+fn push_profile() {
+    use std::time::Instant;
+    let reps: usize = std::env::var("AMC_STAGE_REPS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(7);
+    let frames_n = 90;
+    let profile = |name: &str, cam: Camera, frames: &[RgbImage], params: StabilizerParams| {
+        let mut best = vec![f64::INFINITY; frames_n];
+        for _ in 0..reps {
+            let Ok(mut stab) = Stabilizer::new(cam, 60.0, params.clone()) else {
+                return;
+            };
+            let mut out = stab.output_buffer();
+            for (i, b) in best.iter_mut().enumerate() {
+                let t = Instant::now();
+                let _ = stab.push_into(&frames[i % frames.len()], &mut out);
+                *b = b.min(t.elapsed().as_secs_f64());
+            }
+        }
+        let t: f64 = best[6..].iter().sum::<f64>() / (frames_n - 6) as f64;
+        println!(
+            "{name:<40} {:8.3} ms/frame  {:7.1} fps  (per-frame min of {reps})",
+            1e3 * t,
+            1.0 / t
+        );
+    };
+    let small = StabilizerParams {
+        downsample: 1,
+        parallel: false,
+        ..StabilizerParams::default()
+    };
+    if let (Ok(world), Ok(model)) = (
+        RotationWorld::new(520, 320, 185.0, 1),
+        Pinhole::new(185.0, 185.0, 159.5, 89.5),
+    ) && let Ok(cam) = Camera::new(320, 180, model)
+        && let Ok(frames) = shaking_frames(&world, &cam, 60.0, 1.5, 30)
+    {
+        profile("smooth_320x180", cam, &frames, small.clone());
+        let sacc = StabilizerParams {
+            mode: Mode::Saccade,
+            ..small.clone()
+        };
+        profile("saccade_320x180", cam, &frames, sacc);
+    }
+    if let (Ok(world), Ok(model)) = (
+        RotationWorld::new(2400, 1600, 560.0, 4),
+        KannalaBrandt::new(560.0, 560.0, 639.5, 359.5, [-0.01, 0.0, 0.0, 0.0]),
+    ) && let Ok(cam) = Camera::new(1280, 720, model)
+        && let Ok(frames) = shaking_frames(&world, &cam, 60.0, 1.5, 30)
+    {
+        let p = StabilizerParams {
+            parallel: false,
+            ..StabilizerParams::default()
+        };
+        profile("smooth_fisheye_1280x720_processing", cam, &frames, p);
+    }
+    if let (Ok(world), Ok(model)) = (
+        RotationWorld::new(1600, 1000, 740.0, 2),
+        Pinhole::new(740.0, 740.0, 639.5, 359.5),
+    ) && let Ok(cam) = Camera::new(1280, 720, model)
+        && let Ok(frames) = shaking_frames(&world, &cam, 60.0, 1.5, 30)
+    {
+        let full = StabilizerParams {
+            output: OutputSize::Full,
+            ..StabilizerParams::default()
+        };
+        profile("smooth_1280x720_full_output", cam, &frames, full.clone());
+        let sacc = StabilizerParams {
+            mode: Mode::Saccade,
+            ..full
+        };
+        profile("saccade_1280x720_full_output", cam, &frames, sacc);
+    }
+}
+
 fn main() {
     if std::env::var_os("AMC_STAGE_PROFILE").is_some() {
         stage_profile();
+        return;
+    }
+    if std::env::var_os("AMC_PUSH_PROFILE").is_some() {
+        push_profile();
         return;
     }
     benches();

@@ -92,27 +92,25 @@ fn direct_into_with<S: WarpSource>(
     Error::check_size("valid mask", out.dimensions(), valid.dimensions())?;
     let w = out.width();
     // Rows in chunks of `kernel::CHUNK` pixels: per chunk, each source frame in turn
-    // (sequential reads of the map and the sums; no per-pixel loop over frames).
-    let row = |y: usize, o: &mut [[u8; 3]], m: &mut [u8]| -> usize {
+    // (sequential reads of the map and the sums; no per-pixel loop over frames). Parallel
+    // tasks of `ROWS_PER_TASK` rows (the kernel's setup is per task).
+    const ROWS_PER_TASK: usize = 8;
+    let rows = |y0: usize, o: &mut [[u8; 3]], m: &mut [u8]| -> usize {
         match lut {
-            None => kernel::direct_row(sources, &kernel::Homography, maps, y, o, m),
-            Some(l) => kernel::direct_row(sources, &kernel::Distorted(l), maps, y, o, m),
+            None => kernel::direct_rows(sources, &kernel::Homography, maps, (y0, w), o, m),
+            Some(l) => kernel::direct_rows(sources, &kernel::Distorted(l), maps, (y0, w), o, m),
         }
     };
     let n = if use_parallel(parallel, out.len()) {
+        let block = ROWS_PER_TASK * w;
         out.as_mut_slice()
-            .par_chunks_mut(w)
-            .zip(valid.as_mut_slice().par_chunks_mut(w))
+            .par_chunks_mut(block)
+            .zip(valid.as_mut_slice().par_chunks_mut(block))
             .enumerate()
-            .map(|(y, (o, m))| row(y, o, m))
+            .map(|(t, (o, m))| rows(t * ROWS_PER_TASK, o, m))
             .sum()
     } else {
-        out.as_mut_slice()
-            .chunks_mut(w)
-            .zip(valid.as_mut_slice().chunks_mut(w))
-            .enumerate()
-            .map(|(y, (o, m))| row(y, o, m))
-            .sum()
+        rows(0, out.as_mut_slice(), valid.as_mut_slice())
     };
     Ok(n)
 }

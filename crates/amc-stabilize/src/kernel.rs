@@ -79,28 +79,62 @@ impl Sums {
 
 /// Per-chunk scratch of [`accumulate`] (reused across chunks: no zeroing per call).
 pub(crate) struct Scratch {
+    pos: Positions,
+    /// The four taps of each sample: top-left, top-right, bottom-left, bottom-right.
+    taps: [[u32; CHUNK]; 4],
+    /// The undistortion-table lookups of [`Distorted`].
+    lut: LutScratch,
+}
+
+/// The source taps of each sample of a chunk ([`Coords::positions`]): the top-left tap
+/// index, its column and row (0 where not covered), the 1/256 weights and the coverage
+/// mask.
+struct Positions {
     idx: [u32; CHUNK],
     wx: [u32; CHUNK],
     wy: [u32; CHUNK],
     ok: [u32; CHUNK],
-    /// Tap column and row of each sample (0 where not covered).
     xs: [u32; CHUNK],
     ys: [u32; CHUNK],
-    /// The four taps of each sample: top-left, top-right, bottom-left, bottom-right.
-    taps: [[u32; CHUNK]; 4],
+}
+
+/// Per-chunk scratch of the table lookups of [`Distorted`]: each sample's table cell
+/// (`cell = qy * width + qx`), its fractions, whether it is inside the table, and the four
+/// entries of the cell in the `u` and the `v` plane.
+struct LutScratch {
+    cell: [u32; CHUNK],
+    qx: [u32; CHUNK],
+    qy: [u32; CHUNK],
+    inq: [u32; CHUNK],
+    fx: [f32; CHUNK],
+    fy: [f32; CHUNK],
+    tu: [[u32; CHUNK]; 4],
+    tv: [[u32; CHUNK]; 4],
 }
 
 impl Scratch {
     #[inline(always)]
     pub(crate) fn new() -> Self {
         Self {
-            idx: [0; CHUNK],
-            wx: [0; CHUNK],
-            wy: [0; CHUNK],
-            ok: [0; CHUNK],
-            xs: [0; CHUNK],
-            ys: [0; CHUNK],
+            pos: Positions {
+                idx: [0; CHUNK],
+                wx: [0; CHUNK],
+                wy: [0; CHUNK],
+                ok: [0; CHUNK],
+                xs: [0; CHUNK],
+                ys: [0; CHUNK],
+            },
             taps: [[0; CHUNK]; 4],
+            lut: LutScratch {
+                cell: [0; CHUNK],
+                qx: [0; CHUNK],
+                qy: [0; CHUNK],
+                inq: [0; CHUNK],
+                fx: [0.0; CHUNK],
+                fy: [0.0; CHUNK],
+                tu: [[0; CHUNK]; 4],
+                tv: [[0; CHUNK]; 4],
+            },
         }
     }
 }
@@ -140,27 +174,18 @@ pub(crate) struct Distorted<'a>(pub(crate) &'a UndistortMap);
 /// exact in `f32`), so the same bilinear value as rounding the fraction.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn taps(
-    u: f32,
-    v: f32,
-    inside: bool,
-    w: usize,
-    wm2: i32,
-    hm2: i32,
-    k: usize,
-    scratch: &mut Scratch,
-) {
+fn taps(u: f32, v: f32, inside: bool, w: usize, wm2: i32, hm2: i32, k: usize, out: &mut Positions) {
     let (u, v) = if inside { (u, v) } else { (0.0, 0.0) };
     // In range, 256 u <= 256 (w - 1) < 2^22: `magic_round` is exact round-to-nearest.
     let (uu, vv) = (magic_round(u * 256.0) as i32, magic_round(v * 256.0) as i32);
     let xi = (uu >> 8).min(wm2);
     let yi = (vv >> 8).min(hm2);
-    scratch.wx[k] = (uu - (xi << 8)) as u32;
-    scratch.wy[k] = (vv - (yi << 8)) as u32;
-    scratch.idx[k] = (yi as u32) * (w as u32) + xi as u32;
-    scratch.xs[k] = xi as u32;
-    scratch.ys[k] = yi as u32;
-    scratch.ok[k] = if inside { u32::MAX } else { 0 };
+    out.wx[k] = (uu - (xi << 8)) as u32;
+    out.wy[k] = (vv - (yi << 8)) as u32;
+    out.idx[k] = (yi as u32) * (w as u32) + xi as u32;
+    out.xs[k] = xi as u32;
+    out.ys[k] = yi as u32;
+    out.ok[k] = if inside { u32::MAX } else { 0 };
 }
 
 impl Coords for Homography {
@@ -189,7 +214,7 @@ impl Coords for Homography {
             let u = (m[0] * xf + c0) * iz;
             let v = (m[3] * xf + c1) * iz;
             let inside = hz > 0.0 && u >= 0.0 && v >= 0.0 && u <= wm1 && v <= hm1;
-            taps(u, v, inside, w, wm2, hm2, k, scratch);
+            taps(u, v, inside, w, wm2, hm2, k, &mut scratch.pos);
         }
     }
 }
@@ -257,7 +282,7 @@ impl Coords for Distorted<'_> {
         let (us, vs) = self.0.planes();
         let len = len.min(CHUNK);
         if lw < 2 || lh < 2 || us.len() < lw * lh || vs.len() < lw * lh {
-            scratch.ok[..len].fill(0);
+            scratch.pos.ok[..len].fill(0);
             return;
         }
         let (us, vs) = (&us[..lw * lh], &vs[..lw * lh]);
@@ -265,9 +290,17 @@ impl Coords for Distorted<'_> {
         let yf = y as f32;
         // (1) The virtual-pinhole position `q` and its table cell, as `lut_lookup` (the
         // operation order of `PixelMap::apply`, so `distorted_source_position` is exact).
-        let mut cell = [0u32; CHUNK];
-        let (mut qx, mut qy, mut inq) = ([0u32; CHUNK], [0u32; CHUNK], [0u32; CHUNK]);
-        let (mut fx, mut fy) = ([0f32; CHUNK], [0f32; CHUNK]);
+        let LutScratch {
+            cell,
+            qx,
+            qy,
+            inq,
+            fx,
+            fy,
+            tu,
+            tv,
+        } = &mut scratch.lut;
+        let pos = &mut scratch.pos;
         let (c0, c1, c2) = (m[1] * yf + m[2], m[4] * yf + m[5], m[7] * yf + m[8]);
         let (lwm1, lhm1) = ((lw - 1) as f32, (lh - 1) as f32);
         let (lwm2, lhm2) = ((lw - 2) as i32, (lh - 2) as i32);
@@ -287,10 +320,8 @@ impl Coords for Distorted<'_> {
             inq[k] = if ok { u32::MAX } else { 0 };
         }
         // (2) The four table entries of each cell, `u` and `v` planes.
-        let mut tu = [[0u32; CHUNK]; 4];
-        let mut tv = [[0u32; CHUNK]; 4];
         let lanes = (&cell[..len], &qx[..len], &qy[..len], &inq[..len]);
-        for (plane, taps) in [(us, &mut tu), (vs, &mut tv)] {
+        for (plane, taps) in [(us, &mut *tu), (vs, &mut *tv)] {
             let bits: &[u32] = pulp::bytemuck::cast_slice(plane);
             match simd.0 {
                 #[cfg(target_arch = "x86_64")]
@@ -315,7 +346,7 @@ impl Coords for Distorted<'_> {
             // NaN (behind the camera, outside the table, an entry without source) fails
             // every comparison.
             let inside = inq[k] != 0 && u >= 0.0 && v >= 0.0 && u <= wm1 && v <= hm1;
-            taps(u, v, inside, w, wm2, hm2, k, scratch);
+            taps(u, v, inside, w, wm2, hm2, k, pos);
         }
     }
 }
@@ -503,13 +534,17 @@ pub(crate) fn accumulate<S: WarpSource + ?Sized, C: Coords + ?Sized>(
     let len = len.min(CHUNK);
     coords.positions(simd, map, y, x0, len, (w, h), scratch);
     let Scratch {
-        idx,
-        wx,
-        wy,
-        ok,
-        xs,
-        ys,
+        pos:
+            Positions {
+                idx,
+                wx,
+                wy,
+                ok,
+                xs,
+                ys,
+            },
         taps,
+        lut: _,
     } = scratch;
     if ok[..len].iter().all(|&o| o == 0) {
         return;
@@ -609,17 +644,22 @@ pub(crate) fn dispatch<R>(f: impl FnOnce() -> R) -> R {
     pulp::Arch::new().dispatch(f)
 }
 
-/// One output row of the direct average (5.14): `out`, `valid` of row `y`; returns the
-/// number of valid pixels (covered by all `sources.len()` frames).
-pub(crate) fn direct_row<S: WarpSource, C: Coords + ?Sized>(
+/// Output rows `y0, y0 + 1, ...` of the direct average (5.14): `out`, `valid` hold whole
+/// rows of width `w` (`out.len() / w` rows); returns the number of valid pixels (covered
+/// by all `sources.len()` frames). The sums and scratch are set up once per call, not
+/// per row.
+pub(crate) fn direct_rows<S: WarpSource, C: Coords + ?Sized>(
     sources: &[S],
     coords: &C,
     maps: &[PixelMap],
-    y: usize,
+    (y0, w): (usize, usize),
     out: &mut [[u8; 3]],
     valid: &mut [u8],
 ) -> usize {
     let total = sources.len() as u32;
+    if w == 0 {
+        return 0;
+    }
     dispatch(
         #[inline(always)]
         || {
@@ -627,32 +667,36 @@ pub(crate) fn direct_row<S: WarpSource, C: Coords + ?Sized>(
             let mut scratch = Scratch::new();
             let simd = Simd::detect();
             let mut nvalid = 0;
-            for (si, (os, ms)) in out
-                .chunks_mut(SEGMENT)
-                .zip(valid.chunks_mut(SEGMENT))
-                .enumerate()
-            {
-                let len = os.len();
-                let (rb, ga) = (&mut sums.rb[..len], &mut sums.ga[..len]);
-                rb.fill(0);
-                ga.fill(0);
-                for (s, map) in sources.iter().zip(maps) {
-                    for (ci, (rb, ga)) in rb.chunks_mut(CHUNK).zip(ga.chunks_mut(CHUNK)).enumerate()
-                    {
-                        accumulate(
-                            simd,
-                            s,
-                            coords,
-                            map,
-                            y,
-                            si * SEGMENT + ci * CHUNK,
-                            rb,
-                            ga,
-                            &mut scratch,
-                        );
+            for (r, (out, valid)) in out.chunks_mut(w).zip(valid.chunks_mut(w)).enumerate() {
+                let y = y0 + r;
+                for (si, (os, ms)) in out
+                    .chunks_mut(SEGMENT)
+                    .zip(valid.chunks_mut(SEGMENT))
+                    .enumerate()
+                {
+                    let len = os.len();
+                    let (rb, ga) = (&mut sums.rb[..len], &mut sums.ga[..len]);
+                    rb.fill(0);
+                    ga.fill(0);
+                    for (s, map) in sources.iter().zip(maps) {
+                        for (ci, (rb, ga)) in
+                            rb.chunks_mut(CHUNK).zip(ga.chunks_mut(CHUNK)).enumerate()
+                        {
+                            accumulate(
+                                simd,
+                                s,
+                                coords,
+                                map,
+                                y,
+                                si * SEGMENT + ci * CHUNK,
+                                rb,
+                                ga,
+                                &mut scratch,
+                            );
+                        }
                     }
+                    nvalid += write_means(rb, ga, total, os, ms);
                 }
-                nvalid += write_means(rb, ga, total, os, ms);
             }
             nvalid
         },

@@ -668,9 +668,7 @@ impl Stabilizer {
         // 1. Processing-resolution grey image (and the buffered render source). A
         // distorted frame is buffered as it is (at render resolution) and sampled once
         // through the undistortion table at render time.
-        if self.full_output {
-            downsample_box_rgb_into(frame, self.params.downsample, &mut self.small_rgb, parallel)?;
-        } else if self.undistort_processing.is_some() {
+        if self.full_output || self.undistort_processing.is_some() {
             downsample_box_rgb_into(frame, self.params.downsample, &mut self.small_rgb, parallel)?;
         } else if direct {
             // Pinhole at the processing resolution: the frame itself is the grey source

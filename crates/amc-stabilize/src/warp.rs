@@ -329,11 +329,11 @@ pub fn warp_rgb_into<S: WarpSource + ?Sized>(
     Error::check_size("valid mask", out.dimensions(), valid.dimensions())?;
     let w = out.width();
     let row = |y: usize, o: &mut [[u8; 3]], m: &mut [u8]| -> usize {
-        kernel::direct_row(
+        kernel::direct_rows(
             std::slice::from_ref(&src),
             &kernel::Homography,
             std::slice::from_ref(map),
-            y,
+            (y, w),
             o,
             m,
         )
@@ -440,11 +440,16 @@ pub fn downsample_box_rgb_into(
     let (w1, h1) = (w / factor, h / factor);
     ensure_size(out, w1, h1, [0; 3]);
     let data = src.as_slice();
-    let rows = |(yo, o): (usize, &mut [[u8; 3]])| match factor {
-        2 => box_row::<2>(data, w, yo, o),
-        3 => box_row::<3>(data, w, yo, o),
-        4 => box_row::<4>(data, w, yo, o),
-        _ => box_row::<8>(data, w, yo, o),
+    let rows = |(yo, o): (usize, &mut [[u8; 3]])| {
+        kernel::dispatch(
+            #[inline(always)]
+            || match factor {
+                2 => box_row::<2>(data, w, yo, o),
+                3 => box_row::<3>(data, w, yo, o),
+                4 => box_row::<4>(data, w, yo, o),
+                _ => box_row::<8>(data, w, yo, o),
+            },
+        )
     };
     if use_parallel(parallel, w * h) {
         out.as_mut_slice()
@@ -457,22 +462,41 @@ pub fn downsample_box_rgb_into(
     Ok(())
 }
 
-/// Output row `yo` of the `F x F` box downsampling of a `w`-wide RGB image.
+/// Output pixels per block of [`box_row`] (its column sums stay on the stack).
+const BOX_BLOCK: usize = 64;
+
+/// Output row `yo` of the `F x F` box downsampling (`F <= 8`) of a `w`-wide RGB image, in
+/// blocks of [`BOX_BLOCK`] output pixels: the `F` input rows summed byte-wise into 16-bit
+/// column sums (a vectorized pass), then `F` columns per output channel. Same sums, so
+/// the same rounded means, as a per-pixel loop.
 #[inline(always)]
 fn box_row<const F: usize>(data: &[[u8; 3]], w: usize, yo: usize, out: &mut [[u8; 3]]) {
     let n = (F * F) as u32;
-    let rows = &data[yo * F * w..(yo * F + F) * w];
-    for (xo, o) in out.iter_mut().enumerate() {
-        let mut s = [0u32; 3];
+    let bytes = data[yo * F * w..(yo * F + F) * w].as_flattened();
+    let mut col = [0u16; BOX_BLOCK * 8 * 3];
+    for (bo, ob) in out.chunks_mut(BOX_BLOCK).enumerate() {
+        let x0 = bo * BOX_BLOCK * F;
+        let nin = (ob.len() * F * 3).min(col.len());
+        let col = &mut col[..nin];
+        col.fill(0);
         for dy in 0..F {
-            let block = &rows[dy * w + xo * F..dy * w + xo * F + F];
-            for p in block {
+            let start = (dy * w + x0) * 3;
+            let Some(row) = bytes.get(start..start + nin) else {
+                return;
+            };
+            for (c, &b) in col.iter_mut().zip(row) {
+                *c += u16::from(b);
+            }
+        }
+        for (o, px) in ob.iter_mut().zip(col.chunks_exact(3 * F)) {
+            let mut s = [0u32; 3];
+            for p in px.chunks_exact(3) {
                 s[0] += u32::from(p[0]);
                 s[1] += u32::from(p[1]);
                 s[2] += u32::from(p[2]);
             }
+            // A mean of bytes is at most 255.
+            *o = s.map(|v| ((v + n / 2) / n) as u8);
         }
-        // A mean of bytes is at most 255.
-        *o = s.map(|v| ((v + n / 2) / n) as u8);
     }
 }
