@@ -9,7 +9,9 @@
 use amc_stabilize::averaging::{RecursiveAverage, direct_into};
 use amc_stabilize::synth::periodic_shake;
 use amc_stabilize::synth::{RotationWorld, shaking_frames};
-use amc_stabilize::warp::{PackedFrame, PixelMap, source_from_output_matrix};
+use amc_stabilize::warp::{
+    PackedFrame, PixelMap, downsample_box_rgb_into, source_from_output_matrix,
+};
 use amc_stabilize::{LkSelection, Mode, OutputSize, Stabilizer, StabilizerParams};
 use criterion::{Criterion, criterion_group};
 use embodied_core::camera::{Camera, KannalaBrandt, Pinhole};
@@ -406,6 +408,20 @@ fn stage_profile() {
             let t_new_par = time_min(&mut || {
                 let _ = direct_into(&packed, &maps, &mut out_b, &mut valid_b, true);
             });
+            if w >= 1280 {
+                let mut small = RgbImage::new(1, 1, [0; 3]).unwrap_or_else(|_| frames[0].clone());
+                let t_core = time_min(&mut || {
+                    let _ = frames[1].downsample_box_into(4, &mut small);
+                });
+                let t_box = time_min(&mut || {
+                    let _ = downsample_box_rgb_into(&frames[1], 4, &mut small, false);
+                });
+                println!(
+                    "  box 4x4 downsampling, 1 thread: embodied_core {:.3} ms, warp::downsample_box_rgb_into {:.3} ms",
+                    1e3 * t_core,
+                    1e3 * t_box
+                );
+            }
             println!(
                 "{w}x{h} -> {ow}x{oh}: pack ref {:.3} ms new {:.3} ms | direct6 1 thread ref {:.3} ms new {:.3} ms, parallel new {:.3} ms",
                 1e3 * t_ref_pack,
@@ -433,7 +449,7 @@ fn stage_profile() {
 /// frame, minimum over `AMC_STAGE_REPS` (default 7) identical runs from a fresh
 /// stabilizer (deterministic, so run `r` repeats run 0), summed over frames 6..90: robust
 /// to other jobs on a shared machine, unlike a median. The criterion benches'
-/// configurations.
+/// configurations (`AMC_PUSH_ONLY=<substring>` selects some).
 fn push_profile() {
     use std::time::Instant;
     let reps: usize = std::env::var("AMC_STAGE_REPS")
@@ -441,7 +457,12 @@ fn push_profile() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(7);
     let frames_n = 90;
+    // `AMC_PUSH_ONLY=<substring>`: only the configurations whose name contains it.
+    let only = std::env::var("AMC_PUSH_ONLY").unwrap_or_default();
     let profile = |name: &str, cam: Camera, frames: &[RgbImage], params: StabilizerParams| {
+        if !name.contains(only.as_str()) {
+            return;
+        }
         let mut best = vec![f64::INFINITY; frames_n];
         for _ in 0..reps {
             let Ok(mut stab) = Stabilizer::new(cam, 60.0, params.clone()) else {
