@@ -511,6 +511,21 @@ fn push_profile() {
             ..StabilizerParams::default()
         };
         profile("smooth_fisheye_1280x720_processing", cam, &frames, p);
+        let full = StabilizerParams {
+            output: OutputSize::Full,
+            ..StabilizerParams::default()
+        };
+        profile(
+            "smooth_fisheye_1280x720_full_output",
+            cam,
+            &frames,
+            full.clone(),
+        );
+        let sacc = StabilizerParams {
+            mode: Mode::Saccade,
+            ..full
+        };
+        profile("saccade_fisheye_1280x720_full_output", cam, &frames, sacc);
     }
     if let (Ok(world), Ok(model)) = (
         RotationWorld::new(1600, 1000, 740.0, 2),

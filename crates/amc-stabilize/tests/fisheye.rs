@@ -235,3 +235,53 @@ fn fisheye_output_is_sampled_once_and_matches_the_ideal_pinhole_view() {
         assert!(rms_between < 8.0, "RMS single vs two-pass {rms_between}");
     }
 }
+
+/// Full-resolution output of a distorted camera (`OutputSize::Full`, the table of the
+/// full-resolution virtual camera): with a static camera, each output pixel is the
+/// bilinear sample of the fisheye frame at the exact projection of its ray through the
+/// Kannala–Brandt model (independent of the table), to within rounding (random pixels,
+/// ~100 grey levels per pixel of gradient, so a coordinate error of 1e-3 px shows as
+/// ~0.1 grey level on average).
+#[test]
+fn full_resolution_fisheye_output_samples_the_exact_projection() {
+    let cam = Camera::new(W, H, fisheye()).unwrap();
+    let params = StabilizerParams {
+        downsample: 2,
+        output: amc_stabilize::OutputSize::Full,
+        ..StabilizerParams::default()
+    };
+    let mut stab = Stabilizer::new(cam, 60.0, params).unwrap();
+    // Random pixels: any error in the composed coordinates shows (a static camera keeps
+    // the estimate at the identity whatever the content).
+    let mut rng = ChaCha8Rng::seed_from_u64(6);
+    let mut frame = RgbImage::new(W, H, [0; 3]).unwrap();
+    for p in frame.as_mut_slice() {
+        *p = [rng.random(), rng.random(), rng.random()];
+    }
+    let mut out = stab.output_buffer();
+    for _ in 0..3 {
+        stab.push_into(&frame, &mut out).unwrap();
+    }
+    assert_eq!(out.image.dimensions(), (W, H));
+    let oc = *stab.output_camera();
+    let (mut worst, mut sum, mut n) = (0i32, 0.0, 0.0);
+    for y in 0..H {
+        for x in 0..W {
+            let ray = oc.unproject(&Vector2::new(x as f64, y as f64)).unwrap();
+            let p = fisheye().project(&ray).unwrap();
+            let want = sample_rgb_u8(&frame, p.x as f32, p.y as f32).unwrap();
+            let d = (i32::from(want[0]) - i32::from(out.image[(x, y)][0])).abs();
+            worst = worst.max(d);
+            sum += f64::from(d);
+            n += 1.0;
+        }
+    }
+    assert!(out.valid_fraction > 0.999, "valid {}", out.valid_fraction);
+    // Measured: worst 2, mean 0.063 (the table's own interpolation, ~6e-4 px here); a table
+    // at half resolution (~2.5e-3 px) gives 0.23.
+    assert!(
+        worst <= 2 && sum / n < 0.1,
+        "worst {worst}, mean {}",
+        sum / n
+    );
+}
