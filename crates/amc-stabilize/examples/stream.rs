@@ -5,7 +5,7 @@
 //!
 //! `cargo run --release -p amc-stabilize --example stream -- [WIDTH HEIGHT DOWNSAMPLE
 //! smooth|saccade processing|full FRAMES AMPLITUDE_DEG SUBSAMPLE STEP_TOL LEVELS
-//! TEMPLATE_MARGIN COARSE_TOL WARM_GAIN WARM_FRAMES REPS]`
+//! TEMPLATE_MARGIN COARSE_TOL WARM_GAIN WARM_FRAMES REPS ONLY]`
 //!
 //! Defaults: `320 180 1 smooth processing 300 1.5 0` and the library defaults after
 //! that. `SUBSAMPLE 0` = all pixels; `COARSE_TOL 0` = `lk_coarse_step_tol_px: None`;
@@ -19,6 +19,9 @@
 //! same for the estimation part alone (grey conversion, pyramid, rotation solve and
 //! template rebuilds: an `lk_tracker::Tracker<Rotation>` with the stabilizer's solver
 //! parameters, `LkWarmStart::Previous` only, input at the processing resolution).
+//!
+//! `ONLY = lk` (with `REPS > 0`) runs and prints only the estimation-part timing (for
+//! profiling the estimation with `perf record`); any other value, or none, runs everything.
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -65,6 +68,7 @@ fn main() {
     let warm_gain: f64 = arg(12, &dg.to_string()).parse().unwrap();
     let warm_frames: f64 = arg(13, &dfr.to_string()).parse().unwrap();
     let reps: usize = arg(14, "0").parse().unwrap();
+    let only_lk = arg(15, "all") == "lk";
     let f = 0.578 * w as f64; // ~81 deg horizontal field of view
     let cam = Camera::new(
         w,
@@ -97,7 +101,10 @@ fn main() {
         ..StabilizerParams::default()
     };
     if reps > 0 {
-        robust_timing(cam, &params, &world, n, amp, reps);
+        robust_timing(cam, &params, &world, n, amp, reps, only_lk);
+        if only_lk {
+            return;
+        }
     }
     let mut stab = Stabilizer::new(cam, 60.0, params).unwrap();
     let mut out = stab.output_buffer();
@@ -149,7 +156,7 @@ fn main() {
             .collect::<Vec<_>>()
     );
     println!(
-        "{w}x{h} ds {ds} {mode:?} {output:?} -> {:?}: {:.3} ms/frame ({:.0} fps), mean LK iterations {:.2} (per level {:?}), statuses {status:?}, orientation RMS error {:.4} deg, rayon threads {}",
+        "{w}x{h} ds {ds} {mode:?} {output:?} -> {:?}: {:.3} ms/frame ({:.0} fps), mean LK iterations {:.2} (per level {:?}), statuses {status:?}, orientation RMS error {:.6} deg, rayon threads {}",
         stab.output_size(),
         1e3 * total_s / n as f64,
         n as f64 / total_s,
@@ -186,6 +193,7 @@ fn robust_timing(
     n: usize,
     amp: f64,
     reps: usize,
+    only_lk: bool,
 ) {
     let frames: Vec<RgbImage> = (0..n)
         .map(|i| {
@@ -194,7 +202,7 @@ fn robust_timing(
             f
         })
         .collect();
-    let push_ms = min_of_reps(reps, || {
+    let push_ms = min_of_reps(if only_lk { 0 } else { reps }, || {
         let mut stab = Stabilizer::new(cam, 60.0, params.clone()).unwrap();
         let mut out = stab.output_buffer();
         frames

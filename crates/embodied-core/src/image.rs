@@ -442,6 +442,9 @@ impl Image<f32> {
     /// [`pyr_down`](Self::pyr_down) into `out` (resized if it is not
     /// `(width + 1) / 2 x (height + 1) / 2`), using `scratch` for one blurred row (grown to
     /// `width` if shorter). Allocates nothing once both have the right size.
+    ///
+    /// Runs inside a `pulp` dispatch (AVX2 when the CPU has it; the same values on every
+    /// instruction set).
     pub fn pyr_down_into(&self, out: &mut GrayImage, scratch: &mut Vec<f32>) {
         let (w, h) = (self.width, self.height);
         let (w2, h2) = (w.div_ceil(2), h.div_ceil(2));
@@ -449,7 +452,19 @@ impl Image<f32> {
         if scratch.len() < w {
             scratch.resize(w, 0.0);
         }
-        let s = &mut scratch[..w];
+        pulp::Arch::new().dispatch(PyrDownOp {
+            img: self,
+            out,
+            scratch: &mut scratch[..w],
+        });
+    }
+
+    /// The body of [`pyr_down_into`](Self::pyr_down_into) (`out` has its size, `s` is
+    /// `width` long).
+    #[inline(always)]
+    fn pyr_down_body(&self, out: &mut GrayImage, s: &mut [f32]) {
+        let (w, h) = (self.width, self.height);
+        let (w2, h2) = (out.width, out.height);
         for yo in 0..h2 {
             let yc = 2 * yo;
             let r_m2 = self.row_in(yc.saturating_sub(2));
@@ -579,6 +594,39 @@ fn luma601(r: f32, g: f32, b: f32) -> f32 {
     0.299 * r + 0.587 * g + 0.114 * b
 }
 
+/// [`Image::pyr_down_into`] as a `pulp` operation.
+struct PyrDownOp<'a> {
+    img: &'a GrayImage,
+    out: &'a mut GrayImage,
+    scratch: &'a mut [f32],
+}
+
+impl pulp::WithSimd for PyrDownOp<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        self.img.pyr_down_body(self.out, self.scratch);
+    }
+}
+
+/// The loop of [`Image::to_gray_into`] as a `pulp` operation.
+struct GrayOp<'a> {
+    src: &'a [[u8; 3]],
+    out: &'a mut [f32],
+}
+
+impl pulp::WithSimd for GrayOp<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        for (o, &[r, g, b]) in self.out.iter_mut().zip(self.src) {
+            *o = (luma601(f32::from(r), f32::from(g), f32::from(b)) * (1.0 / 255.0)).min(1.0);
+        }
+    }
+}
+
 impl Image<[u8; 3]> {
     /// Grey levels in `[0, 1]` with the Rec. 601 weights
     /// `Y = (0.299 R + 0.587 G + 0.114 B) / 255`.
@@ -590,11 +638,16 @@ impl Image<[u8; 3]> {
 
     /// [`to_gray`](Self::to_gray) into `out` (resized if needed). Allocates nothing when
     /// the sizes match.
+    ///
+    /// The loop runs inside a `pulp` dispatch: compiled for AVX2 when the CPU has it
+    /// (safe code, runtime detection), which vectorizes the 3-byte deinterleave; the
+    /// arithmetic, and so every value, is the same on every instruction set.
     pub fn to_gray_into(&self, out: &mut GrayImage) {
         out.ensure_shape(self.width, self.height);
-        for (o, &[r, g, b]) in out.data.iter_mut().zip(&self.data) {
-            *o = (luma601(f32::from(r), f32::from(g), f32::from(b)) * (1.0 / 255.0)).min(1.0);
-        }
+        pulp::Arch::new().dispatch(GrayOp {
+            src: &self.data,
+            out: &mut out.data,
+        });
     }
 
     /// Bilinear interpolation of each channel at `(x, y)`, as `[r, g, b]` in the 0–255

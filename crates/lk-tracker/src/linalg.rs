@@ -73,17 +73,34 @@ impl Cholesky {
 /// parameters: the ratio `lambda_min / lambda_max` of the Jacobi-scaled matrix
 /// `D^-1/2 H D^-1/2` (`D = diag(H)`), in `[0, 1]`; 0 when a diagonal entry is not positive.
 pub(crate) fn scaled_eigen_ratio(h: &Sym, n: usize) -> f64 {
-    let d: Vec<f64> = (0..n).map(|i| h[i * MAX_COLS + i]).collect();
-    if d.iter().any(|&v| !(v > 0.0 && v.is_finite())) {
+    let mut d = [0.0f64; MAX_COLS];
+    for (i, di) in d.iter_mut().enumerate().take(n) {
+        *di = h[i * MAX_COLS + i];
+    }
+    if d[..n.min(MAX_COLS)]
+        .iter()
+        .any(|&v| !(v > 0.0 && v.is_finite()))
+    {
         return 0.0;
     }
-    let m = DMatrix::from_fn(n, n, |i, j| {
-        h[i.max(j) * MAX_COLS + i.min(j)] / (d[i] * d[j]).sqrt()
-    });
-    let eig = m.symmetric_eigenvalues();
-    let max = eig.max();
-    let min = eig.min();
-    if max > 0.0 { (min / max).max(0.0) } else { 0.0 }
+    let entry = |i: usize, j: usize| h[i.max(j) * MAX_COLS + i.min(j)] / (d[i] * d[j]).sqrt();
+    let ratio = |min: f64, max: f64| if max > 0.0 { (min / max).max(0.0) } else { 0.0 };
+    // Fixed-size matrices for the sizes the solver uses (no allocation: a template reset
+    // inside tracking allocates nothing); the same eigenvalue algorithm as the dynamic one.
+    macro_rules! fixed {
+        ($($n:literal),*) => {
+            match n {
+                $($n => {
+                    let eig = nalgebra::SMatrix::<f64, $n, $n>::from_fn(entry).symmetric_eigenvalues();
+                    return ratio(eig.min(), eig.max());
+                })*
+                _ => {}
+            }
+        };
+    }
+    fixed!(2, 3, 4, 5, 6, 8, 10);
+    let eig = DMatrix::from_fn(n, n, entry).symmetric_eigenvalues();
+    ratio(eig.min(), eig.max())
 }
 
 #[cfg(test)]

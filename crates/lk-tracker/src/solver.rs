@@ -519,16 +519,41 @@ fn pass_impl<W: Warp, const C: usize, const ROBUST: bool>(
             fys[k] = vc - y0 as f32;
             idx[k] = y0 * wi + x0;
         }
-        // (2) Gather.
-        for k in 0..SD_BLOCK {
-            let i = idx[k] as usize;
-            if let Some(&[p00, p01, .., p10, p11]) = data.get(i..i + span) {
-                taps[0][k] = p00;
-                taps[1][k] = p01;
-                taps[2][k] = p10;
-                taps[3][k] = p11;
-            } else {
-                mask[k] = 0.0;
+        // (2) Gather, per group of 8 pixels. Under a warp close to a translation (small
+        // rotations), consecutive template pixels of a row usually fall into consecutive
+        // cells of one image row: then the four taps of the 8 pixels are 4 unaligned
+        // 8-float loads (rows `i..i + 9` and `i + w..i + w + 9`); otherwise one pixel at a
+        // time. The taps are the same values either way.
+        for j in 0..SD_BLOCK / 8 {
+            let g = 8 * j;
+            let first = idx[g];
+            let mut off = 0i32;
+            for l in 0..8 {
+                off |= idx[g + l] ^ first.wrapping_add(l as i32);
+            }
+            if off == 0 {
+                let i = first as usize;
+                if let (Some(top), Some(bot)) = (
+                    data.get(i..i.wrapping_add(9)),
+                    data.get(i.wrapping_add(w)..i.wrapping_add(w + 9)),
+                ) {
+                    taps[0][g..g + 8].copy_from_slice(&top[..8]);
+                    taps[1][g..g + 8].copy_from_slice(&top[1..]);
+                    taps[2][g..g + 8].copy_from_slice(&bot[..8]);
+                    taps[3][g..g + 8].copy_from_slice(&bot[1..]);
+                    continue;
+                }
+            }
+            for k in g..g + 8 {
+                let i = idx[k] as usize;
+                if let Some(&[p00, p01, .., p10, p11]) = data.get(i..i + span) {
+                    taps[0][k] = p00;
+                    taps[1][k] = p01;
+                    taps[2][k] = p10;
+                    taps[3][k] = p11;
+                } else {
+                    mask[k] = 0.0;
+                }
             }
         }
         // (3) Interpolate, residual, masked; count the valid pixels in lanes.
@@ -551,9 +576,15 @@ fn pass_impl<W: Warp, const C: usize, const ROBUST: bool>(
         let len = SD_BLOCK.min(n.saturating_sub(base));
         let valid_b = count_lanes.iter().sum::<f32>() as usize;
         if valid_b < len {
-            for (k, &m) in mask.iter().enumerate().take(len) {
-                if m <= 0.5 {
-                    out.invalid.push((base + k) as u32);
+            // Invalid pixels are few and clustered (image borders): skip whole groups of 8.
+            for (j, m8) in mask[..len].chunks(8).enumerate() {
+                if m8.iter().fold(true, |a, &m| a & (m > 0.5)) {
+                    continue;
+                }
+                for (k, &m) in m8.iter().enumerate() {
+                    if m <= 0.5 {
+                        out.invalid.push((base + 8 * j + k) as u32);
+                    }
                 }
             }
         }
@@ -637,6 +668,18 @@ fn dispatch_pass<W: Warp>(
         };
     }
     go!(2, 3, 4, 5, 6, 8, 10);
+}
+
+/// `h -= sum SD^T SD` over the pixels `invalid` (in their order), `C` columns.
+fn downdate<const C: usize>(tpl: &TemplateData, invalid: &[u32], h: &mut Sym) {
+    for &i in invalid {
+        let sd = tpl.sd_row_c::<C>(i as usize);
+        for a in 0..C {
+            for b in 0..C {
+                h[a * MAX_COLS + b] -= f64::from(sd[a]) * f64::from(sd[b]);
+            }
+        }
+    }
 }
 
 /// One accepted step of a solve, for inspection ([`Solver::step_history`]).
@@ -1089,14 +1132,15 @@ impl<W: Warp> Solver<W> {
             e.h
         } else {
             let mut h = self.tpl.hessian;
-            for &i in &e.invalid {
-                let sd = self.tpl.sd_row(i as usize);
-                for a in 0..n_cols {
-                    for b in 0..n_cols {
-                        h[a * MAX_COLS + b] -= f64::from(sd[a]) * f64::from(sd[b]);
+            macro_rules! go {
+                ($($c:literal),*) => {
+                    match n_cols {
+                        $($c => downdate::<$c>(&self.tpl, &e.invalid, &mut h),)*
+                        _ => return None,
                     }
-                }
+                };
             }
+            go!(2, 3, 4, 5, 6, 8, 10);
             h
         };
         Cholesky::factor(&h, n_cols).map(|c| c.solve(&e.g))

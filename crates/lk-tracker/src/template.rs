@@ -248,6 +248,12 @@ pub(crate) struct TemplateData {
     scratch: Vec<(f32, u32)>,
     /// Scratch for selection: pixels already taken.
     taken: Vec<bool>,
+    /// Scratch of the fill: runs of consecutive pixels (first index, row, column, length).
+    runs: Vec<(usize, usize, usize, usize)>,
+    /// Scratch of the fill: one run's intensities and gradients.
+    run_t: Vec<f32>,
+    run_gx: Vec<f32>,
+    run_gy: Vec<f32>,
 }
 
 impl Default for TemplateData {
@@ -270,6 +276,10 @@ impl Default for TemplateData {
             corner_jacobians: [WarpJacobian::zeros(); 4],
             scratch: Vec::new(),
             taken: Vec::new(),
+            runs: Vec::new(),
+            run_t: Vec::new(),
+            run_gx: Vec::new(),
+            run_gy: Vec::new(),
         }
     }
 }
@@ -287,7 +297,17 @@ impl TemplateData {
         photometric: bool,
     ) -> Result<()> {
         rect.check_inside(template.width(), template.height())?;
-        if let Some(index) = template.as_slice().iter().position(|v| !v.is_finite()) {
+        // A branch-free scan first (vectorizes); the position only when something is wrong.
+        let all_finite = template
+            .as_slice()
+            .chunks(1024)
+            .all(|c| c.iter().fold(true, |a, v| a & v.is_finite()));
+        if !all_finite {
+            let index = template
+                .as_slice()
+                .iter()
+                .position(|v| !v.is_finite())
+                .unwrap_or(0);
             return Err(Error::NonFinite {
                 what: "template image",
                 index,
@@ -307,16 +327,13 @@ impl TemplateData {
             return Err(Error::invalid("rect", "more than 2^32 pixels"));
         }
         self.scratch.clear();
+        let mut all = false;
         match selection {
-            PixelSelection::All => {
-                self.scratch.extend((0..area as u32).map(|i| (0.0, i)));
-            }
+            PixelSelection::All => all = true,
             PixelSelection::Subsample(n) | PixelSelection::LargestGradient(n) if n == 0 => {
                 return Err(Error::invalid("selection", "select at least one pixel"));
             }
-            PixelSelection::Subsample(n) if n >= area => {
-                self.scratch.extend((0..area as u32).map(|i| (0.0, i)));
-            }
+            PixelSelection::Subsample(n) if n >= area => all = true,
             PixelSelection::Subsample(n) => {
                 // The R2 low-discrepancy sequence (Roberts 2018, alpha = 1/g, 1/g^2 with
                 // g the plastic number), skipping pixels already taken: evenly spread
@@ -360,7 +377,7 @@ impl TemplateData {
                 self.scratch.sort_unstable_by_key(|e| e.1);
             }
         }
-        let n = self.scratch.len();
+        let n = if all { area } else { self.scratch.len() };
         if n < n_cols {
             return Err(Error::TooFewPixels {
                 needed: n_cols,
@@ -369,21 +386,30 @@ impl TemplateData {
         }
 
         // 2. Intensities, gradients, steepest-descent images, Hessian.
-        self.xs.clear();
-        self.ys.clear();
-        self.t.clear();
-        self.sd.clear();
+        // Every entry of the first `n` pixels is written by the fill; only the padding of
+        // the last block is set here (no clearing of the whole buffers).
         let n_blocks = n.div_ceil(SD_BLOCK);
         let padded = n_blocks * SD_BLOCK;
-        self.xs.resize(padded, f32::NAN);
-        self.ys.resize(padded, f32::NAN);
-        self.t.resize(padded, 0.0);
+        for (v, pad) in [
+            (&mut self.xs, f32::NAN),
+            (&mut self.ys, f32::NAN),
+            (&mut self.t, 0.0),
+        ] {
+            v.resize(padded, pad);
+            v[n..].fill(pad);
+        }
         self.sd.resize(n_blocks * n_cols * SD_BLOCK, 0.0);
+        if let Some(last) = self.sd.chunks_exact_mut(n_cols * SD_BLOCK).last() {
+            let used = n - (n_blocks - 1) * SD_BLOCK;
+            for col in last.chunks_exact_mut(SD_BLOCK) {
+                col[used..].fill(0.0);
+            }
+        }
         let sums = {
             macro_rules! go {
                 ($($c:literal),*) => {
                     match n_cols {
-                        $($c => self.fill::<W, $c>(template, rect, warp_id, gradient, photometric),)*
+                        $($c => self.fill::<W, $c>(template, rect, warp_id, gradient, photometric, all),)*
                         _ => return Err(Error::invalid("warp", "unsupported number of columns")),
                     }
                 };
@@ -407,11 +433,23 @@ impl TemplateData {
         let mean = sum_t / nf;
         self.template_std = (sum_t2 / nf - mean * mean).max(0.0).sqrt();
         self.n = n;
-        self.t_range = self.t[..n]
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
-                (lo.min(f64::from(v)), hi.max(f64::from(v)))
-            });
+        // Finite values (checked above): plain compares give the same extremes as
+        // `f32::min`/`max`, and vectorize.
+        let (mut lo8, mut hi8) = ([f32::INFINITY; 8], [f32::NEG_INFINITY; 8]);
+        let chunks = self.t[..n].chunks_exact(8);
+        for &v in chunks.remainder() {
+            lo8[0] = if v < lo8[0] { v } else { lo8[0] };
+            hi8[0] = if v > hi8[0] { v } else { hi8[0] };
+        }
+        for c in chunks {
+            for l in 0..8 {
+                lo8[l] = if c[l] < lo8[l] { c[l] } else { lo8[l] };
+                hi8[l] = if c[l] > hi8[l] { c[l] } else { hi8[l] };
+            }
+        }
+        let lo = lo8.iter().fold(f32::INFINITY, |a, &v| a.min(v));
+        let hi = hi8.iter().fold(f32::NEG_INFINITY, |a, &v| a.max(v));
+        self.t_range = (f64::from(lo), f64::from(hi));
         self.hessian_ratio = scaled_eigen_ratio(&hessian, n_cols);
         self.chol = Cholesky::factor(&hessian, n_cols);
         let corners = rect.corners();
@@ -423,9 +461,15 @@ impl TemplateData {
 
     /// Step 2 of [`TemplateData::build`] for `C` steepest-descent columns: intensities,
     /// gradients, steepest-descent rows `grad T dW/dp` (and `T`, `1` with `photometric`)
-    /// of the selected pixels (`self.scratch`, raster order), and the lower triangle of
-    /// `H = sum SD^T SD` (f64). With `C` a constant the per-pixel loops unroll; interior
-    /// gradients index the image directly (the same arithmetic as [`gradient_at`]).
+    /// of the selected pixels (all of the rectangle when `all`, else `self.scratch`,
+    /// raster order), and the lower triangle of `H = sum SD^T SD` (f64).
+    ///
+    /// The pixels are processed in runs of consecutive columns of one row (a whole
+    /// rectangle row with `all`): per run, the intensities and gradients (interior pixels
+    /// index the image rows directly, with the arithmetic of [`gradient_at`]), then the
+    /// steepest-descent values straight into the block layout. The sums are taken from
+    /// the finished blocks, in f64 lanes. Runs inside a `pulp` dispatch (AVX2/FMA when
+    /// available).
     fn fill<W: Warp, const C: usize>(
         &mut self,
         template: &GrayImage,
@@ -433,105 +477,28 @@ impl TemplateData {
         warp_id: &W,
         gradient: GradientKind,
         photometric: bool,
+        all: bool,
     ) -> Sums {
-        let n_warp = W::NUM_PARAMS.min(C);
-        let (w, h) = (template.width(), template.height());
-        let data = template.as_slice();
-        let mut hl = [[0.0f64; C]; C];
-        let (mut sum_g2, mut sum_t, mut sum_t2) = (0.0f64, 0.0f64, 0.0f64);
-        let mut row = [0.0f32; C];
-        let (xs, ys, ts) = (&mut self.xs, &mut self.ys, &mut self.t);
-        // Raster index -> (column, row) without a division per pixel: the indices
-        // increase, so track the start of the current rectangle row.
-        let (mut row_start, mut ry) = (0usize, 0usize);
-        for (pix, &(_, i)) in self.scratch.iter().enumerate() {
-            let i = i as usize;
-            if i < row_start || i - row_start >= rect.width {
-                ry = i / rect.width.max(1);
-                row_start = ry * rect.width;
-            }
-            let (x, y) = (rect.x + (i - row_start), rect.y + ry);
-            let k = y * w + x;
-            let interior = x >= 1 && y >= 1 && x + 1 < w && y + 1 < h;
-            let (t, gx, gy) = match (interior, data.get(k.wrapping_sub(w + 1)..k + w + 2)) {
-                (true, Some(nb)) => {
-                    // nb[c + w + 1] is the pixel at offset c from (x, y) in the row
-                    // (c in -1..=1); rows above/below are w apart.
-                    let at =
-                        |dx: isize, dy: isize| nb[(w as isize + 1 + dx + dy * w as isize) as usize];
-                    let (gx, gy) = match gradient {
-                        GradientKind::CentralDifferences => {
-                            (0.5 * (at(1, 0) - at(-1, 0)), 0.5 * (at(0, 1) - at(0, -1)))
-                        }
-                        GradientKind::Sobel => {
-                            let d = |dy: isize| at(1, dy) - at(-1, dy);
-                            let e = |dx: isize| at(dx, 1) - at(dx, -1);
-                            (
-                                0.125 * (d(-1) + 2.0 * d(0) + d(1)),
-                                0.125 * (e(-1) + 2.0 * e(0) + e(1)),
-                            )
-                        }
-                    };
-                    (at(0, 0), gx, gy)
-                }
-                _ => {
-                    let (gx, gy) = gradient_at(template, x, y, gradient);
-                    (template.get(x, y).unwrap_or(0.0), gx, gy)
-                }
-            };
-            let j = warp_id.d_warp_d_params_at_identity(x as f64, y as f64);
-            for (kk, r) in row.iter_mut().enumerate().take(n_warp) {
-                *r = (f64::from(gx) * j[(0, kk)] + f64::from(gy) * j[(1, kk)]) as f32;
-            }
-            if photometric && n_warp + 2 <= C {
-                row[n_warp] = t;
-                row[n_warp + 1] = 1.0;
-            }
-            for a in 0..C {
-                let ra = f64::from(row[a]);
-                for b in 0..=a {
-                    hl[a][b] += ra * f64::from(row[b]);
-                }
-            }
-            if let (Some(xo), Some(yo), Some(to)) =
-                (xs.get_mut(pix), ys.get_mut(pix), ts.get_mut(pix))
-            {
-                (*xo, *yo, *to) = (x as f32, y as f32, t);
-            }
-            let (b, kb) = (pix / SD_BLOCK, pix % SD_BLOCK);
-            if let Some(block) = self.sd.get_mut(b * C * SD_BLOCK..(b + 1) * C * SD_BLOCK) {
-                for (c, &v) in row.iter().enumerate() {
-                    block[c * SD_BLOCK + kb] = v;
-                }
-            }
-            sum_g2 += f64::from(gx * gx + gy * gy);
-            sum_t += f64::from(t);
-            sum_t2 += f64::from(t) * f64::from(t);
-        }
-        let mut hessian = [0.0f64; MAX_COLS * MAX_COLS];
-        for a in 0..C {
-            for b in 0..=a {
-                hessian[a * MAX_COLS + b] = hl[a][b];
-            }
-        }
-        Sums {
-            hessian,
-            sum_g2,
-            sum_t,
-            sum_t2,
-        }
+        pulp::Arch::new().dispatch(FillOp::<W, C> {
+            tpl: self,
+            template,
+            rect,
+            warp_id,
+            gradient,
+            photometric,
+            all,
+        })
     }
 
-    /// Steepest-descent row of pixel `i` (first `n_cols` entries).
-    pub(crate) fn sd_row(&self, i: usize) -> [f32; MAX_COLS] {
-        let mut row = [0.0; MAX_COLS];
+    /// Steepest-descent row of pixel `i` (first `C` entries).
+    #[inline(always)]
+    pub(crate) fn sd_row_c<const C: usize>(&self, i: usize) -> [f32; C] {
+        let mut row = [0.0; C];
         let (b, k) = (i / SD_BLOCK, i % SD_BLOCK);
-        for (c, r) in row.iter_mut().enumerate().take(self.n_cols) {
-            *r = self
-                .sd
-                .get((b * self.n_cols + c) * SD_BLOCK + k)
-                .copied()
-                .unwrap_or(0.0);
+        if let Some(block) = self.sd.get(b * C * SD_BLOCK..(b + 1) * C * SD_BLOCK) {
+            for (c, r) in row.iter_mut().enumerate() {
+                *r = block[c * SD_BLOCK + k];
+            }
         }
         row
     }
@@ -554,5 +521,249 @@ impl TemplateData {
             max2 = max2.max(dx * dx + dy * dy);
         }
         max2.sqrt()
+    }
+}
+
+/// [`TemplateData::fill`] as a `pulp` operation.
+struct FillOp<'a, W, const C: usize> {
+    tpl: &'a mut TemplateData,
+    template: &'a GrayImage,
+    rect: Rect,
+    warp_id: &'a W,
+    gradient: GradientKind,
+    photometric: bool,
+    all: bool,
+}
+
+impl<W: Warp, const C: usize> pulp::WithSimd for FillOp<'_, W, C> {
+    type Output = Sums;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) -> Sums {
+        fill_impl::<W, C>(
+            self.tpl,
+            self.template,
+            self.rect,
+            self.warp_id,
+            self.gradient,
+            self.photometric,
+            self.all,
+        )
+    }
+}
+
+/// Intensities and gradients of the `len` pixels `(x0 .. x0 + len, y)` of `img` into
+/// `t`, `gx`, `gy` (resized to `len`): interior pixels from the three image rows, the
+/// others through [`gradient_at`] (replicated border); the same values either way.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn run_values(
+    img: &GrayImage,
+    x0: usize,
+    y: usize,
+    len: usize,
+    kind: GradientKind,
+    t: &mut Vec<f32>,
+    gx: &mut Vec<f32>,
+    gy: &mut Vec<f32>,
+) {
+    let (w, h) = (img.width(), img.height());
+    t.clear();
+    gx.clear();
+    gy.clear();
+    t.resize(len, 0.0);
+    gx.resize(len, 0.0);
+    gy.resize(len, 0.0);
+    let data = img.as_slice();
+    // Interior columns of this run: x in [lo, hi), 1 <= x, x + 1 < w, and 1 <= y < h - 1.
+    let (lo, hi) = if y >= 1 && y + 1 < h {
+        (x0.max(1), (x0 + len).min(w.saturating_sub(1)))
+    } else {
+        (x0, x0)
+    };
+    let hi = hi.max(lo);
+    if hi > lo {
+        let (a, b) = (lo - x0, hi - x0);
+        let n = hi - lo;
+        // Rows y - 1, y, y + 1 from column lo - 1 to hi (inclusive).
+        let row = |yy: usize| data.get(yy * w + lo - 1..yy * w + hi + 1);
+        if let (Some(rm), Some(r0), Some(rp)) = (row(y - 1), row(y), row(y + 1)) {
+            let (to, gxo, gyo) = (&mut t[a..b], &mut gx[a..b], &mut gy[a..b]);
+            match kind {
+                GradientKind::CentralDifferences => {
+                    for k in 0..n {
+                        to[k] = r0[k + 1];
+                        gxo[k] = 0.5 * (r0[k + 2] - r0[k]);
+                        gyo[k] = 0.5 * (rp[k + 1] - rm[k + 1]);
+                    }
+                }
+                GradientKind::Sobel => {
+                    for k in 0..n {
+                        let d = |r: &[f32]| r[k + 2] - r[k];
+                        let e = |c: usize| rp[k + c] - rm[k + c];
+                        to[k] = r0[k + 1];
+                        gxo[k] = 0.125 * (d(rm) + 2.0 * d(r0) + d(rp));
+                        gyo[k] = 0.125 * (e(0) + 2.0 * e(1) + e(2));
+                    }
+                }
+            }
+        }
+    }
+    for k in (0..len).filter(|&k| !(lo..hi).contains(&(x0 + k))) {
+        let x = x0 + k;
+        let (g0, g1) = gradient_at(img, x, y, kind);
+        t[k] = img.get(x, y).unwrap_or(0.0);
+        gx[k] = g0;
+        gy[k] = g1;
+    }
+}
+
+/// The body of [`TemplateData::fill`].
+#[inline(always)]
+fn fill_impl<W: Warp, const C: usize>(
+    tpl: &mut TemplateData,
+    template: &GrayImage,
+    rect: Rect,
+    warp_id: &W,
+    gradient: GradientKind,
+    photometric: bool,
+    all: bool,
+) -> Sums {
+    let n_warp = W::NUM_PARAMS.min(C);
+    let photometric = photometric && n_warp + 2 <= C;
+    // Runs (first pixel index, rectangle row, rectangle column, length).
+    let mut runs = std::mem::take(&mut tpl.runs);
+    runs.clear();
+    if all {
+        runs.extend((0..rect.height).map(|ry| (ry * rect.width, ry, 0, rect.width)));
+    } else {
+        // Raster index -> (column, row) without a division per pixel: the indices
+        // increase, so track the start of the current rectangle row.
+        let (mut row_start, mut ry) = (0usize, 0usize);
+        for (pix, &(_, i)) in tpl.scratch.iter().enumerate() {
+            let i = i as usize;
+            if i < row_start || i - row_start >= rect.width {
+                ry = i / rect.width.max(1);
+                row_start = ry * rect.width;
+            }
+            let rx = i - row_start;
+            match runs.last_mut() {
+                Some(r) if r.1 == ry && r.2 + r.3 == rx && r.0 + r.3 == pix => r.3 += 1,
+                _ => runs.push((pix, ry, rx, 1)),
+            }
+        }
+    }
+    let (mut tb, mut gxb, mut gyb) = (
+        std::mem::take(&mut tpl.run_t),
+        std::mem::take(&mut tpl.run_gx),
+        std::mem::take(&mut tpl.run_gy),
+    );
+    let mut g2_lanes = [0.0f64; 4];
+    let mut sd_tmp = [[0.0f32; SD_BLOCK]; C];
+    for &(pix0, ry, rx, len) in &runs {
+        let (x0, y) = (rect.x + rx, rect.y + ry);
+        run_values(template, x0, y, len, gradient, &mut tb, &mut gxb, &mut gyb);
+        let yf = y as f64;
+        let mut k = 0;
+        while k < len {
+            let pix = pix0 + k;
+            let (b, kb) = (pix / SD_BLOCK, pix % SD_BLOCK);
+            let seg = (SD_BLOCK - kb).min(len - k);
+            let (Some(block), Some(xo), Some(yo), Some(to), Some(ts), Some(gxs), Some(gys)) = (
+                tpl.sd.get_mut(b * C * SD_BLOCK..(b + 1) * C * SD_BLOCK),
+                tpl.xs.get_mut(pix..pix + seg),
+                tpl.ys.get_mut(pix..pix + seg),
+                tpl.t.get_mut(pix..pix + seg),
+                tb.get(k..k + seg),
+                gxb.get(k..k + seg),
+                gyb.get(k..k + seg),
+            ) else {
+                break;
+            };
+            // Columns as i32 (exact; the image is below 2^31 pixels): cheap to convert.
+            let xstart = (x0 + k) as i32;
+            for s in 0..seg {
+                xo[s] = (xstart + s as i32) as f32;
+                yo[s] = y as f32;
+                to[s] = ts[s];
+            }
+            // The warp Jacobian once per pixel, all columns (a column-major scratch block).
+            let seg = seg.min(SD_BLOCK).min(gxs.len()).min(gys.len());
+            for s in 0..seg {
+                let x = f64::from(xstart + s as i32);
+                let j = warp_id.d_warp_d_params_at_identity(x, yf);
+                let (gx, gy) = (f64::from(gxs[s]), f64::from(gys[s]));
+                for (c, col) in sd_tmp.iter_mut().enumerate().take(n_warp) {
+                    col[s] = (gx * j[(0, c)] + gy * j[(1, c)]) as f32;
+                }
+            }
+            for (c, col) in block.chunks_exact_mut(SD_BLOCK).enumerate() {
+                let Some(col) = col.get_mut(kb..kb + seg) else {
+                    continue;
+                };
+                if c < n_warp {
+                    col.copy_from_slice(&sd_tmp[c][..seg]);
+                } else if photometric && c == n_warp {
+                    col.copy_from_slice(ts);
+                } else if photometric && c == n_warp + 1 {
+                    col.fill(1.0);
+                }
+            }
+            let (gx4, gy4) = (gxs.chunks_exact(4), gys.chunks_exact(4));
+            for (&a, &b) in gx4.remainder().iter().zip(gy4.remainder()) {
+                g2_lanes[0] += f64::from(a * a + b * b);
+            }
+            for (a, b) in gx4.zip(gy4) {
+                for l in 0..4 {
+                    g2_lanes[l] += f64::from(a[l] * a[l] + b[l] * b[l]);
+                }
+            }
+            k += seg;
+        }
+    }
+    tpl.runs = runs;
+    tpl.run_t = tb;
+    tpl.run_gx = gxb;
+    tpl.run_gy = gyb;
+    // Sums over the blocks (padding is zero in `sd` and `t`).
+    let mut hl = [[[0.0f64; 4]; C]; C];
+    let (mut t_lanes, mut t2_lanes) = ([0.0f64; 4], [0.0f64; 4]);
+    for (block, ts) in tpl
+        .sd
+        .chunks_exact(C * SD_BLOCK)
+        .zip(tpl.t.chunks_exact(SD_BLOCK))
+    {
+        for a in 0..C {
+            let ca = &block[a * SD_BLOCK..(a + 1) * SD_BLOCK];
+            for b in 0..=a {
+                let cb = &block[b * SD_BLOCK..(b + 1) * SD_BLOCK];
+                let acc = &mut hl[a][b];
+                for (qa, qb) in ca.chunks_exact(4).zip(cb.chunks_exact(4)) {
+                    for l in 0..4 {
+                        acc[l] += f64::from(qa[l]) * f64::from(qb[l]);
+                    }
+                }
+            }
+        }
+        for q in ts.chunks_exact(4) {
+            for l in 0..4 {
+                let v = f64::from(q[l]);
+                t_lanes[l] += v;
+                t2_lanes[l] += v * v;
+            }
+        }
+    }
+    let lanes = |a: [f64; 4]| (a[0] + a[2]) + (a[1] + a[3]);
+    let mut hessian = [0.0f64; MAX_COLS * MAX_COLS];
+    for a in 0..C {
+        for b in 0..=a {
+            hessian[a * MAX_COLS + b] = lanes(hl[a][b]);
+        }
+    }
+    Sums {
+        hessian,
+        sum_g2: lanes(g2_lanes),
+        sum_t: lanes(t_lanes),
+        sum_t2: lanes(t2_lanes),
     }
 }

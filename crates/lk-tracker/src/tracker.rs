@@ -1,7 +1,7 @@
 //! [`Tracker`]: a template kept over a sequence of images, warm-started from the previous
 //! estimate, with optional coarse-to-fine pyramid and periodic template resets.
 
-use embodied_core::image::{GaussianPyramid, GrayImage};
+use embodied_core::image::GrayImage;
 
 use crate::solver::{Info, Photometric, Solver, SolverParams};
 use crate::template::Rect;
@@ -36,6 +36,31 @@ impl Default for TrackerParams {
 /// Smallest rectangle side (pixels) accepted at a pyramid level.
 const MIN_LEVEL_SIDE: usize = 4;
 
+/// Levels `1..n_levels` of the Gaussian pyramid of `base` into `levels` (each
+/// [`GrayImage::pyr_down_into`] of the one before: the levels of
+/// `embodied_core::image::GaussianPyramid`, without copying level 0). Allocates nothing
+/// once the sizes are the same as last time.
+fn build_coarse_levels(
+    base: &GrayImage,
+    n_levels: usize,
+    levels: &mut Vec<GrayImage>,
+    scratch: &mut Vec<f32>,
+) -> Result<()> {
+    let n = n_levels.saturating_sub(1);
+    levels.truncate(n);
+    while levels.len() < n {
+        levels.push(GrayImage::new(1, 1, 0.0)?);
+    }
+    for l in 0..n {
+        let (done, rest) = levels.split_at_mut(l);
+        let prev = done.last().unwrap_or(base);
+        if let Some(out) = rest.first_mut() {
+            prev.pyr_down_into(out, scratch);
+        }
+    }
+    Ok(())
+}
+
 /// A template tracked over images.
 ///
 /// [`Tracker::track`] returns the warp **image_from_template** of the current template;
@@ -51,8 +76,13 @@ pub struct Tracker<W: Warp> {
     rect: Rect,
     /// One solver per level, level 0 first.
     levels: Vec<Solver<W>>,
-    template_pyramid: Option<GaussianPyramid>,
-    image_pyramid: Option<GaussianPyramid>,
+    /// Pyramid levels `1..pyramid_levels` of the template (level 0 is the template
+    /// itself, used in place).
+    template_levels: Vec<GrayImage>,
+    /// Pyramid levels `1..pyramid_levels` of the image being tracked.
+    image_levels: Vec<GrayImage>,
+    /// One blurred row for the pyramid reduction.
+    pyr_scratch: Vec<f32>,
     estimate: W,
     photometric: Photometric,
     template_from_first: W,
@@ -90,8 +120,9 @@ impl<W: Warp> Tracker<W> {
         let id = W::identity(&geometry);
         let mut t = Self {
             levels: Vec::with_capacity(params.pyramid_levels),
-            template_pyramid: None,
-            image_pyramid: None,
+            template_levels: Vec::new(),
+            image_levels: Vec::new(),
+            pyr_scratch: Vec::new(),
             estimate: id.clone(),
             photometric: Photometric::default(),
             template_from_first: id,
@@ -103,31 +134,31 @@ impl<W: Warp> Tracker<W> {
             rect,
             params,
         };
-        t.build_levels(template, rect)?;
+        t.build_levels(template, rect, false)?;
         Ok(t)
     }
 
-    fn build_levels(&mut self, template: &GrayImage, rect: Rect) -> Result<()> {
+    /// Builds the template's coarse levels and the per-level solvers. With
+    /// `levels_ready`, `self.template_levels` already holds the coarse levels of
+    /// `template` (a rebase onto the image just tracked).
+    fn build_levels(&mut self, template: &GrayImage, rect: Rect, levels_ready: bool) -> Result<()> {
         rect.check_inside(template.width(), template.height())?;
         let n_levels = self.params.pyramid_levels;
-        let pyr = if n_levels > 1 {
-            match self.template_pyramid.as_mut() {
-                Some(p) if p.num_levels() == n_levels => {
-                    p.rebuild(template);
-                }
-                _ => self.template_pyramid = Some(GaussianPyramid::new(template, n_levels)?),
-            }
-            self.template_pyramid.as_ref()
-        } else {
-            None
-        };
+        if !levels_ready {
+            build_coarse_levels(
+                template,
+                n_levels,
+                &mut self.template_levels,
+                &mut self.pyr_scratch,
+            )?;
+        }
         let reuse = self.levels.len() == n_levels;
         if !reuse {
             self.levels.clear();
         }
         let id0 = W::identity(&self.geometry);
         for l in 0..n_levels {
-            let img = match pyr.and_then(|p| p.level(l)) {
+            let img = match l.checked_sub(1).and_then(|c| self.template_levels.get(c)) {
                 Some(img) => img,
                 None => template,
             };
@@ -169,14 +200,14 @@ impl<W: Warp> Tracker<W> {
         let (mut iterations, mut passes) = (0usize, 0usize);
         self.level_iterations.iter_mut().for_each(|n| *n = 0);
         self.level_passes.iter_mut().for_each(|n| *n = 0);
-        if n_levels > 1 {
-            match self.image_pyramid.as_mut() {
-                Some(p) if p.num_levels() == n_levels => p.rebuild(image),
-                _ => self.image_pyramid = Some(GaussianPyramid::new(image, n_levels)?),
-            }
-        }
+        build_coarse_levels(
+            image,
+            n_levels,
+            &mut self.image_levels,
+            &mut self.pyr_scratch,
+        )?;
         for l in (1..n_levels).rev() {
-            let Some(img) = self.image_pyramid.as_ref().and_then(|p| p.level(l)) else {
+            let Some(img) = self.image_levels.get(l - 1) else {
                 continue;
             };
             if img.width() < 2 || img.height() < 2 {
@@ -218,7 +249,9 @@ impl<W: Warp> Tracker<W> {
         self.frames_since_reset += 1;
         if let Some(n) = self.params.reset_every {
             if self.frames_since_reset >= n && info.status.is_usable() {
-                self.rebase(image)?;
+                // The image's coarse levels were just built: they become the template's.
+                std::mem::swap(&mut self.template_levels, &mut self.image_levels);
+                self.rebase_with(image, true)?;
             }
         }
         Ok((w, info))
@@ -231,8 +264,14 @@ impl<W: Warp> Tracker<W> {
     /// As [`Solver::set_template`]; on error the tracker is unchanged except that the
     /// template may be partially rebuilt (call [`Tracker::reset`] to recover).
     pub fn rebase(&mut self, image: &GrayImage) -> Result<()> {
+        self.rebase_with(image, false)
+    }
+
+    /// [`Tracker::rebase`]; `levels_ready`: `self.template_levels` already holds the
+    /// coarse levels of `image`.
+    fn rebase_with(&mut self, image: &GrayImage, levels_ready: bool) -> Result<()> {
         let next = self.estimate.compose(&self.template_from_first)?;
-        self.build_levels(image, self.rect)?;
+        self.build_levels(image, self.rect, levels_ready)?;
         self.template_from_first = next;
         self.estimate = W::identity(&self.geometry);
         self.frames_since_reset = 0;
@@ -245,7 +284,7 @@ impl<W: Warp> Tracker<W> {
     /// # Errors
     /// As [`Tracker::new`].
     pub fn reset(&mut self, template: &GrayImage, rect: Rect) -> Result<()> {
-        self.build_levels(template, rect)?;
+        self.build_levels(template, rect, false)?;
         self.estimate = W::identity(&self.geometry);
         self.template_from_first = W::identity(&self.geometry);
         self.photometric = Photometric::default();

@@ -65,6 +65,41 @@ fn solves_and_tracking_allocate_nothing() {
     check(&p, &truth, &lk_tracker::Translation::identity(&()));
 }
 
+/// Template resets inside [`Tracker::track`] (every frame here, three pyramid levels)
+/// allocate nothing either once the first reset has sized the buffers.
+#[test]
+fn template_resets_allocate_nothing() {
+    let p = synth::rotation_problem(35).unwrap();
+    let frames: Vec<_> = (0..4)
+        .map(|k| {
+            let a = 0.002 * k as f64;
+            let truth = lk_tracker::Rotation::from_params(&p.geometry, &[a, -a, 0.5 * a]).unwrap();
+            p.render(&truth).unwrap()
+        })
+        .collect();
+    let mut t = Tracker::<lk_tracker::Rotation>::new(
+        p.template(),
+        p.rect,
+        p.geometry,
+        TrackerParams {
+            solver: p.params.clone(),
+            pyramid_levels: 3,
+            reset_every: Some(1),
+        },
+    )
+    .unwrap();
+    t.track(&frames[0]).unwrap();
+    t.track(&frames[1]).unwrap();
+    let n = allocations_during(|| {
+        for f in &frames[2..] {
+            let (_, info) = t.track(f).unwrap();
+            assert!(info.status.is_usable(), "{info:?}");
+        }
+    });
+    assert_eq!(t.frames_since_reset(), 0, "the tracker reset its template");
+    assert_eq!(n, 0, "tracking with template resets allocated {n} times");
+}
+
 /// The counter itself sees allocations, so the zero above is not vacuous.
 #[test]
 fn counter_sees_an_allocation() {
