@@ -850,10 +850,13 @@ struct ModeRun {
     saccades: usize,
 }
 
+/// The benchmark's stabilizer: defaults, on the calling thread only (`parallel: false`),
+/// so `fps_stab` / `fps_sacc` are one-core figures like the goal's.
 fn params_for(mode: Mode, quick_downsample: usize) -> StabilizerParams {
     StabilizerParams {
         mode,
         downsample: quick_downsample,
+        parallel: false,
         ..StabilizerParams::default()
     }
 }
