@@ -1,7 +1,8 @@
 //! `Stabilizer::push_into` allocates nothing per frame after warm-up (ring buffers, reused
-//! outputs), in both modes and with full-resolution output on one thread, except in the
-//! frames where the rotation solver's template is replaced (every `N_track` frames); also
-//! for a fisheye camera (distorted frames sampled once through the undistortion table).
+//! outputs), in both modes and with full-resolution output on one thread, including the
+//! frames where the rotation solver's template is replaced (every `N_track` frames:
+//! lk-tracker reuses its template buffers); also for a fisheye camera (distorted frames
+//! sampled once through the undistortion table).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use amc_stabilize::synth::{RotationWorld, periodic_shake};
@@ -50,27 +51,34 @@ fn push_into_allocates_nothing_after_warm_up() {
             lk_warm_start: warm,
             ..StabilizerParams::default()
         };
-        let mut stab = Stabilizer::new(cam, 60.0, params).unwrap();
-        let mut out = stab.output_buffer();
-        // Warm-up: the first frame builds the template; the window fills over N_avg frames.
-        for f in &frames[..8] {
+        assert_no_allocation_after_warm_up(cam, &frames, params, &format!("{levels} levels"));
+    }
+}
+
+/// Pushes `frames` (the first 8 warm up: the template is built, the window fills over
+/// `N_avg` frames) and asserts that every later `push_into` allocates nothing, template
+/// replacements included.
+fn assert_no_allocation_after_warm_up(
+    cam: Camera,
+    frames: &[embodied_core::image::RgbImage],
+    params: StabilizerParams,
+    label: &str,
+) {
+    let (mode, output) = (params.mode, params.output);
+    let mut stab = Stabilizer::new(cam, 60.0, params).unwrap();
+    let mut out = stab.output_buffer();
+    for f in &frames[..8] {
+        stab.push_into(f, &mut out).unwrap();
+    }
+    for (j, f) in frames.iter().enumerate().skip(8) {
+        let n = allocation_counter::measure(|| {
             stab.push_into(f, &mut out).unwrap();
-        }
-        for (j, f) in frames.iter().enumerate().skip(8) {
-            let n = allocation_counter::measure(|| {
-                stab.push_into(f, &mut out).unwrap();
-            })
-            .count_total;
-            // The template is replaced after every N_track = 5 tracked frames (frames 5,
-            // 10, 15): lk-tracker rebuilds its template data then (its documented
-            // per-template scratch). Every other frame allocates nothing.
-            if j % 5 != 0 {
-                assert_eq!(
-                    n, 0,
-                    "{mode:?} {output:?} {levels} levels: frame {j} allocated {n} times"
-                );
-            }
-        }
+        })
+        .count_total;
+        assert_eq!(
+            n, 0,
+            "{label} {mode:?} {output:?}: frame {j} allocated {n} times"
+        );
     }
 }
 
@@ -96,23 +104,6 @@ fn fisheye_push_into_allocates_nothing_after_warm_up() {
             lk_pyramid_levels: 2,
             ..StabilizerParams::default()
         };
-        let mut stab = Stabilizer::new(cam, 60.0, params).unwrap();
-        let mut out = stab.output_buffer();
-        for f in &frames[..8] {
-            stab.push_into(f, &mut out).unwrap();
-        }
-        for (j, f) in frames.iter().enumerate().skip(8) {
-            let n = allocation_counter::measure(|| {
-                stab.push_into(f, &mut out).unwrap();
-            })
-            .count_total;
-            // Template replacements (every N_track = 5 frames) allocate in lk-tracker.
-            if j % 5 != 0 {
-                assert_eq!(
-                    n, 0,
-                    "fisheye {mode:?} {output:?}: frame {j} allocated {n} times"
-                );
-            }
-        }
+        assert_no_allocation_after_warm_up(cam, &frames, params, "fisheye");
     }
 }
