@@ -125,6 +125,7 @@
 pub mod basin;
 mod error;
 mod linalg;
+mod rolling;
 mod solver;
 pub mod synth;
 mod template;
@@ -132,6 +133,7 @@ mod tracker;
 mod warp;
 
 pub use error::{Error, Result};
+pub use rolling::{RollingGeometry, RollingRotation, RowTime, RowTimeTable};
 pub use solver::{Info, Loss, Photometric, Solver, SolverParams, Status, StepRecord, TemplateInfo};
 pub use template::{GradientKind, PixelSelection, Rect};
 pub use tracker::{Tracker, TrackerParams};

@@ -133,7 +133,7 @@ pub trait Warp: Clone + Debug + Send + Sync + 'static {
     }
 }
 
-fn check_factor(factor: f64) -> Result<()> {
+pub(crate) fn check_factor(factor: f64) -> Result<()> {
     if factor.is_finite() && factor > 0.0 {
         Ok(())
     } else {
@@ -150,12 +150,12 @@ fn scale_matrix(factor: f64) -> Matrix3<f64> {
 
 /// A 3x3 projective map in `f32`, row-major, for the hot loop.
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Projective32 {
-    m: [f32; 9],
+pub(crate) struct Projective32 {
+    pub(crate) m: [f32; 9],
 }
 
 impl Projective32 {
-    fn from_matrix(m: &Matrix3<f64>) -> Self {
+    pub(crate) fn from_matrix(m: &Matrix3<f64>) -> Self {
         let mut out = [0.0f32; 9];
         for (k, o) in out.iter_mut().enumerate() {
             *o = m[(k / 3, k % 3)] as f32;
@@ -164,7 +164,7 @@ impl Projective32 {
     }
 
     #[inline(always)]
-    fn apply(&self, x: f32, y: f32) -> (f32, f32) {
+    pub(crate) fn apply(&self, x: f32, y: f32) -> (f32, f32) {
         let m = &self.m;
         let w = m[6] * x + m[7] * y + m[8];
         let u = m[0] * x + m[1] * y + m[2];
@@ -177,7 +177,7 @@ impl Projective32 {
 }
 
 /// `M [x y 1]^T` dehomogenized, NaN where the third coordinate is not positive.
-fn apply_projective_f64(m: &Matrix3<f64>, x: f64, y: f64) -> (f64, f64) {
+pub(crate) fn apply_projective_f64(m: &Matrix3<f64>, x: f64, y: f64) -> (f64, f64) {
     let p = m * Vector3::new(x, y, 1.0);
     if p.z > 0.0 {
         (p.x / p.z, p.y / p.z)
@@ -813,8 +813,43 @@ pub struct Rotation {
     m32: Projective32,
 }
 
-fn k_of(c: &Pinhole) -> Matrix3<f64> {
+pub(crate) fn k_of(c: &Pinhole) -> Matrix3<f64> {
     c.k_matrix()
+}
+
+/// `d/dw K exp(w) K^-1 [x, y, 1]^T` at `w = 0`, times `scale`, into columns `0..3`: with
+/// `u = (x - cx) / fx`, `v = (y - cy) / fy`, `d x' / d w = fx [-u v, 1 + u^2, -v]`,
+/// `d y' / d w = fy [-(1 + v^2), u v, u]`.
+pub(crate) fn rotation_jacobian_at_identity(
+    c: &Pinhole,
+    x: f64,
+    y: f64,
+    scale: f64,
+) -> WarpJacobian {
+    let mut j = WarpJacobian::zeros();
+    add_rotation_jacobian(&mut j, 0, c, x, y, scale);
+    j
+}
+
+/// Adds `scale` times the rotation Jacobian of [`rotation_jacobian_at_identity`] into
+/// columns `col..col + 3` of `j`.
+pub(crate) fn add_rotation_jacobian(
+    j: &mut WarpJacobian,
+    col: usize,
+    c: &Pinhole,
+    x: f64,
+    y: f64,
+    scale: f64,
+) {
+    let u = (x - c.cx()) / c.fx();
+    let v = (y - c.cy()) / c.fy();
+    let (sx, sy) = (scale * c.fx(), scale * c.fy());
+    j[(0, col)] += -sx * u * v;
+    j[(0, col + 1)] += sx * (1.0 + u * u);
+    j[(0, col + 2)] += -sx * v;
+    j[(1, col)] += -sy * (1.0 + v * v);
+    j[(1, col + 1)] += sy * u * v;
+    j[(1, col + 2)] += sy * u;
 }
 
 impl Rotation {
@@ -886,17 +921,7 @@ impl Warp for Rotation {
     /// With `u = (x - cx) / fx`, `v = (y - cy) / fy` and `R ~ I + hat(w)`:
     /// `d x' / d w = fx [-u v, 1 + u^2, -v]`, `d y' / d w = fy [-(1 + v^2), u v, u]`.
     fn d_warp_d_params_at_identity(&self, x: f64, y: f64) -> WarpJacobian {
-        let c = &self.camera;
-        let u = (x - c.cx()) / c.fx();
-        let v = (y - c.cy()) / c.fy();
-        let mut j = WarpJacobian::zeros();
-        j[(0, 0)] = -c.fx() * u * v;
-        j[(0, 1)] = c.fx() * (1.0 + u * u);
-        j[(0, 2)] = -c.fx() * v;
-        j[(1, 0)] = -c.fy() * (1.0 + v * v);
-        j[(1, 1)] = c.fy() * u * v;
-        j[(1, 2)] = c.fy() * u;
-        j
+        rotation_jacobian_at_identity(&self.camera, x, y, 1.0)
     }
 
     fn compose(&self, rhs: &Self) -> Result<Self> {
