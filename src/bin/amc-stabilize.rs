@@ -86,6 +86,13 @@ struct Args {
     /// Stop INPUT after this many frames.
     #[arg(long)]
     max_frames: Option<usize>,
+    /// The camera's rolling-shutter readout time, first row to last (ms; 0 = global
+    /// shutter, Algorithm 1 as published). With a readout time the stabilizer also
+    /// estimates the angular velocity during each frame and reports the orientation of the
+    /// middle row. Phones and action cameras read 1080p in about 10-30 ms; Gyroflow's lens
+    /// profiles list it as "frame readout time".
+    #[arg(long, default_value_t = 0.0)]
+    rolling_shutter_ms: f64,
     /// Run the synthetic benchmark (also the default without INPUT).
     #[arg(long)]
     synthetic: bool,
@@ -127,9 +134,14 @@ struct Args {
     /// Benchmark: temporal samples per exposure (default 4).
     #[arg(long)]
     exposure_samples: Option<usize>,
-    /// Benchmark: rolling-shutter readout (ms; default 8; 0 = global shutter).
+    /// Benchmark: the simulated camera's rolling-shutter readout (ms; default 8; 0 =
+    /// global shutter).
     #[arg(long)]
     readout_ms: Option<f64>,
+    /// Benchmark: give the stabilizer the simulated camera's readout time (the
+    /// rolling-shutter model of --rolling-shutter-ms).
+    #[arg(long)]
+    rolling_shutter_model: bool,
     /// Benchmark: mean corrupted rows per frame (default 0.3).
     #[arg(long)]
     corrupted_rows: Option<f64>,
@@ -176,6 +188,7 @@ fn run() -> Result<()> {
                 downsample: args.downsample,
                 frames: args.frames,
                 max_frames: args.max_frames,
+                rolling_shutter_readout_s: args.rolling_shutter_ms / 1000.0,
                 progress: true,
             })?;
             let mut t = embodied::report::Table::new([
@@ -230,6 +243,7 @@ fn run() -> Result<()> {
                 exposure_s: args.exposure_ms.map(|ms| ms / 1000.0),
                 exposure_samples: args.exposure_samples,
                 readout_s: args.readout_ms.map(|ms| ms / 1000.0),
+                rolling_shutter_model: args.rolling_shutter_model,
                 corrupted_rows_per_frame: args.corrupted_rows,
                 oracle: args.sharpness_study,
             })?;

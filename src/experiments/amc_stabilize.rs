@@ -276,6 +276,11 @@ pub struct BenchmarkOptions {
     pub exposure_samples: Option<usize>,
     /// Overrides the rolling-shutter readout (s; 0 = global shutter).
     pub readout_s: Option<f64>,
+    /// Gives the stabilizer the simulated camera's readout time
+    /// (`StabilizerParams::rolling_shutter_readout_s`), so it estimates each frame's
+    /// middle-row rotation and readout angular velocity (not in the dissertation; default
+    /// off: Algorithm 1).
+    pub rolling_shutter_model: bool,
     /// Overrides the mean corrupted rows per frame.
     pub corrupted_rows_per_frame: Option<f64>,
     /// Also measures the sharpness decomposition streams `gt1` (the current frame warped
@@ -304,6 +309,7 @@ impl BenchmarkOptions {
             exposure_s: None,
             exposure_samples: None,
             readout_s: None,
+            rolling_shutter_model: false,
             corrupted_rows_per_frame: None,
             oracle: false,
         }
@@ -851,13 +857,25 @@ struct ModeRun {
 }
 
 /// The benchmark's stabilizer: defaults, on the calling thread only (`parallel: false`),
-/// so `fps_stab` / `fps_sacc` are one-core figures like the goal's.
-fn params_for(mode: Mode, quick_downsample: usize) -> StabilizerParams {
+/// so `fps_stab` / `fps_sacc` are one-core figures like the goal's; `readout_s > 0` with
+/// `--rolling-shutter-model`.
+fn params_for(mode: Mode, quick_downsample: usize, readout_s: f64) -> StabilizerParams {
     StabilizerParams {
         mode,
         downsample: quick_downsample,
         parallel: false,
+        rolling_shutter_readout_s: readout_s,
         ..StabilizerParams::default()
+    }
+}
+
+/// The readout time the benchmark's stabilizer is given (0 without
+/// `--rolling-shutter-model`).
+fn stabilizer_readout_s(opts: &BenchmarkOptions, config: &BenchmarkConfig) -> f64 {
+    if opts.rolling_shutter_model {
+        config.readout_s
+    } else {
+        0.0
     }
 }
 
@@ -991,6 +1009,7 @@ fn run_sequence(
     config: &BenchmarkConfig,
     seed: u64,
     downsample: usize,
+    stab_readout_s: f64,
     plot: bool,
     rotation_only: bool,
     oracle: bool,
@@ -1009,7 +1028,11 @@ fn run_sequence(
     let mut runs: Vec<ModeRun> = Vec::new();
     for mode in [None, Some(Mode::Smooth), Some(Mode::Saccade)] {
         let stab = match mode {
-            Some(m) => Some(Stabilizer::new(cam, fps, params_for(m, downsample))?),
+            Some(m) => Some(Stabilizer::new(
+                cam,
+                fps,
+                params_for(m, downsample, stab_readout_s),
+            )?),
             None => None,
         };
         let out = stab.as_ref().map(Stabilizer::output_buffer);
@@ -1732,6 +1755,7 @@ pub fn run_benchmark(opts: &BenchmarkOptions) -> Result<BenchmarkReport> {
             &config,
             opts.seed,
             downsample,
+            stabilizer_readout_s(opts, &config),
             plot,
             opts.rotation_only,
             opts.oracle,
@@ -1803,7 +1827,11 @@ pub fn run_benchmark(opts: &BenchmarkOptions) -> Result<BenchmarkReport> {
                 k[(1, 2)]
             ),
         },
-        params: params_for(Mode::Smooth, downsample),
+        params: params_for(
+            Mode::Smooth,
+            downsample,
+            stabilizer_readout_s(opts, &config),
+        ),
         sequences: results,
         truth,
         fps_stab,
@@ -1875,8 +1903,20 @@ pub fn compare_vidstab(
     let cam = *seq.camera();
     let fps = seq.fps();
     let mut ss = [
-        Stabilizer::new(cam, fps, params_for(Mode::Smooth, downsample))?,
-        Stabilizer::new(cam, fps, params_for(Mode::Saccade, downsample))?,
+        Stabilizer::new(
+            cam,
+            fps,
+            params_for(Mode::Smooth, downsample, stabilizer_readout_s(opts, config)),
+        )?,
+        Stabilizer::new(
+            cam,
+            fps,
+            params_for(
+                Mode::Saccade,
+                downsample,
+                stabilizer_readout_s(opts, config),
+            ),
+        )?,
     ];
     let mut reference = Reference::new(&cam, &ss[0])?;
     let (w, h) = reference.image.dimensions();
@@ -2138,6 +2178,9 @@ pub struct InputOptions {
     pub frames: bool,
     /// Stop after this many frames.
     pub max_frames: Option<usize>,
+    /// The camera's rolling-shutter readout time, first row to last (s; 0 = global
+    /// shutter, Algorithm 1): `StabilizerParams::rolling_shutter_readout_s`.
+    pub rolling_shutter_readout_s: f64,
     /// Progress bar.
     pub progress: bool,
 }
@@ -2269,6 +2312,7 @@ pub fn stabilize_input(opts: &InputOptions) -> Result<InputReport> {
         mode: opts.mode,
         output: opts.output,
         downsample: opts.downsample,
+        rolling_shutter_readout_s: opts.rolling_shutter_readout_s,
         ..StabilizerParams::default()
     };
     // Metrics, orientations and speed come from a processing-size stabilizer (the

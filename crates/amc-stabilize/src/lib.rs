@@ -53,6 +53,7 @@ pub mod averaging;
 mod error;
 mod kernel;
 pub mod metrics;
+mod rotation_tracker;
 pub mod stabilizer;
 pub mod synth;
 pub mod view_filter;

@@ -20,11 +20,14 @@
 use embodied_core::camera::{Camera, CameraModel, Pinhole, UndistortMap};
 use embodied_core::image::{GrayImage, Image, RgbImage};
 use embodied_core::so3;
-use lk_tracker::{PixelSelection, Rect, Rotation, SolverParams, Status, Tracker, TrackerParams};
+use lk_tracker::{
+    PixelSelection, Rect, RollingGeometry, RowTime, SolverParams, Status, TrackerParams,
+};
 use nalgebra::Rotation3;
 use serde::{Deserialize, Serialize};
 
 use crate::averaging::{RecursiveAverage, direct_into, direct_into_distorted};
+use crate::rotation_tracker::RotationTracker;
 use crate::view_filter::ViewFilter;
 use crate::warp::{
     PackedFrame, PixelMap, downsample_box_rgb_into, ensure_size, source_from_output_matrix,
@@ -147,6 +150,14 @@ pub struct StabilizerParams {
     /// parallel on the current rayon pool (default true). The processing-resolution path
     /// (rotation estimation, 240 x 134 output) is always single-threaded.
     pub parallel: bool,
+    /// Rolling-shutter readout time of the input camera, first row to last (s). 0
+    /// (default): Algorithm 1's rotation-only warp, every frame one orientation. Positive
+    /// (not in the dissertation): the rotation solver also estimates the angular velocity
+    /// during each frame's readout (`lk_tracker::RollingRotation`), the orientations are
+    /// those of the frames' middle rows, and each new template is re-rendered as a
+    /// global-shutter frame. Rows are read from top to bottom of the input (of the
+    /// distorted image for a fisheye). See `docs/amc-stabilize.md`, "Rolling shutter".
+    pub rolling_shutter_readout_s: f64,
 }
 
 impl Default for StabilizerParams {
@@ -169,6 +180,7 @@ impl Default for StabilizerParams {
             lk_coarse_step_tol_px: Some(0.05),
             lk_warm_start: LkWarmStart::Previous,
             parallel: true,
+            rolling_shutter_readout_s: 0.0,
         }
     }
 }
@@ -270,6 +282,13 @@ impl StabilizerParams {
         if self.lk_max_iterations == 0 {
             return Err(Error::invalid("lk_max_iterations", "at least 1"));
         }
+        let t = self.rolling_shutter_readout_s;
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(Error::invalid(
+                "rolling_shutter_readout_s",
+                format!("a readout time in seconds, >= 0 (0 = global shutter), got {t}"),
+            ));
+        }
         Ok(())
     }
 }
@@ -300,6 +319,10 @@ pub struct StabilizedFrame {
     pub track_iterations: usize,
     /// Whether the view saccaded (jumped to `R_0j`) at this frame (saccade mode).
     pub saccade: bool,
+    /// The camera's angular velocity during this frame's readout (rad/s, camera frame),
+    /// estimated with a rolling-shutter readout time
+    /// (`StabilizerParams::rolling_shutter_readout_s`); zeros otherwise.
+    pub readout_angular_velocity_rps: [f64; 3],
     /// Number of frames averaged (`min(j + 1, N_avg)`).
     pub n_averaged: usize,
 }
@@ -327,8 +350,10 @@ pub struct Stabilizer {
     undistort_full: Option<UndistortMap>,
     render: RenderPath,
     full_output: bool,
-    tracker: Option<Tracker<Rotation>>,
+    tracker: Option<RotationTracker>,
     tracker_params: TrackerParams,
+    /// The readout geometry of the processing frame for a rolling-shutter camera.
+    rolling: Option<RollingGeometry>,
     filter: ViewFilter,
     orientation: Rotation3<f64>,
     /// Motion prior: averaged inter-frame rotation vector (camera frame) and whether the
@@ -486,6 +511,28 @@ impl Stabilizer {
         };
         let tracker_params = params.tracker_params();
         let dt = 1.0 / fps;
+        let readout = params.rolling_shutter_readout_s;
+        if readout >= dt {
+            return Err(Error::invalid(
+                "rolling_shutter_readout_s",
+                format!(
+                    "a readout of {readout} s is longer than the frame period {dt} s; the readout time is first row to last, in seconds"
+                ),
+            ));
+        }
+        let rolling = if readout > 0.0 {
+            let row_time = match &undistort_processing {
+                // A pinhole pixel's time is its distorted source row's.
+                Some(map) => RowTime::from_source_rows(pw, ph, map.planes().1, ph)?,
+                None => RowTime::rows(ph)?,
+            };
+            Some(RollingGeometry {
+                camera: processing_camera,
+                row_time,
+            })
+        } else {
+            None
+        };
         let filter = ViewFilter::for_frame_period(dt, params.alpha_a_per_dt, params.alpha_b_per_dt)
             .map_err(|e| match e {
                 Error::InvalidParameter { reason, .. } => Error::invalid("alpha_a_per_dt", reason),
@@ -513,6 +560,7 @@ impl Stabilizer {
             track_rms: 0.0,
             track_iterations: 0,
             saccade: false,
+            readout_angular_velocity_rps: [0.0; 3],
             n_averaged: 0,
         };
         Ok(Self {
@@ -527,6 +575,7 @@ impl Stabilizer {
             full_output,
             tracker: None,
             tracker_params,
+            rolling,
             filter,
             orientation: Rotation3::identity(),
             velocity: nalgebra::Vector3::zeros(),
@@ -596,23 +645,25 @@ impl Stabilizer {
     /// processing resolution, first; empty before the second frame). With
     /// [`LkWarmStart::Velocity`] a repeated solve reports its own levels.
     pub fn last_level_iterations(&self) -> &[usize] {
-        self.tracker.as_ref().map_or(&[], |t| t.level_iterations())
+        self.tracker
+            .as_ref()
+            .map_or(&[], RotationTracker::level_iterations)
     }
 
     /// Passes over the template pixels of the last rotation solve per pyramid level
     /// (level 0 first), line-search trials included: the solve's cost is about
     /// `sum passes_l * pixels_l`.
     pub fn last_level_passes(&self) -> &[usize] {
-        self.tracker.as_ref().map_or(&[], |t| t.level_passes())
+        self.tracker
+            .as_ref()
+            .map_or(&[], RotationTracker::level_passes)
     }
 
     /// Template pixels of the rotation solver per pyramid level (level 0 first).
     pub fn level_pixels(&self) -> Vec<usize> {
-        self.tracker.as_ref().map_or(Vec::new(), |t| {
-            (0..t.params().pyramid_levels)
-                .filter_map(|l| t.solver(l).map(|s| s.template_info().num_pixels))
-                .collect()
-        })
+        self.tracker
+            .as_ref()
+            .map_or(Vec::new(), RotationTracker::level_pixels)
     }
 
     /// The current view `R^view_{0,j}`.
@@ -708,51 +759,53 @@ impl Stabilizer {
         };
         self.packed[slot].pack_from(render_src, parallel);
         // 2. Orientation estimate (5.5, 5.6) with template resets every N_track frames.
-        let (track, track_rms, track_iterations) = match &mut self.tracker {
+        let (track, track_rms, track_iterations, omega) = match &mut self.tracker {
             None => {
                 let (pw, ph) = self.processing_size;
                 let m = self.params.lk_template_margin;
                 let (mx, my) = (margin_px(pw, m), margin_px(ph, m));
-                self.tracker = Some(Tracker::new(
+                let mut t = RotationTracker::new(
                     lk_gray,
                     Rect::new(mx, my, pw - 2 * mx, ph - 2 * my),
                     self.processing_camera,
                     self.tracker_params.clone(),
-                )?);
-                if let (Some(t), Some(tol)) =
-                    (self.tracker.as_mut(), self.params.lk_coarse_step_tol_px)
-                {
+                    self.rolling
+                        .clone()
+                        .map(|g| (g, self.params.rolling_shutter_readout_s * self.fps)),
+                )?;
+                if let Some(tol) = self.params.lk_coarse_step_tol_px {
                     t.set_coarse_step_tol_px(tol)?;
                 }
+                self.tracker = Some(t);
                 self.orientation = Rotation3::identity();
                 self.velocity = nalgebra::Vector3::zeros();
                 self.velocity_ready = false;
-                (Status::Converged, 0.0, 0)
+                (Status::Converged, 0.0, 0, nalgebra::Vector3::zeros())
             }
             Some(t) => {
-                let previous = t.estimate().clone();
+                let (previous, previous_omega) = t.estimate();
                 let predicted = match self.params.lk_warm_start {
                     LkWarmStart::Velocity { gain, .. } if self.velocity_ready && gain > 0.0 => {
                         // R_jk ~ exp(gain v) R_{j-1,k}: D = R_j0 R_{j-1,0}^T maps frame j-1
                         // rays to frame j, so R_j0 = D R_{j-1,0} and R_jk = D R_{j-1,k}.
                         let d = Rotation3::new(self.velocity * gain);
-                        let w =
-                            Rotation::from_rotation(previous.camera(), &(d * previous.rotation()))?;
-                        t.set_estimate(w)?;
+                        t.set_estimate(&(d * previous), &previous_omega)?;
                         true
                     }
                     _ => false,
                 };
-                let (_, mut info) = t.track(lk_gray)?;
+                let mut info = t.track(lk_gray)?;
                 if predicted && !info.status.is_usable() {
                     // The prediction failed: Algorithm 1's start, the previous R_kj.
                     let spent = info.iterations;
-                    t.set_estimate(previous)?;
-                    info = t.track(lk_gray)?.1;
+                    t.set_estimate(&previous, &previous_omega)?;
+                    info = t.track(lk_gray)?;
                     info.iterations += spent;
                 }
                 // estimate = R_jk (identity right after a rebase), template_from_first = R_k0.
-                let r_j0 = t.estimate().rotation() * t.template_from_first().rotation();
+                let (r_jk, _) = t.estimate();
+                let omega = t.readout_velocity();
+                let r_j0 = r_jk * t.template_from_first();
                 if let LkWarmStart::Velocity { frames, .. } = self.params.lk_warm_start {
                     if info.status.is_usable() {
                         // Inter-frame rotation D = R_j0 R_{j-1,0}^T, R_{j-1,0} = orientation^T.
@@ -768,7 +821,7 @@ impl Stabilizer {
                 let mut r = r_j0.inverse();
                 r.renormalize();
                 self.orientation = r;
-                (info.status, info.rms, info.iterations)
+                (info.status, info.rms, info.iterations, omega)
             }
         };
         // 3. The view.
@@ -848,6 +901,12 @@ impl Stabilizer {
         out.track_rms = track_rms;
         out.track_iterations = track_iterations;
         out.saccade = saccade;
+        let readout = self.params.rolling_shutter_readout_s;
+        out.readout_angular_velocity_rps = if readout > 0.0 {
+            (omega / readout).into()
+        } else {
+            [0.0; 3]
+        };
         out.n_averaged = self.ring_len;
         self.index += 1;
         Ok(true)

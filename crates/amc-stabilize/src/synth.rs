@@ -70,11 +70,52 @@ impl RotationWorld {
     }
 }
 
+impl RotationWorld {
+    /// A rolling-shutter frame: row `v` of `cam` is seen with orientation
+    /// `orientation_of_row(v)` (camera-`v` directions to frame-0 directions), e.g.
+    /// `R_0(t_i + (v - (h - 1) / 2) readout / h)`. `out` must be the camera's size (other
+    /// sizes are left unchanged).
+    pub fn render_rolling_into(
+        &self,
+        cam: &Camera,
+        orientation_of_row: impl Fn(usize) -> Rotation3<f64>,
+        out: &mut RgbImage,
+    ) {
+        if out.dimensions() != (cam.width(), cam.height()) {
+            return;
+        }
+        let w = cam.width();
+        for (y, row) in out.as_mut_slice().chunks_exact_mut(w).enumerate() {
+            let r_0v = orientation_of_row(y);
+            for (x, o) in row.iter_mut().enumerate() {
+                let v = match cam
+                    .unproject(&Vector2::new(x as f64, y as f64))
+                    .and_then(|ray| self.tex_cam.project(&(r_0v * ray)))
+                {
+                    Ok(p) => self
+                        .tex
+                        .sample_bilinear(p.x as f32, p.y as f32)
+                        .unwrap_or(0.0),
+                    Err(_) => 0.0,
+                };
+                let b = (v * 255.0).round().clamp(0.0, 255.0) as u8;
+                *o = [b, b, b];
+            }
+        }
+    }
+}
+
 /// A flapping-like shake: sinusoids of `amplitude_deg` at 12, 10 and 20 Hz (periods of 5,
 /// 6 and 3 frames at 60 fps, so the sequence repeats every 30 frames) about x, y and z, the
 /// amplitudes scaled by 1, 0.8 and 0.6.
 pub fn periodic_shake(i: usize, fps: f64, amplitude_deg: f64) -> Rotation3<f64> {
-    let t = i as f64 / fps;
+    periodic_shake_at(i as f64 / fps, amplitude_deg)
+}
+
+/// [`periodic_shake`] at time `t_s` (s): the orientation `R_0(t)` of a continuously
+/// shaking camera (for rolling-shutter frames, [`RotationWorld::render_rolling_into`]).
+pub fn periodic_shake_at(t_s: f64, amplitude_deg: f64) -> Rotation3<f64> {
+    let t = t_s;
     let tau = std::f64::consts::TAU;
     let a = amplitude_deg.to_radians();
     so3::exp(&Vector3::new(

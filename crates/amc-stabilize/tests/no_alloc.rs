@@ -2,7 +2,7 @@
 //! outputs), in both modes and with full-resolution output on one thread, including the
 //! frames where the rotation solver's template is replaced (every `N_track` frames:
 //! lk-tracker reuses its template buffers); also for a fisheye camera (distorted frames
-//! sampled once through the undistortion table).
+//! sampled once through the undistortion table), and with the rolling-shutter warp.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use amc_stabilize::synth::{RotationWorld, periodic_shake};
@@ -53,6 +53,14 @@ fn push_into_allocates_nothing_after_warm_up() {
         };
         assert_no_allocation_after_warm_up(cam, &frames, params, &format!("{levels} levels"));
     }
+    // The rolling-shutter warp, its re-rendered templates and the velocity offset.
+    let params = StabilizerParams {
+        downsample: 2,
+        parallel: false,
+        rolling_shutter_readout_s: 0.008,
+        ..StabilizerParams::default()
+    };
+    assert_no_allocation_after_warm_up(cam, &frames, params, "rolling shutter");
 }
 
 /// Pushes `frames` (the first 8 warm up: the template is built, the window fills over
@@ -106,4 +114,12 @@ fn fisheye_push_into_allocates_nothing_after_warm_up() {
         };
         assert_no_allocation_after_warm_up(cam, &frames, params, "fisheye");
     }
+    let params = StabilizerParams {
+        downsample: 2,
+        parallel: false,
+        lk_pyramid_levels: 2,
+        rolling_shutter_readout_s: 0.008,
+        ..StabilizerParams::default()
+    };
+    assert_no_allocation_after_warm_up(cam, &frames, params, "fisheye rolling shutter");
 }
