@@ -5,23 +5,27 @@
 //!   tracker's own template replacement every `N_track` frames.
 //! - [`RotationTracker::Rolling`] (`StabilizerParams::rolling_shutter_readout_s > 0`,
 //!   not in the dissertation): `lk_tracker::RollingRotation`, the middle-row rotation plus
-//!   the angular velocity during the readout. Every `N_track` frames the template is
-//!   replaced by the tracked frame re-rendered as a global-shutter frame at its middle time
-//!   (`RollingGeometry::global_shutter_into` with the velocity just estimated), so the
-//!   orientations refer to the middle rows, as the ground truth of the synthetic benchmark.
+//!   the angular velocity during the readout, so the orientations refer to the frames'
+//!   middle rows (the ground truth of the synthetic benchmark). The templates are the
+//!   tracked frames as they are, rolling shutter and all, replaced every `N_track` frames
+//!   like Algorithm 1's. To first order in the readout rotations only the difference of
+//!   two frames' velocities distorts one against the other, so the solver's velocity is
+//!   relative to the template's: `w_solver = w_j - R_jk w_k`.
 //!
-//!   The first frame's own readout velocity cannot be seen from frame pairs (to first
-//!   order only the difference of two frames' velocities shows), so it stays in the first
-//!   template, and in every template re-rendered after it, as the same distortion (fixed
-//!   in frame-0 coordinates): the solver's velocities are offset by it, the rotations
-//!   are not. The reported velocities add the offset `R_j0 b_0`, estimated from the
-//!   orientations themselves: the mean angular velocity between two frames,
-//!   `log(R_0,j-1^T R_0j) / dt`, must equal the mean of the two frames' readout
-//!   velocities (trapezoid); `b_0` is the running mean of the difference (the last
-//!   [`BIAS_WINDOW`] frames at most). Feeding the offset back into the re-rendered
-//!   templates was tried: it removes the offset from the templates but adds the
-//!   estimate's noise to them, and the frame-to-frame rotation error rose from 0.069° to
-//!   0.093° (`tests/rolling_shutter.rs`).
+//!   Re-rendering each new template as a global-shutter frame with its estimated velocity
+//!   (`RollingGeometry::global_shutter_into`) would make the velocities absolute, and was
+//!   tried: on the synthetic benchmark (quick, all 15 sequences) the frame-to-frame
+//!   rotation error rose from 0.228° (Algorithm 1) to 0.283°, because the velocity
+//!   estimate also absorbs translation parallax, and the template carried that error to the
+//!   next five frames. Kept as they are, the templates give 0.195°.
+//!
+//!   The reported velocity is `w_j = w_solver + R_jk c`, `c` the estimate of the
+//!   template's own velocity: at a template replacement `c <- w_j` of the new template's
+//!   frame, and for every pair of consecutive frames `c` is pulled (gain
+//!   [`VELOCITY_GAIN`]) towards agreement with the orientations: the mean angular velocity
+//!   between two frames, `log(R_0,j-1^T R_0j) / dt`, must equal the mean of the two
+//!   frames' readout velocities (trapezoid). This also finds the first frame's velocity,
+//!   which no frame pair shows.
 
 use embodied_core::image::GrayImage;
 use embodied_core::so3;
@@ -32,9 +36,8 @@ use nalgebra::{Rotation3, Vector3};
 
 use crate::Result;
 
-/// Frames of the running mean of the readout-velocity offset (module docs): the mean of
-/// all frames so far, then an exponential average over this many (4 s at 60 fps).
-pub(crate) const BIAS_WINDOW: f64 = 240.0;
+/// Gain per frame pair of the template-velocity correction (module docs).
+pub(crate) const VELOCITY_GAIN: f64 = 0.2;
 
 /// A rotation tracker of either shutter (module docs).
 // One per stabilizer, never moved in a hot loop: boxing would buy nothing.
@@ -45,17 +48,13 @@ pub(crate) enum RotationTracker {
     Global(Tracker<Rotation>),
     /// Rolling shutter.
     Rolling {
+        /// Replaces its template every `N_track` frames.
         tracker: Tracker<RollingRotation>,
-        geometry: RollingGeometry,
-        /// Replace the template every this many frames (`N_track`).
-        n_track: usize,
-        /// The re-rendered template.
-        template: GrayImage,
         /// Readout time over frame period (`T / dt`): rad/s * dt -> rad per readout.
         readout_over_dt: f64,
-        /// The first template's readout velocity, frame-0 coordinates (rad per readout),
-        /// and the frames averaged into it.
-        bias: (Vector3<f64>, f64),
+        /// `c`, the current template's own readout velocity (rad per readout, template
+        /// frame).
+        template_velocity: Vector3<f64>,
         /// `R_0,j-1` and the readout velocity reported for frame `j - 1`.
         last: Option<(Rotation3<f64>, Vector3<f64>)>,
     },
@@ -74,22 +73,12 @@ impl RotationTracker {
     ) -> Result<Self> {
         Ok(match rolling {
             None => Self::Global(Tracker::new(first, rect, camera, params)?),
-            Some((geometry, readout_over_dt)) => {
-                let n_track = params.reset_every.unwrap_or(usize::MAX);
-                let params = TrackerParams {
-                    reset_every: None,
-                    ..params
-                };
-                Self::Rolling {
-                    tracker: Tracker::new(first, rect, geometry.clone(), params)?,
-                    geometry,
-                    n_track,
-                    template: first.clone(),
-                    readout_over_dt,
-                    bias: (Vector3::zeros(), 0.0),
-                    last: None,
-                }
-            }
+            Some((geometry, readout_over_dt)) => Self::Rolling {
+                tracker: Tracker::new(first, rect, geometry, params)?,
+                readout_over_dt,
+                template_velocity: Vector3::zeros(),
+                last: None,
+            },
         })
     }
 
@@ -115,7 +104,8 @@ impl RotationTracker {
     }
 
     /// The readout velocity of the last tracked frame (rad per readout, camera frame;
-    /// zero for a global shutter), with the first frame's offset removed (module docs).
+    /// zero for a global shutter): the solver's relative velocity plus the template's
+    /// (module docs).
     pub(crate) fn readout_velocity(&self) -> Vector3<f64> {
         match self {
             Self::Global(_) => Vector3::zeros(),
@@ -138,10 +128,9 @@ impl RotationTracker {
                 let w = Rotation::from_rotation(t.estimate().camera(), r)?;
                 t.set_estimate(w)?;
             }
-            Self::Rolling {
-                tracker, geometry, ..
-            } => {
-                tracker.set_estimate(RollingRotation::new(geometry.clone(), *r, *omega)?)?;
+            Self::Rolling { tracker, .. } => {
+                let geometry = tracker.estimate().geometry().clone();
+                tracker.set_estimate(RollingRotation::new(geometry, *r, *omega)?)?;
             }
         }
         Ok(())
@@ -154,41 +143,38 @@ impl RotationTracker {
             Self::Global(t) => Ok(t.track(image)?.1),
             Self::Rolling {
                 tracker,
-                geometry,
-                n_track,
-                template,
                 readout_over_dt,
-                bias,
+                template_velocity,
                 last,
             } => {
-                let (_, info) = tracker.track(image)?;
+                let (w, info) = tracker.track(image)?;
                 if !info.status.is_usable() {
                     *last = None;
                     return Ok(info);
                 }
-                let est = tracker.estimate();
-                let raw = *est.omega_per_readout();
-                let r_0j = (est.rotation() * tracker.template_from_first().rotation()).inverse();
-                // The first template's offset, on the image side.
-                let (b0, n) = *bias;
-                let omega = raw + r_0j.inverse() * b0;
+                // `w` is this frame's solve, R_jk; after a template replacement the tracker
+                // already holds the next template (estimate identity, template_from_first
+                // = R_j0).
+                let rebased = tracker.frames_since_reset() == 0;
+                let r_jk = *w.rotation();
+                let r_j0 = if rebased {
+                    *tracker.template_from_first().rotation()
+                } else {
+                    r_jk * tracker.template_from_first().rotation()
+                };
+                let r_0j = r_j0.inverse();
+                let mut omega = w.omega_per_readout() + r_jk * *template_velocity;
                 if let Some((r_prev, w_prev)) = last.as_ref() {
                     let mean = so3::log(&(r_prev.inverse() * r_0j)) * *readout_over_dt;
-                    let gain = 1.0 / (n + 1.0).min(BIAS_WINDOW);
-                    *bias = (b0 + r_0j * (mean - 0.5 * (w_prev + omega)) * gain, n + 1.0);
+                    let correction = (mean - 0.5 * (w_prev + omega)) * VELOCITY_GAIN;
+                    omega += correction;
+                    *template_velocity += r_jk.inverse() * correction;
+                }
+                if rebased {
+                    // This frame is the template now: c is its velocity (its own frame).
+                    *template_velocity = omega;
                 }
                 *last = Some((r_0j, omega));
-                if tracker.frames_since_reset() >= *n_track {
-                    let omega = raw;
-                    geometry.global_shutter_into(image, &omega, template)?;
-                    tracker.rebase(template)?;
-                    // The next frame starts from the last readout velocity.
-                    tracker.set_estimate(RollingRotation::new(
-                        geometry.clone(),
-                        Rotation3::identity(),
-                        omega,
-                    )?)?;
-                }
                 Ok(info)
             }
         }

@@ -153,10 +153,11 @@ pub struct StabilizerParams {
     /// Rolling-shutter readout time of the input camera, first row to last (s). 0
     /// (default): Algorithm 1's rotation-only warp, every frame one orientation. Positive
     /// (not in the dissertation): the rotation solver also estimates the angular velocity
-    /// during each frame's readout (`lk_tracker::RollingRotation`), the orientations are
-    /// those of the frames' middle rows, and each new template is re-rendered as a
-    /// global-shutter frame. Rows are read from top to bottom of the input (of the
-    /// distorted image for a fisheye). See `docs/amc-stabilize.md`, "Rolling shutter".
+    /// during each frame's readout (`lk_tracker::RollingRotation`; the velocity is
+    /// reported in [`StabilizedFrame::readout_angular_velocity_rps`]) and the orientations
+    /// are those of the frames' middle rows. Rows are read from top to bottom of the input
+    /// (of the distorted image for a fisheye). See `docs/amc-stabilize.md`, "Rolling
+    /// shutter".
     pub rolling_shutter_readout_s: f64,
 }
 
