@@ -132,6 +132,17 @@ fn bench(c: &mut Criterion) {
                 ..small.clone()
             },
         );
+        // The optional rolling-shutter warp (six parameters, per-pixel readout time).
+        run(
+            c,
+            "smooth_320x180_rolling_shutter",
+            cam,
+            &frames,
+            StabilizerParams {
+                rolling_shutter_readout_s: 0.008,
+                ..small.clone()
+            },
+        );
     }
     drop(frames);
     // The synthetic benchmark's camera (`embodied_sim::flight_benchmark`): a ~133 deg
@@ -499,6 +510,11 @@ fn push_profile() {
             ..small.clone()
         };
         profile("saccade_320x180", cam, &frames, sacc);
+        let rolling = StabilizerParams {
+            rolling_shutter_readout_s: 0.008,
+            ..small.clone()
+        };
+        profile("smooth_320x180_rolling_shutter", cam, &frames, rolling);
     }
     if let (Ok(world), Ok(model)) = (
         RotationWorld::new(2400, 1600, 560.0, 4),
@@ -510,7 +526,22 @@ fn push_profile() {
             parallel: false,
             ..StabilizerParams::default()
         };
-        profile("smooth_fisheye_1280x720_processing", cam, &frames, p);
+        profile(
+            "smooth_fisheye_1280x720_processing",
+            cam,
+            &frames,
+            p.clone(),
+        );
+        let rolling = StabilizerParams {
+            rolling_shutter_readout_s: 0.008,
+            ..p.clone()
+        };
+        profile(
+            "smooth_fisheye_1280x720_processing_rolling_shutter",
+            cam,
+            &frames,
+            rolling,
+        );
         let full = StabilizerParams {
             output: OutputSize::Full,
             ..StabilizerParams::default()

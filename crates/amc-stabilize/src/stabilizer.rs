@@ -524,7 +524,17 @@ impl Stabilizer {
         let rolling = if readout > 0.0 {
             let row_time = match &undistort_processing {
                 // A pinhole pixel's time is its distorted source row's.
-                Some(map) => RowTime::from_source_rows(pw, ph, map.planes().1, ph)?,
+                Some(map) => {
+                    let rt =
+                        RowTime::from_source_rows(&processing_camera, pw, ph, map.planes().1, ph)?;
+                    if rt.fit_error() * ph as f64 > 1.0 {
+                        return Err(Error::Camera(format!(
+                            "the rolling-shutter readout times of this lens are not radially symmetric about the principal point (fit off by {:.1} rows); use rolling_shutter_readout_s = 0",
+                            rt.fit_error() * ph as f64
+                        )));
+                    }
+                    rt
+                }
                 None => RowTime::rows(ph)?,
             };
             Some(RollingGeometry {

@@ -10,7 +10,10 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use embodied_core::image::GrayImage;
 use lk_tracker::synth::{self, Problem, corner_rms_px};
-use lk_tracker::{Affine, Homography, Rotation, Solver, Translation, Warp};
+use lk_tracker::{
+    Affine, Homography, RollingGeometry, RollingRotation, Rotation, RowTime, Solver, Translation,
+    Warp,
+};
 
 /// Shift of the warm start from the truth (pixels).
 const START_OFFSET_PX: f64 = 0.5;
@@ -76,6 +79,33 @@ fn rotation(c: &mut Criterion) {
     bench_problem(c, "rotation_320x180_full", &p, &truth, &start);
 }
 
+/// The rolling-shutter rotation warp on the rotation problem (rows read top to bottom);
+/// the truth has no readout velocity (so the scene renders through its inverse), the
+/// start 0.5 px and 0.002 rad per readout off.
+fn rolling_rotation(c: &mut Criterion) {
+    let r = synth::rotation_problem(23).unwrap();
+    let geometry = RollingGeometry {
+        camera: r.geometry,
+        row_time: RowTime::rows(180).unwrap(),
+    };
+    let p = Problem {
+        scene: r.scene.clone(),
+        rect: r.rect,
+        geometry: geometry.clone(),
+        params: r.params.clone(),
+        image_size: r.image_size,
+    };
+    let truth =
+        RollingRotation::from_params(&geometry, &[0.01, -0.015, 0.02, 0.0, 0.0, 0.0]).unwrap();
+    let e = START_OFFSET_PX / r.geometry.fx();
+    let start = RollingRotation::from_params(
+        &geometry,
+        &[0.01 + 0.6 * e, -0.015 + 0.8 * e, 0.02, 0.002, -0.001, 0.0],
+    )
+    .unwrap();
+    bench_problem(c, "rolling_rotation_320x180_full", &p, &truth, &start);
+}
+
 fn translation(c: &mut Criterion) {
     let p = synth::translation_problem(24).unwrap();
     let truth = Translation::new(2.3, -1.6).unwrap();
@@ -83,5 +113,12 @@ fn translation(c: &mut Criterion) {
     bench_problem(c, "translation_31x31", &p, &truth, &start);
 }
 
-criterion_group!(benches, affine, homography, rotation, translation);
+criterion_group!(
+    benches,
+    affine,
+    homography,
+    rotation,
+    rolling_rotation,
+    translation
+);
 criterion_main!(benches);

@@ -133,7 +133,7 @@ mod tracker;
 mod warp;
 
 pub use error::{Error, Result};
-pub use rolling::{RollingGeometry, RollingRotation, RowTime, RowTimeTable};
+pub use rolling::{ROW_TIME_DEGREE, RollingGeometry, RollingRotation, RowTime};
 pub use solver::{Info, Loss, Photometric, Solver, SolverParams, Status, StepRecord, TemplateInfo};
 pub use template::{GradientKind, PixelSelection, Rect};
 pub use tracker::{Tracker, TrackerParams};

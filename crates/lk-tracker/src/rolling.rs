@@ -18,8 +18,8 @@
 //! ```
 //!
 //! `w` in radians per readout (`omega_rps * T`), image frame; `s(p)` the time of the
-//! image pixel `p` the point lands on (implicit: fixed-point iteration from
-//! `p0 = K R K^-1 x`, three evaluations in the per-pixel map). It is the middle-row rotation `R` that this warp estimates,
+//! image pixel `p` the point lands on (implicit: linearized at `p0 = K R K^-1 x` in the
+//! per-pixel map, fixed-point iteration in [`Warp::apply_f64`]). It is the middle-row rotation `R` that this warp estimates,
 //! the orientation a global-shutter camera at the frame's middle time would have had.
 //!
 //! Inverse-compositional Lucas–Kanade (Baker & Matthews 2004) with six parameters
@@ -39,8 +39,6 @@
 //! inner warp is global shutter, as `Tracker::template_from_first` is used);
 //! [`Warp::inverse`] exists only for `w = 0`.
 
-use std::sync::Arc;
-
 use embodied_core::camera::Pinhole;
 use embodied_core::image::GrayImage;
 use embodied_core::so3;
@@ -53,73 +51,47 @@ use crate::warp::{
 };
 use crate::{Error, Result};
 
+/// Degree in `rho = r^2` of [`RowTime`]'s radial factor `H`.
+pub const ROW_TIME_DEGREE: usize = 6;
+
 /// When each pixel of the camera's image was read out: `s(x, y)`, the signed fraction of
 /// the readout time `T` from the frame's middle (`-1/2` first row, `0` middle, `+1/2` last).
-#[derive(Clone, Debug)]
-pub enum RowTime {
-    /// Rows read from top to bottom: `s = (y - y_mid) / rows`.
-    Rows {
-        /// The row read at the middle time (`(height - 1) / 2`).
-        y_mid: f64,
-        /// Rows read in one readout time (the image height).
-        rows: f64,
-    },
-    /// `s` tabulated on a grid, interpolated bilinearly at `(x, y) * grid_per_px`
-    /// (clamped to the grid): for a distorted camera undistorted to a pinhole virtual
-    /// camera, where a pinhole pixel's time is its distorted row's
-    /// ([`RowTime::from_source_rows`]).
-    Table {
-        /// The grid.
-        table: Arc<RowTimeTable>,
-        /// Grid cells per pixel of the warp's coordinates (1 at the resolution the table
-        /// was made for; halved at each pyramid level).
-        grid_per_px: f64,
-    },
-}
-
-/// The grid of [`RowTime::Table`]: `width x height` values of `s`, row-major.
+///
+/// `s = c + k (y - cy) H(rho)`, `rho = ((x - cx) / fx)^2 + ((y - cy) / fy)^2` in the
+/// pinhole camera's normalized coordinates, `H` a polynomial of degree
+/// [`ROW_TIME_DEGREE`]:
+/// - a pinhole camera read row by row ([`RowTime::rows`]): `H = 1`, `c = (cy - y_mid) /
+///   h`, `k = 1 / h`, exact;
+/// - a radially distorted camera (Kannala–Brandt, radial-tangential without tangential
+///   terms) undistorted to a pinhole virtual camera with the same principal point, where a
+///   pinhole pixel's time is that of its distorted row: the distorted row is
+///   `cy_d + (y - cy) f_d / f * (radial factor of rho)`, so this form is exact for `H` the
+///   radial factor, which is fitted by least squares ([`RowTime::from_source_rows`],
+///   [`RowTime::fit_error`]).
+///
+/// A formula, not a table: the per-pixel map evaluates `s` and its gradient for every
+/// pixel of every pass, and without branches or gathers that loop vectorizes (a bilinear
+/// table lookup made the rolling-shutter solve 5x slower than the rotation-only one).
 #[derive(Clone, Debug, PartialEq)]
-pub struct RowTimeTable {
-    width: usize,
-    height: usize,
-    values: Vec<f32>,
-}
-
-impl RowTimeTable {
-    /// Grid size `(width, height)`.
-    pub fn dimensions(&self) -> (usize, usize) {
-        (self.width, self.height)
-    }
-
-    /// The values, row-major.
-    pub fn values(&self) -> &[f32] {
-        &self.values
-    }
-}
-
-impl PartialEq for RowTime {
-    fn eq(&self, other: &Self) -> bool {
-        match (self, other) {
-            (Self::Rows { y_mid: a, rows: b }, Self::Rows { y_mid: c, rows: d }) => {
-                a == c && b == d
-            }
-            (
-                Self::Table {
-                    table: a,
-                    grid_per_px: ga,
-                },
-                Self::Table {
-                    table: b,
-                    grid_per_px: gb,
-                },
-            ) => ga == gb && (Arc::ptr_eq(a, b) || a == b),
-            _ => false,
-        }
-    }
+pub struct RowTime {
+    /// `(cx, cy)` (pixels).
+    centre: [f64; 2],
+    /// `(1 / fx^2, 1 / fy^2)`.
+    inv_f2: [f64; 2],
+    /// `k`, readouts per pixel row.
+    k: f64,
+    /// `c`.
+    offset: f64,
+    /// Coefficients of `H`, `rho^0` first.
+    h: [f64; ROW_TIME_DEGREE + 1],
+    /// Largest difference between the fit and the times it was fitted to, as a fraction
+    /// of the readout (0 for [`RowTime::rows`]).
+    fit_error: f64,
 }
 
 impl RowTime {
-    /// Rows `0..height` read from top to bottom in one readout.
+    /// Rows `0..height` read from top to bottom in one readout: `s = (y - (h - 1) / 2) /
+    /// h`.
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] when `height` is 0.
@@ -127,23 +99,31 @@ impl RowTime {
         if height == 0 {
             return Err(Error::invalid("height", "a camera needs at least one row"));
         }
-        Ok(Self::Rows {
-            y_mid: (height as f64 - 1.0) / 2.0,
-            rows: height as f64,
+        let h = height as f64;
+        let mut coeffs = [0.0; ROW_TIME_DEGREE + 1];
+        coeffs[0] = 1.0;
+        Ok(Self {
+            centre: [0.0, (h - 1.0) / 2.0],
+            inv_f2: [0.0, 0.0],
+            k: 1.0 / h,
+            offset: 0.0,
+            h: coeffs,
+            fit_error: 0.0,
         })
     }
 
-    /// The times of a `width x height` pinhole virtual camera whose pixel `(x, y)` shows
-    /// the source (distorted) camera's pixel of row `source_rows[y * width + x]`, the
-    /// source reading its `source_height` rows from top to bottom
-    /// (`embodied_core::camera::UndistortMap::planes().1`). Pixels that see no source pixel
-    /// (non-finite rows) take the time of their own row; they are outside the image and
-    /// never sampled.
+    /// The times of the `width x height` pinhole virtual camera `camera` whose pixel `(x,
+    /// y)` shows the source (distorted) camera's pixel of row `source_rows[y * width + x]`,
+    /// the source reading its `source_height` rows from top to bottom
+    /// (`embodied_core::camera::UndistortMap::planes().1`), fitted by least squares in
+    /// the form of [`RowTime`]. Pixels that see no source pixel (non-finite rows) are left
+    /// out of the fit.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] when the sizes are zero or `source_rows` does not have
-    /// `width * height` entries.
+    /// [`Error::InvalidParameter`] when the sizes are zero, `source_rows` does not have
+    /// `width * height` entries or too few finite ones, or the fit is singular.
     pub fn from_source_rows(
+        camera: &Pinhole,
         width: usize,
         height: usize,
         source_rows: &[f32],
@@ -165,100 +145,137 @@ impl RowTime {
                 ),
             ));
         }
-        let (mid, n) = ((source_height as f32 - 1.0) / 2.0, source_height as f32);
-        let own_mid = (height as f32 - 1.0) / 2.0;
-        let values = source_rows
+        let n_src = source_height as f64;
+        let mid = (n_src - 1.0) / 2.0;
+        let mut rt = Self {
+            centre: [camera.cx(), camera.cy()],
+            inv_f2: [
+                1.0 / (camera.fx() * camera.fx()),
+                1.0 / (camera.fy() * camera.fy()),
+            ],
+            k: 1.0 / n_src,
+            offset: 0.0,
+            h: [0.0; ROW_TIME_DEGREE + 1],
+            fit_error: 0.0,
+        };
+        // Unknowns [c, h_0 .. h_D]; each pixel: s = c + k (y - cy) sum h_i rho^i.
+        const N: usize = ROW_TIME_DEGREE + 2;
+        let mut ata = nalgebra::SMatrix::<f64, N, N>::zeros();
+        let mut atb = nalgebra::SVector::<f64, N>::zeros();
+        let mut samples = Vec::with_capacity(source_rows.len());
+        for (i, &v) in source_rows.iter().enumerate() {
+            if !v.is_finite() {
+                continue;
+            }
+            let (x, y) = ((i % width) as f64, (i / width) as f64);
+            let t = (f64::from(v) - mid) / n_src;
+            let (dy, rho) = rt.dy_rho(x, y);
+            let mut row = nalgebra::SVector::<f64, N>::zeros();
+            row[0] = 1.0;
+            let mut p = rt.k * dy;
+            for r in row.iter_mut().skip(1) {
+                *r = p;
+                p *= rho;
+            }
+            ata += row * row.transpose();
+            atb += row * t;
+            samples.push((x, y, t));
+        }
+        if samples.len() < 4 * N {
+            return Err(Error::invalid(
+                "source_rows",
+                format!(
+                    "{} pixels see the source; at least {} are needed to fit the readout times",
+                    samples.len(),
+                    4 * N
+                ),
+            ));
+        }
+        let sol = ata.svd(true, true).solve(&atb, 1e-15).map_err(|e| {
+            Error::invalid("source_rows", format!("cannot fit the readout times: {e}"))
+        })?;
+        rt.offset = sol[0];
+        for (h, v) in rt.h.iter_mut().zip(sol.iter().skip(1)) {
+            *h = *v;
+        }
+        rt.fit_error = samples
             .iter()
-            .enumerate()
-            .map(|(i, &v)| {
-                if v.is_finite() {
-                    (v - mid) / n
-                } else {
-                    ((i / width) as f32 - own_mid) / height as f32
-                }
-            })
-            .collect();
-        Ok(Self::Table {
-            table: Arc::new(RowTimeTable {
-                width,
-                height,
-                values,
-            }),
-            grid_per_px: 1.0,
-        })
+            .map(|&(x, y, t)| (rt.at(x, y) - t).abs())
+            .fold(0.0, f64::max);
+        Ok(rt)
     }
 
-    /// `s` at `(x, y)` (f64).
+    /// `(y - cy, rho)` at pixel `(x, y)`.
+    fn dy_rho(&self, x: f64, y: f64) -> (f64, f64) {
+        let (dx, dy) = (x - self.centre[0], y - self.centre[1]);
+        (dy, dx * dx * self.inv_f2[0] + dy * dy * self.inv_f2[1])
+    }
+
+    /// Largest difference between the fitted times and the source rows' times, as a
+    /// fraction of the readout (multiply by the source height for rows): 0 for
+    /// [`RowTime::rows`].
+    pub fn fit_error(&self) -> f64 {
+        self.fit_error
+    }
+
+    /// `s` at pixel `(x, y)` (f64).
     pub fn at(&self, x: f64, y: f64) -> f64 {
-        match self {
-            Self::Rows { y_mid, rows } => (y - y_mid) / rows,
-            Self::Table { table, grid_per_px } => f64::from(table_at(
-                table,
-                (x * grid_per_px) as f32,
-                (y * grid_per_px) as f32,
-            )),
-        }
+        let (dy, rho) = self.dy_rho(x, y);
+        let h = self.h.iter().rev().fold(0.0, |acc, c| acc * rho + c);
+        self.offset + self.k * dy * h
     }
 
     /// The same times in coordinates scaled by `factor` (pyramid level `l`: `2^-l`).
     fn scaled(&self, factor: f64) -> Self {
-        match self {
-            Self::Rows { y_mid, rows } => Self::Rows {
-                y_mid: y_mid * factor,
-                rows: rows * factor,
-            },
-            Self::Table { table, grid_per_px } => Self::Table {
-                table: Arc::clone(table),
-                grid_per_px: grid_per_px / factor,
-            },
+        Self {
+            centre: [self.centre[0] * factor, self.centre[1] * factor],
+            inv_f2: [
+                self.inv_f2[0] / (factor * factor),
+                self.inv_f2[1] / (factor * factor),
+            ],
+            k: self.k / factor,
+            ..self.clone()
         }
     }
 }
 
-/// Bilinear interpolation of the grid at grid coordinates `(gx, gy)`, clamped to the grid
-/// (NaN coordinates read the first cell).
-#[inline(always)]
-fn table_at(t: &RowTimeTable, gx: f32, gy: f32) -> f32 {
-    let (w, h) = (t.width, t.height);
-    let gx = gx.clamp(0.0, (w - 1) as f32);
-    let gy = gy.clamp(0.0, (h - 1) as f32);
-    let (x0, y0) = (gx as usize, gy as usize);
-    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
-    let (fx, fy) = (gx - x0 as f32, gy - y0 as f32);
-    let v = &t.values;
-    let at = |x: usize, y: usize| v.get(y * w + x).copied().unwrap_or(0.0);
-    let top = at(x0, y0) + fx * (at(x1, y0) - at(x0, y0));
-    let bottom = at(x0, y1) + fx * (at(x1, y1) - at(x0, y1));
-    top + fy * (bottom - top)
-}
-
-/// The f32 form of [`RowTime`] for the per-pixel loop.
-#[derive(Clone, Debug)]
-enum RowTime32 {
-    Rows { y_mid: f32, inv_rows: f32 },
-    Table { table: Arc<RowTimeTable>, grid: f32 },
+/// The f32 form of [`RowTime`] for the per-pixel loop: `s` and its pixel gradient.
+#[derive(Clone, Copy, Debug)]
+struct RowTime32 {
+    centre: [f32; 2],
+    inv_f2: [f32; 2],
+    k: f32,
+    offset: f32,
+    h: [f32; ROW_TIME_DEGREE + 1],
 }
 
 impl RowTime32 {
     fn new(rt: &RowTime) -> Self {
-        match rt {
-            RowTime::Rows { y_mid, rows } => Self::Rows {
-                y_mid: *y_mid as f32,
-                inv_rows: (1.0 / rows) as f32,
-            },
-            RowTime::Table { table, grid_per_px } => Self::Table {
-                table: Arc::clone(table),
-                grid: *grid_per_px as f32,
-            },
+        Self {
+            centre: [rt.centre[0] as f32, rt.centre[1] as f32],
+            inv_f2: [rt.inv_f2[0] as f32, rt.inv_f2[1] as f32],
+            k: rt.k as f32,
+            offset: rt.offset as f32,
+            h: rt.h.map(|c| c as f32),
         }
     }
 
+    /// `(s, ds/dx, ds/dy)` at pixel `(x, y)`.
     #[inline(always)]
-    fn at(&self, x: f32, y: f32) -> f32 {
-        match self {
-            Self::Rows { y_mid, inv_rows } => (y - y_mid) * inv_rows,
-            Self::Table { table, grid } => table_at(table, x * grid, y * grid),
+    fn eval(&self, x: f32, y: f32) -> (f32, f32, f32) {
+        let (dx, dy) = (x - self.centre[0], y - self.centre[1]);
+        let rho = dx * dx * self.inv_f2[0] + dy * dy * self.inv_f2[1];
+        // H(rho) and H'(rho) by Horner.
+        let (mut h, mut dh) = (0.0f32, 0.0f32);
+        for &c in self.h.iter().rev() {
+            dh = dh * rho + h;
+            h = h * rho + c;
         }
+        let kdy = self.k * dy;
+        let s = self.offset + kdy * h;
+        let sx = kdy * dh * 2.0 * dx * self.inv_f2[0];
+        let sy = self.k * h + kdy * dh * 2.0 * dy * self.inv_f2[1];
+        (s, sx, sy)
     }
 }
 
@@ -394,17 +411,6 @@ impl RollingRotation {
     pub fn camera(&self) -> &Pinhole {
         &self.geometry.camera
     }
-
-    /// `p(s) = dehom(a + s B a + s^2 C a)`.
-    #[inline(always)]
-    fn readout_point(a: [f32; 3], ba: [f32; 3], ca: [f32; 3], s: f32) -> (f32, f32) {
-        let s2 = s * s;
-        let d0 = a[0] + s * ba[0] + s2 * ca[0];
-        let d1 = a[1] + s * ba[1] + s2 * ca[1];
-        let d2 = a[2] + s * ba[2] + s2 * ca[2];
-        let inv = if d2 > 0.0 { 1.0 / d2 } else { f32::NAN };
-        (d0 * inv, d1 * inv)
-    }
 }
 
 impl Warp for RollingRotation {
@@ -435,18 +441,28 @@ impl Warp for RollingRotation {
         vec![t.x, t.y, t.z, self.omega.x, self.omega.y, self.omega.z]
     }
 
+    /// `p0 = K R K^-1 x`; the readout rotation's displacement as a series in the
+    /// readout time, `p(s) = p0 + s g + s^2 q + O(s^3 |w|^3)` (`g`, `q` from `B a`, `C a`,
+    /// no division); `s(p)` linear about `p0`, so `s = s0 + s G + s^2 Q` with `G = grad
+    /// s . g`, `Q = grad s . q`, solved to second order. One division per pixel besides
+    /// the projective one: this loop is the solver's hot path.
     #[inline(always)]
     fn apply(&self, x: f32, y: f32) -> (f32, f32) {
         let (u0, v0) = self.m32.apply(x, y);
         let a = [u0, v0, 1.0];
         let ba = mat_vec(&self.b32, a);
         let ca = mat_vec(&self.c32, a);
-        // s(p) by fixed-point iteration from p0: each step shrinks the error by about
-        // f |w| / rows (0.04 at 0.045 rad per readout, 160 px focal length, 180 rows),
-        // so three evaluations leave ~3e-4 px at that extreme.
-        let (u1, v1) = Self::readout_point(a, ba, ca, self.rt32.at(u0, v0));
-        let (u2, v2) = Self::readout_point(a, ba, ca, self.rt32.at(u1, v1));
-        Self::readout_point(a, ba, ca, self.rt32.at(u2, v2))
+        let (gu, gv) = (ba[0] - u0 * ba[2], ba[1] - v0 * ba[2]);
+        let (qu, qv) = (
+            ca[0] - u0 * ca[2] - gu * ba[2],
+            ca[1] - v0 * ca[2] - gv * ba[2],
+        );
+        let (s0, su, sv) = self.rt32.eval(u0, v0);
+        let (g_s, q_s) = (su * gu + sv * gv, su * qu + sv * qv);
+        let inv = 1.0 / (1.0 - g_s);
+        let s1 = s0 * inv;
+        let s = s1 + s1 * s1 * q_s * inv;
+        (u0 + s * (gu + s * qu), v0 + s * (gv + s * qv))
     }
 
     fn apply_f64(&self, x: f64, y: f64) -> (f64, f64) {
@@ -465,10 +481,14 @@ impl Warp for RollingRotation {
     /// `[J_R(x), -s(x) J_R(x)]`, `J_R` the rotation warp's Jacobian
     /// (`Rotation::d_warp_d_params_at_identity`).
     fn d_warp_d_params_at_identity(&self, x: f64, y: f64) -> WarpJacobian {
-        let c = &self.geometry.camera;
         let mut j = WarpJacobian::zeros();
-        add_rotation_jacobian(&mut j, 0, c, x, y, 1.0);
-        add_rotation_jacobian(&mut j, 3, c, x, y, -self.geometry.row_time.at(x, y));
+        add_rotation_jacobian(&mut j, 0, &self.geometry.camera, x, y, 1.0);
+        let minus_s = -self.geometry.row_time.at(x, y);
+        for r in 0..2 {
+            for c in 0..3 {
+                j[(r, c + 3)] = minus_s * j[(r, c)];
+            }
+        }
         j
     }
 

@@ -30,20 +30,27 @@ fn rows_geometry() -> RollingGeometry {
     }
 }
 
-/// A row-time table that is not a function of the row alone (as a fisheye's is): the
-/// source row of pinhole pixel `(x, y)` bends with `x`.
+/// Readout times that are not a function of the row alone (as a fisheye's are): the
+/// source row of pinhole pixel `(x, y)` bends with the radius, like a barrel-distorted
+/// lens's.
 fn bent_geometry() -> RollingGeometry {
     let (w, h) = (320usize, 180usize);
     let rows: Vec<f32> = (0..w * h)
         .map(|i| {
             let (x, y) = ((i % w) as f32, (i / w) as f32);
-            let u = (x - 159.5) / 160.0;
-            89.5 + (y - 89.5) * (0.8 + 0.2 * u * u)
+            let rho = ((x - 159.5).powi(2) + (y - 89.5).powi(2)) / (160.0 * 160.0);
+            89.5 + (y - 89.5) * (1.0 - 0.25 * rho)
         })
         .collect();
+    let row_time = RowTime::from_source_rows(&camera(), w, h, &rows, h).unwrap();
+    assert!(
+        row_time.fit_error() * 180.0 < 1e-3,
+        "{}",
+        row_time.fit_error()
+    );
     RollingGeometry {
         camera: camera(),
-        row_time: RowTime::from_source_rows(w, h, &rows, h).unwrap(),
+        row_time,
     }
 }
 
@@ -121,21 +128,35 @@ fn jacobian_matches_finite_differences_of_the_exact_map() {
 
 #[test]
 fn f32_map_agrees_with_the_exact_map() {
-    let geometry = bent_geometry();
-    let w = RollingRotation::new(
-        geometry,
-        so3::exp(&Vector3::new(0.02, -0.03, 0.05)),
-        Vector3::new(0.03, -0.02, 0.025),
-    )
-    .unwrap();
-    for &(x, y) in &[(0.0, 0.0), (319.0, 0.0), (160.0, 90.0), (5.0, 179.0)] {
-        let (u, v) = w.apply(x as f32, y as f32);
-        let (ue, ve) = w.apply_f64(x, y);
-        assert!(
-            (f64::from(u) - ue).abs() < 1e-3 && (f64::from(v) - ve).abs() < 1e-3,
-            "({x}, {y}): f32 ({u}, {v}) exact ({ue}, {ve})"
-        );
-    }
+    // The per-pixel map is a series in the readout rotation, exact to second order: its
+    // difference from the exact map must be small at 0.045 rad per readout (320 deg/s at
+    // 8 ms) and shrink like the cube of the rate. The frame's corners (which land outside
+    // the image, |s| up to 0.6) are the worst case.
+    let max_error = |scale: f64| {
+        let w = RollingRotation::new(
+            bent_geometry(),
+            so3::exp(&Vector3::new(0.02, -0.03, 0.05)),
+            Vector3::new(0.03, -0.02, 0.025) * scale,
+        )
+        .unwrap();
+        let mut worst = 0.0f64;
+        for &(x, y) in &[
+            (0.0, 0.0),
+            (319.0, 0.0),
+            (160.0, 90.0),
+            (5.0, 179.0),
+            (300.0, 170.0),
+        ] {
+            let (u, v) = w.apply(x as f32, y as f32);
+            let (ue, ve) = w.apply_f64(x, y);
+            worst = worst.max((f64::from(u) - ue).hypot(f64::from(v) - ve));
+        }
+        worst
+    };
+    let (full, half) = (max_error(1.0), max_error(0.5));
+    eprintln!("f32 map vs exact: {full:.5} px at 0.045 rad per readout, {half:.5} px at half");
+    assert!(full < 0.015, "{full} px");
+    assert!(half < full / 5.0, "third order: {half} vs {full} px");
 }
 
 #[test]
@@ -285,7 +306,7 @@ fn errors_are_typed() {
     .unwrap();
     assert!(w0.inverse().is_ok());
     assert!(RowTime::rows(0).is_err());
-    assert!(RowTime::from_source_rows(4, 4, &[0.0; 15], 4).is_err());
+    assert!(RowTime::from_source_rows(&camera(), 4, 4, &[0.0; 15], 4).is_err());
     let mut solver_geometry = rows_geometry();
     solver_geometry.row_time = RowTime::rows(90).unwrap();
     assert!(
@@ -293,4 +314,37 @@ fn errors_are_typed() {
             .compose(&RollingRotation::identity(&solver_geometry))
             .is_err()
     );
+}
+
+#[test]
+fn row_time_polynomial_fits_a_fisheye_undistortion() {
+    use embodied_core::camera::{Camera, KannalaBrandt, UndistortMap};
+    // The synthetic benchmark's lens at the processing resolution (153 deg diagonal).
+    let fe = KannalaBrandt::new(140.0, 140.0, 159.5, 89.5, [-0.01, 0.0, 0.0, 0.0]).unwrap();
+    let source = Camera::new(320, 180, fe).unwrap();
+    let target = Camera::new(320, 180, Pinhole::new(140.0, 140.0, 159.5, 89.5).unwrap()).unwrap();
+    let map = UndistortMap::new(&source, &target, None).unwrap();
+    let rows = map.planes().1;
+    let rt = RowTime::from_source_rows(
+        &Pinhole::new(140.0, 140.0, 159.5, 89.5).unwrap(),
+        320,
+        180,
+        rows,
+        180,
+    )
+    .unwrap();
+    let err_rows = rt.fit_error() * 180.0;
+    eprintln!("row-time fit error {err_rows:.4} rows");
+    assert!(err_rows < 0.02, "fit error {err_rows} rows");
+    // Independently: the times at a few pixels from the exact projection.
+    for &(x, y) in &[(0.0, 0.0), (319.0, 179.0), (40.0, 150.0), (160.0, 10.0)] {
+        let ray = target.unproject(&nalgebra::Vector2::new(x, y)).unwrap();
+        let p = source.project(&ray).unwrap();
+        let want = (p.y - 89.5) / 180.0;
+        assert!(
+            (rt.at(x, y) - want).abs() * 180.0 < 0.02,
+            "({x}, {y}): {} vs {want}",
+            rt.at(x, y)
+        );
+    }
 }
