@@ -30,6 +30,7 @@
 //! | `SD(x) = grad T(x) dW/dp(x; 0)` (B&M eq. 35), computed once per template | `template::TemplateData::build`, [`Warp::d_warp_d_params_at_identity`] |
 //! | `H = sum_x SD^T SD` (B&M eq. 36), f64, Cholesky once per template | `TemplateData::build` |
 //! | (5.3)/(5.4) `p_k ~ K R_kj K^-1 p_j` | [`Rotation::apply`](Warp::apply), `dW/dw = [fx(-uv, 1+u^2, -v); fy(-(1+v^2), uv, u)]` |
+//! | rolling shutter (not in the dissertation): `p ~ K exp(-s(p) w) R K^-1 x`, `s` the pixel's readout time, `dW/dp = [J_R, -s J_R]` | [`RollingRotation`], [`RowTime`] |
 //! | chapter 2 affine homography A (2.3): `W(x; p) = [[1+p1, p3, p5], [p2, 1+p4, p6]] x` | [`Affine`] |
 //! | chapter 4: homography by the displacements of the patch's 4 corners, `L_strain = |p|` (4.1) | [`Homography`], [`Homography::corner_displacement_norm`] |
 //! | photometric `I(W(x)) ~ (1 + g) T(x) + b` | [`Photometric`], extra SD columns `T(x)`, `1` |
