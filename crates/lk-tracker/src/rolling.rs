@@ -219,6 +219,7 @@ impl RowTime {
     }
 
     /// `s` at pixel `(x, y)` (f64).
+    #[inline]
     pub fn at(&self, x: f64, y: f64) -> f64 {
         let (dy, rho) = self.dy_rho(x, y);
         let h = self.h.iter().rev().fold(0.0, |acc, c| acc * rho + c);
@@ -480,6 +481,7 @@ impl Warp for RollingRotation {
 
     /// `[J_R(x), -s(x) J_R(x)]`, `J_R` the rotation warp's Jacobian
     /// (`Rotation::d_warp_d_params_at_identity`).
+    #[inline(always)]
     fn d_warp_d_params_at_identity(&self, x: f64, y: f64) -> WarpJacobian {
         let mut j = WarpJacobian::zeros();
         add_rotation_jacobian(&mut j, 0, &self.geometry.camera, x, y, 1.0);

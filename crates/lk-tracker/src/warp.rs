@@ -833,6 +833,7 @@ pub(crate) fn rotation_jacobian_at_identity(
 
 /// Adds `scale` times the rotation Jacobian of [`rotation_jacobian_at_identity`] into
 /// columns `col..col + 3` of `j`.
+#[inline(always)]
 pub(crate) fn add_rotation_jacobian(
     j: &mut WarpJacobian,
     col: usize,
