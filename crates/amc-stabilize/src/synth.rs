@@ -48,25 +48,7 @@ impl RotationWorld {
     /// [`RotationWorld::render`] into `out` (which must be the camera's size; other sizes
     /// are left unchanged).
     pub fn render_into(&self, cam: &Camera, r_0i: &Rotation3<f64>, out: &mut RgbImage) {
-        if out.dimensions() != (cam.width(), cam.height()) {
-            return;
-        }
-        let w = cam.width();
-        for (i, o) in out.as_mut_slice().iter_mut().enumerate() {
-            let (x, y) = (i % w, i / w);
-            let v = match cam
-                .unproject(&Vector2::new(x as f64, y as f64))
-                .and_then(|ray| self.tex_cam.project(&(r_0i * ray)))
-            {
-                Ok(p) => self
-                    .tex
-                    .sample_bilinear(p.x as f32, p.y as f32)
-                    .unwrap_or(0.0),
-                Err(_) => 0.0,
-            };
-            let b = (v * 255.0).round().clamp(0.0, 255.0) as u8;
-            *o = [b, b, b];
-        }
+        self.render_rolling_into(cam, |_| *r_0i, out);
     }
 }
 

@@ -46,8 +46,8 @@ use nalgebra::{Matrix3, Rotation3, Vector3};
 
 use crate::error::{check_finite, check_len};
 use crate::warp::{
-    Projective32, Warp, WarpJacobian, add_rotation_jacobian, apply_projective_f64, check_factor,
-    k_of,
+    Projective32, Warp, WarpJacobian, add_rotation_jacobian, apply_projective_f64, k_of,
+    scaled_pinhole,
 };
 use crate::{Error, Result};
 
@@ -532,16 +532,8 @@ impl Warp for RollingRotation {
     }
 
     fn scaled(&self, factor: f64) -> Result<Self> {
-        check_factor(factor)?;
-        let c = &self.geometry.camera;
-        let camera = Pinhole::new(
-            c.fx() * factor,
-            c.fy() * factor,
-            c.cx() * factor,
-            c.cy() * factor,
-        )?;
         let geometry = RollingGeometry {
-            camera,
+            camera: scaled_pinhole(&self.geometry.camera, factor)?,
             row_time: self.geometry.row_time.scaled(factor),
         };
         Ok(Self::build(geometry, self.r, self.omega))

@@ -817,6 +817,18 @@ pub(crate) fn k_of(c: &Pinhole) -> Matrix3<f64> {
     c.k_matrix()
 }
 
+/// The intrinsics in coordinates scaled by `factor` (`x' = factor x`: `fx, fy, cx, cy`
+/// all scaled), after [`check_factor`].
+pub(crate) fn scaled_pinhole(c: &Pinhole, factor: f64) -> Result<Pinhole> {
+    check_factor(factor)?;
+    Ok(Pinhole::new(
+        c.fx() * factor,
+        c.fy() * factor,
+        c.cx() * factor,
+        c.cy() * factor,
+    )?)
+}
+
 /// `d/dw K exp(w) K^-1 [x, y, 1]^T` at `w = 0`, times `scale`, into columns `0..3`: with
 /// `u = (x - cx) / fx`, `v = (y - cy) / fy`, `d x' / d w = fx [-u v, 1 + u^2, -v]`,
 /// `d y' / d w = fy [-(1 + v^2), u v, u]`.
@@ -949,15 +961,7 @@ impl Warp for Rotation {
     }
 
     fn scaled(&self, factor: f64) -> Result<Self> {
-        check_factor(factor)?;
-        let c = &self.camera;
-        let camera = Pinhole::new(
-            c.fx() * factor,
-            c.fy() * factor,
-            c.cx() * factor,
-            c.cy() * factor,
-        )?;
-        Ok(Self::build(camera, self.r))
+        Ok(Self::build(scaled_pinhole(&self.camera, factor)?, self.r))
     }
 
     fn compose_inverse_increment(&mut self, delta: &[f64]) -> Result<()> {
