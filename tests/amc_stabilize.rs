@@ -143,11 +143,8 @@ fn sharpness_study_separates_resampling_averaging_and_motion_blur() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-#[test]
-fn real_input_folder_writes_video_tum_and_gcsv() {
-    // A folder of frames from the synthetic run's camera would need the renderer; a
-    // shifted texture is enough for the readers and writers (pinhole, default FOV).
-    let dir = std::env::temp_dir().join(format!("embodied-amc-in-{}", std::process::id()));
+/// A folder `<dir>/frames_in` of 12 frames (160 x 96) of a texture shifted sideways.
+fn shifted_frames(dir: &Path) -> std::path::PathBuf {
     let frames = dir.join("frames_in");
     std::fs::create_dir_all(&frames).unwrap();
     let tex = embodied_core_texture(400, 240);
@@ -160,6 +157,56 @@ fn real_input_folder_writes_video_tum_and_gcsv() {
         });
         img.save(frames.join(format!("f{i:03}.png"))).unwrap();
     }
+    frames
+}
+
+#[test]
+fn rolling_shutter_readout_reaches_the_stabilizer_and_a_bad_one_is_an_error() {
+    let dir = std::env::temp_dir().join(format!("embodied-amc-rs-{}", std::process::id()));
+    let frames = shifted_frames(&dir);
+    let run_with = |ms: &str, out: &Path| {
+        Command::new(env!("CARGO_BIN_EXE_amc-stabilize"))
+            .args([
+                frames.to_str().unwrap(),
+                "-o",
+                out.to_str().unwrap(),
+                "--downsample",
+                "1",
+                "--output",
+                "processing",
+                "--frames",
+                "--fps",
+                "30",
+                "--rolling-shutter-ms",
+                ms,
+            ])
+            .output()
+            .unwrap()
+    };
+    let out_dir = dir.join("out");
+    let out = run_with("8", &out_dir);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("results.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["params"]["rolling_shutter_readout_s"], 0.008);
+    let tum = std::fs::read_to_string(out_dir.join("orientation_tum.txt")).unwrap();
+    assert_eq!(tum.lines().count(), 12);
+    // 50 ms is longer than a frame at 30 fps.
+    let bad = run_with("50", &dir.join("bad"));
+    let stderr = String::from_utf8_lossy(&bad.stderr);
+    assert!(!bad.status.success());
+    assert!(stderr.contains("rolling_shutter_readout_s"), "{stderr}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn real_input_folder_writes_video_tum_and_gcsv() {
+    // A folder of frames from the synthetic run's camera would need the renderer; a
+    // shifted texture is enough for the readers and writers (pinhole, default FOV).
+    let dir = std::env::temp_dir().join(format!("embodied-amc-in-{}", std::process::id()));
+    let frames = shifted_frames(&dir);
     let out_dir = dir.join("out");
     let out = Command::new(env!("CARGO_BIN_EXE_amc-stabilize"))
         .args([
