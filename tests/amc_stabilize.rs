@@ -160,29 +160,33 @@ fn shifted_frames(dir: &Path) -> std::path::PathBuf {
     frames
 }
 
+/// `amc-stabilize FRAMES -o OUT` at the processing resolution, PNG frames out, 30 fps,
+/// plus `extra` arguments.
+fn stabilize_folder(frames: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_amc-stabilize"))
+        .args([
+            frames.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--downsample",
+            "1",
+            "--output",
+            "processing",
+            "--frames",
+            "--fps",
+            "30",
+        ])
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
 #[test]
 fn rolling_shutter_readout_reaches_the_stabilizer_and_a_bad_one_is_an_error() {
     let dir = std::env::temp_dir().join(format!("embodied-amc-rs-{}", std::process::id()));
     let frames = shifted_frames(&dir);
-    let run_with = |ms: &str, out: &Path| {
-        Command::new(env!("CARGO_BIN_EXE_amc-stabilize"))
-            .args([
-                frames.to_str().unwrap(),
-                "-o",
-                out.to_str().unwrap(),
-                "--downsample",
-                "1",
-                "--output",
-                "processing",
-                "--frames",
-                "--fps",
-                "30",
-                "--rolling-shutter-ms",
-                ms,
-            ])
-            .output()
-            .unwrap()
-    };
+    let run_with =
+        |ms: &str, out: &Path| stabilize_folder(&frames, out, &["--rolling-shutter-ms", ms]);
     let out_dir = dir.join("out");
     let out = run_with("8", &out_dir);
     let stderr = String::from_utf8_lossy(&out.stderr);
@@ -208,21 +212,7 @@ fn real_input_folder_writes_video_tum_and_gcsv() {
     let dir = std::env::temp_dir().join(format!("embodied-amc-in-{}", std::process::id()));
     let frames = shifted_frames(&dir);
     let out_dir = dir.join("out");
-    let out = Command::new(env!("CARGO_BIN_EXE_amc-stabilize"))
-        .args([
-            frames.to_str().unwrap(),
-            "-o",
-            out_dir.to_str().unwrap(),
-            "--downsample",
-            "1",
-            "--output",
-            "processing",
-            "--frames",
-            "--fps",
-            "30",
-        ])
-        .output()
-        .unwrap();
+    let out = stabilize_folder(&frames, &out_dir, &[]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{stderr}");
     assert!(stderr.contains("no --intrinsics"), "{stderr}");

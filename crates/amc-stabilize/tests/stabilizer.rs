@@ -5,45 +5,27 @@
 
 use amc_stabilize::averaging::direct_into;
 use amc_stabilize::metrics;
+use amc_stabilize::synth::RotationWorld;
 use amc_stabilize::warp::{PixelMap, source_from_output_matrix};
 use amc_stabilize::{Error, LkWarmStart, Mode, OutputSize, Stabilizer, StabilizerParams};
 use embodied_core::camera::{Camera, KannalaBrandt, Pinhole};
-use embodied_core::image::{GrayImage, Image, RgbImage};
+use embodied_core::image::{Image, RgbImage};
 use embodied_core::so3;
-use embodied_core::texture::natural_texture;
 use nalgebra::{Rotation3, Vector2, Vector3};
 
-/// The world: a texture seen by a pinhole camera `tex_cam` looking along +z (frame 0).
-struct World {
-    tex: GrayImage,
-    tex_cam: Pinhole,
-}
+/// The world: a 900 x 600 texture seen by a pinhole camera with f = 300 px looking along
+/// +z (frame 0), `synth::RotationWorld`.
+struct World(RotationWorld);
 
 impl World {
     fn new(seed: u64) -> Self {
-        let tex = natural_texture(900, 600, seed).unwrap();
-        let tex_cam = Pinhole::new(300.0, 300.0, 449.5, 299.5).unwrap();
-        Self { tex, tex_cam }
+        Self(RotationWorld::new(900, 600, 300.0, seed).unwrap())
     }
 
     /// The frame of a camera with model `cam` and orientation `r_0i` (camera-i directions
     /// to frame-0 directions).
     fn render(&self, cam: &Camera, r_0i: &Rotation3<f64>) -> RgbImage {
-        Image::from_fn(cam.width(), cam.height(), |x, y| {
-            let v = match cam
-                .unproject(&Vector2::new(x as f64, y as f64))
-                .and_then(|ray| self.tex_cam.project(&(r_0i * ray)))
-            {
-                Ok(p) => self
-                    .tex
-                    .sample_bilinear(p.x as f32, p.y as f32)
-                    .unwrap_or(0.0),
-                Err(_) => 0.0,
-            };
-            let b = (v * 255.0).round().clamp(0.0, 255.0) as u8;
-            [b, b, b]
-        })
-        .unwrap()
+        self.0.render(cam, r_0i).unwrap()
     }
 }
 
@@ -478,10 +460,7 @@ fn turn(i: usize) -> Rotation3<f64> {
 #[test]
 fn velocity_warm_start_tracks_a_steady_turn_with_fewer_iterations() {
     // A wide world (+-71 deg horizontally) so that 30 deg of turn stay inside it.
-    let world = World {
-        tex: natural_texture(1800, 600, 21).unwrap(),
-        tex_cam: Pinhole::new(300.0, 300.0, 899.5, 299.5).unwrap(),
-    };
+    let world = World(RotationWorld::new(1800, 600, 300.0, 21).unwrap());
     let cam = pinhole_camera();
     let fps = 60.0;
     let n = 20;
