@@ -13,7 +13,7 @@
 //! average by `N` again; the recursion meant (and implemented) is on sums,
 //! `S_{j+1} = S_j + I_new - I_old`, `I_{j+1} = S_{j+1} / N`.
 
-use embodied_core::camera::UndistortMap;
+use crate::lens::{LensModel, SourceLens};
 use embodied_core::image::{Image, RgbImage};
 use rayon::prelude::*;
 
@@ -41,34 +41,33 @@ pub fn direct_into<S: WarpSource>(
     direct_into_with(sources, maps, None, out, valid, parallel)
 }
 
-/// [`direct_into`] for DISTORTED source frames (e.g. fisheye, at the size of `lut`'s
-/// source camera), each sampled once: `maps[i]` takes output pixels to pixels of the
-/// pinhole virtual camera (the target of `lut`), and the source position is the
-/// bilinear interpolation of `lut`'s source coordinates there
-/// ([`crate::warp::distorted_source_position`]). This replaces undistorting each frame
-/// to the virtual camera and warping that image (two bilinear resamplings).
+/// [`direct_into`] for DISTORTED source frames (e.g. fisheye, of `lens`'s size), each
+/// sampled once: `maps[i]` takes output pixels to pixels of the lens's pinhole virtual
+/// camera ([`SourceLens::virtual_camera`]), and the lens projects that pixel's ray to the
+/// source position in closed form ([`crate::warp::distorted_source_position`]). This
+/// replaces undistorting each frame to the virtual camera and warping that image (two
+/// bilinear resamplings).
 ///
 /// # Errors
-/// As [`direct_into`]; [`Error::FrameSize`] when a source is not the size of `lut`'s
-/// source camera.
+/// As [`direct_into`]; [`Error::FrameSize`] when a source is not of `lens`'s size.
 pub fn direct_into_distorted<S: WarpSource>(
     sources: &[S],
     maps: &[PixelMap],
-    lut: &UndistortMap,
+    lens: &SourceLens,
     out: &mut RgbImage,
     valid: &mut Image<u8>,
     parallel: bool,
 ) -> Result<usize> {
     for s in sources {
-        Error::check_size("distorted source frame", lut.source_dimensions(), s.size())?;
+        Error::check_size("distorted source frame", lens.source_dimensions(), s.size())?;
     }
-    direct_into_with(sources, maps, Some(lut), out, valid, parallel)
+    direct_into_with(sources, maps, Some(lens), out, valid, parallel)
 }
 
 fn direct_into_with<S: WarpSource>(
     sources: &[S],
     maps: &[PixelMap],
-    lut: Option<&UndistortMap>,
+    lens: Option<&SourceLens>,
     out: &mut RgbImage,
     valid: &mut Image<u8>,
     parallel: bool,
@@ -96,9 +95,16 @@ fn direct_into_with<S: WarpSource>(
     // tasks of `ROWS_PER_TASK` rows (the kernel's setup is per task).
     const ROWS_PER_TASK: usize = 8;
     let rows = |y0: usize, o: &mut [[u8; 3]], m: &mut [u8]| -> usize {
-        match lut {
+        match lens.map(|l| (l, &l.model)) {
             None => kernel::direct_rows(sources, &kernel::Homography, maps, (y0, w), o, m),
-            Some(l) => kernel::direct_rows(sources, &kernel::Distorted(l), maps, (y0, w), o, m),
+            Some((source, LensModel::Fisheye(lens))) => {
+                let c = kernel::Projected { source, lens };
+                kernel::direct_rows(sources, &c, maps, (y0, w), o, m)
+            }
+            Some((source, LensModel::RadialTangential(lens))) => {
+                let c = kernel::Projected { source, lens };
+                kernel::direct_rows(sources, &c, maps, (y0, w), o, m)
+            }
         }
     };
     let n = if use_parallel(parallel, out.len()) {
@@ -204,32 +210,32 @@ impl RecursiveAverage {
         self.push_with(source, map, None, parallel)
     }
 
-    /// [`RecursiveAverage::push`] of a DISTORTED source frame sampled once through the
-    /// undistortion table `lut`, as [`direct_into_distorted`] (`map` takes output pixels
-    /// to pixels of `lut`'s pinhole virtual camera).
+    /// [`RecursiveAverage::push`] of a DISTORTED source frame sampled once through
+    /// `lens`, as [`direct_into_distorted`] (`map` takes output pixels to pixels of the
+    /// lens's pinhole virtual camera).
     ///
     /// # Errors
-    /// [`Error::FrameSize`] when `source` is not the size of `lut`'s source camera.
+    /// [`Error::FrameSize`] when `source` is not of `lens`'s size.
     pub fn push_distorted<S: WarpSource + ?Sized>(
         &mut self,
         source: &S,
         map: &PixelMap,
-        lut: &UndistortMap,
+        lens: &SourceLens,
         parallel: bool,
     ) -> Result<()> {
         Error::check_size(
             "distorted source frame",
-            lut.source_dimensions(),
+            lens.source_dimensions(),
             source.size(),
         )?;
-        self.push_with(source, map, Some(lut), parallel)
+        self.push_with(source, map, Some(lens), parallel)
     }
 
     fn push_with<S: WarpSource + ?Sized>(
         &mut self,
         source: &S,
         map: &PixelMap,
-        lut: Option<&UndistortMap>,
+        lens: Option<&SourceLens>,
         parallel: bool,
     ) -> Result<()> {
         let slot = self.next;
@@ -249,9 +255,22 @@ impl RecursiveAverage {
                     }
                 },
             );
-            match lut {
+            match lens.map(|l| (l, &l.model)) {
                 None => kernel::warp_row_packed(source, &kernel::Homography, map, y, wp),
-                Some(l) => kernel::warp_row_packed(source, &kernel::Distorted(l), map, y, wp),
+                Some((source_lens, LensModel::Fisheye(lens))) => {
+                    let c = kernel::Projected {
+                        source: source_lens,
+                        lens,
+                    };
+                    kernel::warp_row_packed(source, &c, map, y, wp)
+                }
+                Some((source_lens, LensModel::RadialTangential(lens))) => {
+                    let c = kernel::Projected {
+                        source: source_lens,
+                        lens,
+                    };
+                    kernel::warp_row_packed(source, &c, map, y, wp)
+                }
             };
             kernel::dispatch(
                 #[inline(always)]

@@ -12,7 +12,8 @@
 //!
 //! Per output row segment of [`SEGMENT`] pixels, each source frame is swept over the
 //! segment in chunks of [`CHUNK`] pixels: (1) the homography positions (exact division;
-//! for a distorted source followed by the interpolated undistortion table, [`Distorted`]),
+//! for a distorted source, the ray projected through the lens in closed form,
+//! [`Projected`]),
 //! weights, tap indices and coverage masks in a branch-free loop (vectorized), and a
 //! prefetch of the source rows [`AHEAD_ROWS`] below; (2) the taps gathered, the two of a
 //! source row as one 8-byte load (scalar loads, the only non-vectorized step); (3) the
@@ -20,8 +21,7 @@
 //! functions run inside a `pulp` dispatch, so the loops are compiled for AVX2/FMA when
 //! the CPU has them (safe code; the binary still runs on any x86-64).
 
-use embodied_core::camera::UndistortMap;
-
+use crate::lens::{Fisheye, RadialTangential, SourceLens};
 use crate::warp::{PixelMap, WarpSource};
 
 /// Output pixels per chunk.
@@ -82,8 +82,6 @@ pub(crate) struct Scratch {
     pos: Positions,
     /// The four taps of each sample: top-left, top-right, bottom-left, bottom-right.
     taps: [[u32; CHUNK]; 4],
-    /// The undistortion-table lookups of [`Distorted`].
-    lut: LutScratch,
 }
 
 /// The source taps of each sample of a chunk ([`Coords::positions`]): the top-left tap
@@ -96,20 +94,6 @@ struct Positions {
     ok: [u32; CHUNK],
     xs: [u32; CHUNK],
     ys: [u32; CHUNK],
-}
-
-/// Per-chunk scratch of the table lookups of [`Distorted`]: each sample's table cell
-/// (`cell = qy * width + qx`), its fractions, whether it is inside the table, and the four
-/// entries of the cell in the `u` and the `v` plane.
-struct LutScratch {
-    cell: [u32; CHUNK],
-    qx: [u32; CHUNK],
-    qy: [u32; CHUNK],
-    inq: [u32; CHUNK],
-    fx: [f32; CHUNK],
-    fy: [f32; CHUNK],
-    tu: [[u32; CHUNK]; 4],
-    tv: [[u32; CHUNK]; 4],
 }
 
 impl Scratch {
@@ -125,23 +109,13 @@ impl Scratch {
                 ys: [0; CHUNK],
             },
             taps: [[0; CHUNK]; 4],
-            lut: LutScratch {
-                cell: [0; CHUNK],
-                qx: [0; CHUNK],
-                qy: [0; CHUNK],
-                inq: [0; CHUNK],
-                fx: [0.0; CHUNK],
-                fy: [0.0; CHUNK],
-                tu: [[0; CHUNK]; 4],
-                tv: [[0; CHUNK]; 4],
-            },
         }
     }
 }
 
 /// How the kernel turns an output pixel into a source position: the homography alone
-/// ([`Homography`], pinhole sources) or the homography followed by an undistortion
-/// table ([`Distorted`], distorted sources sampled once). Selected once per row, so the
+/// ([`Homography`], pinhole sources) or the homography's ray projected through the lens
+/// ([`Projected`], distorted sources sampled once). Selected once per call, so the
 /// pinhole loop carries no per-sample work for the distorted case.
 pub(crate) trait Coords: Sync {
     /// Fills `idx`, `wx`, `wy`, `ok` of `scratch` for output pixels `(x0 + k, y)`,
@@ -163,9 +137,41 @@ pub(crate) trait Coords: Sync {
 pub(crate) struct Homography;
 
 /// Distorted sources: the homography gives a position `q` in the pinhole virtual camera,
-/// and the source position is the bilinear interpolation at `q` of the undistortion
-/// table's per-pixel source coordinates ([`distorted_position`]).
-pub(crate) struct Distorted<'a>(pub(crate) &'a UndistortMap);
+/// whose ray the lens projects to the source position ([`crate::lens`]); `lens` is the
+/// concrete model of `source.model`.
+pub(crate) struct Projected<'a, L> {
+    pub(crate) source: &'a SourceLens,
+    pub(crate) lens: &'a L,
+}
+
+/// A lens model's projection of a virtual-camera ray: the source pixel and whether the
+/// lens sees the ray ([`crate::lens::Fisheye::project`]).
+pub(crate) trait Project: Sync {
+    fn project(&self, x: f32, y: f32, z: f32) -> (f32, f32, bool);
+}
+
+impl Project for Fisheye {
+    #[inline(always)]
+    fn project(&self, x: f32, y: f32, z: f32) -> (f32, f32, bool) {
+        Fisheye::project(self, x, y, z)
+    }
+}
+
+impl Project for RadialTangential {
+    #[inline(always)]
+    fn project(&self, x: f32, y: f32, z: f32) -> (f32, f32, bool) {
+        RadialTangential::project(self, x, y, z)
+    }
+}
+
+/// The ray `m (x, y, 1)` of output pixel `(x, y)` through ray matrix `m`
+/// ([`SourceLens::ray_matrix`]), in the operation order of the kernel's loop (row terms
+/// first), so the scalar [`crate::warp::distorted_source_position`] is bit-identical.
+#[inline(always)]
+pub(crate) fn ray_at(m: &[f32; 9], x: f32, y: f32) -> (f32, f32, f32) {
+    let (c0, c1, c2) = (m[1] * y + m[2], m[4] * y + m[5], m[7] * y + m[8]);
+    (m[0] * x + c0, m[3] * x + c1, m[6] * x + c2)
+}
 
 /// Integer tap and 1/256 weights of a source position (shared tail of both [`Coords`]),
 /// in fixed point: `U = round(256 u)` (exact scaling, then round to nearest even), the
@@ -219,56 +225,11 @@ impl Coords for Homography {
     }
 }
 
-/// The source position of virtual-pinhole position `(qu, qv)` through the undistortion
-/// table `entries` (`lw x lh`, row-major source coordinates of each virtual pixel, NaN
-/// where there is none): the bilinear interpolation of the four surrounding entries, NaN
-/// outside `[0, lw - 1] x [0, lh - 1]` or next to an entry without source. The table is
-/// smooth, so this is the composed map to ~1e-3 px (tested against the camera model).
-#[inline(always)]
-pub(crate) fn lut_position(
-    entries: &[[f32; 2]],
-    lw: usize,
-    lh: usize,
-    qu: f32,
-    qv: f32,
-) -> (f32, f32) {
-    if lw < 2 || lh < 2 || entries.len() < lw * lh {
-        return (f32::NAN, f32::NAN);
-    }
-    lut_lookup(entries, lw, lh, qu, qv, true)
-}
-
-/// [`lut_position`] for a table already checked (`lw, lh >= 2`, `lw * lh` entries), with
-/// `front` false giving NaN (behind the camera).
-#[inline(always)]
-fn lut_lookup(
-    entries: &[[f32; 2]],
-    lw: usize,
-    lh: usize,
-    qu: f32,
-    qv: f32,
-    front: bool,
-) -> (f32, f32) {
-    let inq = front && qu >= 0.0 && qv >= 0.0 && qu <= (lw - 1) as f32 && qv <= (lh - 1) as f32;
-    let (qu, qv) = if inq { (qu, qv) } else { (0.0, 0.0) };
-    let qx = (qu as usize).min(lw - 2);
-    let qy = (qv as usize).min(lh - 2);
-    let (fx, fy) = (qu - qx as f32, qv - qy as f32);
-    let i = qy * lw + qx;
-    // One bounds check for the four taps (`i + lw + 1 < lw * lh`).
-    let e = &entries[i..i + lw + 2];
-    let (a, b, c, d) = (e[0], e[1], e[lw], e[lw + 1]);
-    let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
-    let u = lerp(lerp(a[0], b[0], fx), lerp(c[0], d[0], fx), fy);
-    let v = lerp(lerp(a[1], b[1], fx), lerp(c[1], d[1], fx), fy);
-    if inq { (u, v) } else { (f32::NAN, f32::NAN) }
-}
-
-impl Coords for Distorted<'_> {
+impl<L: Project> Coords for Projected<'_, L> {
     #[inline(always)]
     fn positions(
         &self,
-        simd: Simd,
+        _simd: Simd,
         map: &PixelMap,
         y: usize,
         x0: usize,
@@ -278,75 +239,17 @@ impl Coords for Distorted<'_> {
     ) {
         let (wm1, hm1) = ((w - 1) as f32, (h - 1) as f32);
         let (wm2, hm2) = ((w - 2) as i32, (h - 2) as i32);
-        let (lw, lh) = (self.0.width(), self.0.height());
-        let (us, vs) = self.0.planes();
-        let len = len.min(CHUNK);
-        if lw < 2 || lh < 2 || us.len() < lw * lh || vs.len() < lw * lh {
-            scratch.pos.ok[..len].fill(0);
-            return;
-        }
-        let (us, vs) = (&us[..lw * lh], &vs[..lw * lh]);
-        let m = &map.m;
+        let m = self.source.ray_matrix(&map.m);
         let yf = y as f32;
-        // (1) The virtual-pinhole position `q` and its table cell, as `lut_lookup` (the
-        // operation order of `PixelMap::apply`, so `distorted_source_position` is exact).
-        let LutScratch {
-            cell,
-            qx,
-            qy,
-            inq,
-            fx,
-            fy,
-            tu,
-            tv,
-        } = &mut scratch.lut;
-        let pos = &mut scratch.pos;
         let (c0, c1, c2) = (m[1] * yf + m[2], m[4] * yf + m[5], m[7] * yf + m[8]);
-        let (lwm1, lhm1) = ((lw - 1) as f32, (lh - 1) as f32);
-        let (lwm2, lhm2) = ((lw - 2) as i32, (lh - 2) as i32);
         let x0 = x0 as i32;
-        for k in 0..len {
+        for k in 0..len.min(CHUNK) {
             let xf = (x0 + k as i32) as f32;
-            let hz = m[6] * xf + c2;
-            let iz = 1.0 / hz;
-            let (qu, qv) = ((m[0] * xf + c0) * iz, (m[3] * xf + c1) * iz);
-            let ok = hz > 0.0 && qu >= 0.0 && qv >= 0.0 && qu <= lwm1 && qv <= lhm1;
-            let (qu, qv) = if ok { (qu, qv) } else { (0.0, 0.0) };
-            // `qu, qv >= 0`: truncation is the floor.
-            let (cx, cy) = ((qu as i32).min(lwm2), (qv as i32).min(lhm2));
-            (fx[k], fy[k]) = (qu - cx as f32, qv - cy as f32);
-            (qx[k], qy[k]) = (cx as u32, cy as u32);
-            cell[k] = (cy as u32) * (lw as u32) + cx as u32;
-            inq[k] = if ok { u32::MAX } else { 0 };
-        }
-        // (2) The four table entries of each cell, `u` and `v` planes.
-        let lanes = (&cell[..len], &qx[..len], &qy[..len], &inq[..len]);
-        for (plane, taps) in [(us, &mut *tu), (vs, &mut *tv)] {
-            let bits: &[u32] = pulp::bytemuck::cast_slice(plane);
-            match simd.0 {
-                #[cfg(target_arch = "x86_64")]
-                Some(v3) => gather_rows(v3, bits, lw, lanes, taps),
-                _ => gather_scalar(bits, lw, &cell[..len], 0, taps),
-            }
-        }
-        // (3) Bilinear interpolation of the entries, then the source taps.
-        let lerp = |a: f32, b: f32, t: f32| a + (b - a) * t;
-        let f = f32::from_bits;
-        for k in 0..len {
-            let u = lerp(
-                lerp(f(tu[0][k]), f(tu[1][k]), fx[k]),
-                lerp(f(tu[2][k]), f(tu[3][k]), fx[k]),
-                fy[k],
-            );
-            let v = lerp(
-                lerp(f(tv[0][k]), f(tv[1][k]), fx[k]),
-                lerp(f(tv[2][k]), f(tv[3][k]), fx[k]),
-                fy[k],
-            );
-            // NaN (behind the camera, outside the table, an entry without source) fails
-            // every comparison.
-            let inside = inq[k] != 0 && u >= 0.0 && v >= 0.0 && u <= wm1 && v <= hm1;
-            taps(u, v, inside, w, wm2, hm2, k, pos);
+            let (rx, ry, rz) = (m[0] * xf + c0, m[3] * xf + c1, m[6] * xf + c2);
+            let (u, v, seen) = self.lens.project(rx, ry, rz);
+            // NaN (no ray, a degenerate one) fails every comparison.
+            let inside = seen && u >= 0.0 && v >= 0.0 && u <= wm1 && v <= hm1;
+            taps(u, v, inside, w, wm2, hm2, k, &mut scratch.pos);
         }
     }
 }
@@ -544,7 +447,6 @@ pub(crate) fn accumulate<S: WarpSource + ?Sized, C: Coords + ?Sized>(
                 ys,
             },
         taps,
-        lut: _,
     } = scratch;
     if ok[..len].iter().all(|&o| o == 0) {
         return;

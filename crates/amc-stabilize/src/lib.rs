@@ -38,9 +38,10 @@
 //! - Distorted cameras (fisheye): the grey frame for the estimate is undistorted to the
 //!   pinhole virtual camera with the same `fx, fy, cx, cy` (precomputed `UndistortMap`),
 //!   so the rotation warp is exactly `K R K^-1`. The RGB frame is buffered distorted and
-//!   sampled ONCE at render time: output pixel -> `K R K^-1` -> virtual pixel `q` ->
-//!   bilinear interpolation of the map's source coordinates at `q` -> bilinear sample of
-//!   the distorted frame (undistorting and then warping would resample twice and blur).
+//!   sampled ONCE at render time: output pixel -> `K R K^-1` -> virtual pixel `q` -> its
+//!   ray projected through the lens in closed form ([`lens::SourceLens`]) -> bilinear
+//!   sample of the distorted frame (undistorting and then warping would resample twice
+//!   and blur).
 //! - Output size: `Processing` crops `round(margin w)` and `round(margin h)` pixels per
 //!   side of the processing frame (240 x 134 for 320 x 180 at 12.5%).
 //! - Rotation solve: warm start from the previous `R_kj` (Algorithm 1) on a 2-level
@@ -52,6 +53,7 @@
 pub mod averaging;
 mod error;
 mod kernel;
+pub mod lens;
 pub mod metrics;
 mod rotation_tracker;
 pub mod stabilizer;

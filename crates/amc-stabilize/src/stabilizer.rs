@@ -27,6 +27,7 @@ use nalgebra::Rotation3;
 use serde::{Deserialize, Serialize};
 
 use crate::averaging::{RecursiveAverage, direct_into, direct_into_distorted};
+use crate::lens::SourceLens;
 use crate::rotation_tracker::RotationTracker;
 use crate::view_filter::ViewFilter;
 use crate::warp::{
@@ -348,7 +349,8 @@ pub struct Stabilizer {
     processing_size: (usize, usize),
     processing_camera: Pinhole,
     undistort_processing: Option<UndistortMap>,
-    undistort_full: Option<UndistortMap>,
+    /// The lens of a distorted render source (processing or full resolution), sampled once.
+    render_lens: Option<SourceLens>,
     render: RenderPath,
     full_output: bool,
     tracker: Option<RotationTracker>,
@@ -406,7 +408,7 @@ impl Stabilizer {
     /// For a distorted camera (fisheye, radial-tangential) the grey processing frame is
     /// undistorted to the pinhole virtual camera with the same `fx, fy, cx, cy` for the
     /// rotation estimate; the output samples each distorted RGB frame once through the
-    /// undistortion table of the render resolution
+    /// lens's closed-form projection at the render resolution
     /// ([`crate::averaging::direct_into_distorted`]).
     ///
     /// # Errors
@@ -456,7 +458,7 @@ impl Stabilizer {
             ));
         }
         let full_pinhole = pinhole_part(camera.model())?;
-        let (render, undistort_full, full_output) = match params.output {
+        let (render, render_lens, full_output) = match params.output {
             OutputSize::Processing => {
                 let p = &processing_camera;
                 let out = Pinhole::new(p.fx(), p.fy(), p.cx() - mx as f64, p.cy() - my as f64)?;
@@ -467,7 +469,9 @@ impl Stabilizer {
                         output: out,
                         output_size: (ow, oh),
                     },
-                    None,
+                    distorted
+                        .then(|| SourceLens::new(&Camera::new(pw, ph, small_model)?))
+                        .transpose()?,
                     false,
                 )
             }
@@ -493,11 +497,7 @@ impl Stabilizer {
                         (fw, fh),
                     )
                 };
-                let undist = if distorted {
-                    Some(undistort_map(&camera, &Camera::new(w, h, full_pinhole)?)?)
-                } else {
-                    None
-                };
+                let lens = distorted.then(|| SourceLens::new(&camera)).transpose()?;
                 (
                     RenderPath {
                         source: full_pinhole,
@@ -505,7 +505,7 @@ impl Stabilizer {
                         output: out,
                         output_size: size,
                     },
-                    undist,
+                    lens,
                     true,
                 )
             }
@@ -581,7 +581,7 @@ impl Stabilizer {
             processing_size: (pw, ph),
             processing_camera,
             undistort_processing,
-            undistort_full,
+            render_lens,
             render,
             full_output,
             tracker: None,
@@ -849,19 +849,15 @@ impl Stabilizer {
         ensure_size(&mut out.valid, ow, oh, 0);
         let n_pix = (ow * oh) as f64;
         let mut saccade = false;
-        // The undistortion table of a distorted render source (sampled once).
-        let lut = if self.full_output {
-            self.undistort_full.as_ref()
-        } else {
-            self.undistort_processing.as_ref()
-        };
+        // The lens of a distorted render source (sampled once).
+        let lens = self.render_lens.as_ref();
         let nvalid = match self.params.mode {
             Mode::Smooth => {
                 self.maps.clear();
                 for r in &self.ring_orientation[..self.ring_len] {
                     self.maps.push(map_for(&self.render, self.filter.view(), r));
                 }
-                match lut {
+                match lens {
                     None => direct_into(
                         &self.packed[..self.ring_len],
                         &self.maps,
@@ -869,10 +865,10 @@ impl Stabilizer {
                         &mut out.valid,
                         parallel,
                     )?,
-                    Some(lut) => direct_into_distorted(
+                    Some(lens) => direct_into_distorted(
                         &self.packed[..self.ring_len],
                         &self.maps,
-                        lut,
+                        lens,
                         &mut out.image,
                         &mut out.valid,
                         parallel,
@@ -884,7 +880,7 @@ impl Stabilizer {
                 let Some(rec) = self.recursive.as_mut() else {
                     return Err(Error::invalid("mode", "saccade state missing"));
                 };
-                push_frame(rec, &self.packed[slot], &map, lut, parallel)?;
+                push_frame(rec, &self.packed[slot], &map, lens, parallel)?;
                 let mut n = rec.render_into(&mut out.image, &mut out.valid);
                 if (n as f64) < self.params.recenter_valid_fraction * n_pix {
                     // A saccade: the view jumps to the current orientation, and the window
@@ -897,7 +893,7 @@ impl Stabilizer {
                             % self.params.n_avg;
                         let map =
                             map_for(&self.render, self.filter.view(), &self.ring_orientation[i]);
-                        push_frame(rec, &self.packed[i], &map, lut, parallel)?;
+                        push_frame(rec, &self.packed[i], &map, lens, parallel)?;
                     }
                     n = rec.render_into(&mut out.image, &mut out.valid);
                 }
@@ -928,17 +924,17 @@ impl Stabilizer {
     }
 }
 
-/// Pushes a buffered frame into the recursive average, through `lut` when distorted.
+/// Pushes a buffered frame into the recursive average, through `lens` when distorted.
 fn push_frame(
     rec: &mut RecursiveAverage,
     frame: &PackedFrame,
     map: &PixelMap,
-    lut: Option<&UndistortMap>,
+    lens: Option<&SourceLens>,
     parallel: bool,
 ) -> Result<()> {
-    match lut {
+    match lens {
         None => rec.push(frame, map, parallel),
-        Some(lut) => rec.push_distorted(frame, map, lut, parallel),
+        Some(lens) => rec.push_distorted(frame, map, lens, parallel),
     }
 }
 

@@ -4,8 +4,8 @@
 //! map from an output pixel to a source pixel is the homography
 //! `p_src ~ K_src R_src_from_out K_out^-1 p_out` (5.3, 5.4) and a frame is warped by one
 //! 3x3 matrix, [`PixelMap`]. A distorted source frame is sampled once: the homography
-//! gives its pinhole virtual camera's pixel, and the undistortion table's interpolated
-//! source coordinates there the distorted pixel ([`distorted_source_position`]).
+//! gives its pinhole virtual camera's pixel, whose ray the lens projects to the distorted
+//! pixel ([`crate::lens::SourceLens`], [`distorted_source_position`]).
 //!
 //! Sampling is bilinear with pixel centres on integer coordinates (`embodied_core::image`
 //! convention); a source position outside `[0, w - 1] x [0, h - 1]` does not cover the
@@ -14,6 +14,8 @@
 //! bit.
 
 use embodied_core::camera::{Pinhole, UndistortMap};
+
+use crate::lens::SourceLens;
 use embodied_core::image::{Image, RgbImage};
 use nalgebra::{Matrix3, Rotation3};
 use rayon::prelude::*;
@@ -357,22 +359,20 @@ pub fn warp_rgb_into<S: WarpSource + ?Sized>(
 }
 
 /// The source position, in a DISTORTED frame, of output pixel `(x, y)` rendered through
-/// `map` (output pixels to pixels of the pinhole virtual camera, the target of `lut`) and
-/// the undistortion table `lut` (virtual pixels to source pixels): `q = map(x, y)`, then
-/// the bilinear interpolation of `lut`'s entries at `q`; `None` behind the camera,
-/// outside the table or where the table has no source pixel. The same computation as the
-/// single-pass warps [`crate::averaging::direct_into_distorted`] and
+/// `map` (output pixels to pixels of `lens`'s pinhole virtual camera) and `lens`: the
+/// virtual camera's ray of `map(x, y)` projected through the lens; `None` where the lens
+/// does not see the ray. Bit for bit the computation of the single-pass warps
+/// [`crate::averaging::direct_into_distorted`] and
 /// [`crate::averaging::RecursiveAverage::push_distorted`] (before their coverage test
 /// against the source size).
 pub fn distorted_source_position(
     map: &PixelMap,
-    lut: &UndistortMap,
+    lens: &SourceLens,
     x: f32,
     y: f32,
 ) -> Option<(f32, f32)> {
-    let (qu, qv) = map.apply(x, y);
-    let (u, v) = kernel::lut_position(lut.map(), lut.width(), lut.height(), qu, qv);
-    (u.is_finite() && v.is_finite()).then_some((u, v))
+    let (rx, ry, rz) = kernel::ray_at(&lens.ray_matrix(&map.m), x, y);
+    lens.project(rx, ry, rz)
 }
 
 /// Resamples an RGB image through an [`UndistortMap`] (e.g. a fisheye frame into its

@@ -1,10 +1,12 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 //! Distorted (fisheye) frames sampled once: the composed map output pixel -> virtual
-//! pinhole -> fisheye pixel against exact projection through the Kannala–Brandt model,
+//! pinhole -> fisheye pixel (the `f32` lens, `amc_stabilize::lens`) against exact `f64`
+//! projection through the Kannala–Brandt model,
 //! the single-pass kernel against scalar sampling at those positions, and the stabilized
 //! output against the ideal pinhole view rendered directly from the scene.
 
 use amc_stabilize::averaging::{RecursiveAverage, direct_into_distorted};
+use amc_stabilize::lens::SourceLens;
 use amc_stabilize::metrics::{self, Scratch};
 use amc_stabilize::warp::{
     PixelMap, distorted_source_position, remap_rgb_into, sample_rgb_u8, source_from_output_matrix,
@@ -27,16 +29,23 @@ fn fisheye() -> KannalaBrandt {
     KannalaBrandt::new(100.0, 100.0, 159.5, 89.5, [0.05, -0.02, 0.005, -0.001]).unwrap()
 }
 
-/// Its pinhole virtual camera (same `fx, fy, cx, cy`) and the undistortion table.
-fn virtual_camera_and_table() -> (Pinhole, UndistortMap) {
+/// Its pinhole virtual camera (same `fx, fy, cx, cy`) and its lens.
+fn virtual_camera_and_lens() -> (Pinhole, SourceLens) {
     let virt = Pinhole::new(100.0, 100.0, 159.5, 89.5).unwrap();
-    let lut = UndistortMap::new(
+    let lens = SourceLens::new(&Camera::new(W, H, fisheye()).unwrap()).unwrap();
+    assert_eq!(lens.virtual_camera(), &virt);
+    (virt, lens)
+}
+
+/// The undistortion table of the two-pass reference (undistort, then warp).
+fn table() -> UndistortMap {
+    let (virt, _) = virtual_camera_and_lens();
+    UndistortMap::new(
         &Camera::new(W, H, fisheye()).unwrap(),
         &Camera::new(W, H, virt).unwrap(),
         None,
     )
-    .unwrap();
-    (virt, lut)
+    .unwrap()
 }
 
 /// A cropped output view of the virtual camera, rotated by `source_from_output`.
@@ -49,7 +58,7 @@ fn output_map(virt: &Pinhole, source_from_output: &Rotation3<f64>) -> (Pinhole, 
 #[test]
 fn composed_coordinates_match_exact_fisheye_projection() {
     let fe = fisheye();
-    let (virt, lut) = virtual_camera_and_table();
+    let (virt, lens) = virtual_camera_and_lens();
     let (ow, oh) = (W - 64, H - 36);
     let mut worst = 0.0f64;
     let mut covered = 0usize;
@@ -63,34 +72,21 @@ fn composed_coordinates_match_exact_fisheye_projection() {
         for y in 0..oh {
             for x in 0..ow {
                 let ray = r * out.unproject(&Vector2::new(x as f64, y as f64)).unwrap();
-                let q = virt.project(&ray).unwrap();
-                let got = distorted_source_position(&map, &lut, x as f32, y as f32);
-                match got {
-                    Some((u, v)) => {
-                        let exact = fe.project(&ray).unwrap();
-                        let e = (f64::from(u) - exact.x).hypot(f64::from(v) - exact.y);
-                        worst = worst.max(e);
-                        covered += 1;
-                    }
-                    None => {
-                        // Only outside the table's domain (up to f32 rounding at its border).
-                        let margin = 1e-3;
-                        let well_inside = q.x >= margin
-                            && q.y >= margin
-                            && q.x <= (W - 1) as f64 - margin
-                            && q.y <= (H - 1) as f64 - margin;
-                        assert!(!well_inside, "({x}, {y}) at q = {q:?} has no source");
-                    }
-                }
+                let got = distorted_source_position(&map, &lens, x as f32, y as f32);
+                // Every ray of these views is inside the lens's monotonic range.
+                let exact = fe.project(&ray).unwrap();
+                let (u, v) = got.unwrap_or_else(|| panic!("({x}, {y}) has no source"));
+                let e = (f64::from(u) - exact.x).hypot(f64::from(v) - exact.y);
+                worst = worst.max(e);
+                covered += 1;
             }
         }
     }
     eprintln!("composed map: worst error {worst:.2e} px over {covered} pixels");
-    assert!(
-        covered * 10 > 3 * ow * oh * 8,
-        "only {covered} pixels covered"
-    );
-    assert!(worst < 0.01, "composed map error {worst} px");
+    assert_eq!(covered, 3 * ow * oh);
+    // f32 arithmetic on ~160 px coordinates: ~1e-5 px; the arctangent's 1.4e-7 rad is
+    // 1.4e-5 px at this focal length.
+    assert!(worst < 1e-4, "composed map error {worst} px");
 }
 
 #[test]
@@ -100,18 +96,18 @@ fn single_pass_kernel_matches_scalar_sampling_at_the_composed_positions() {
     for p in src.as_mut_slice() {
         *p = [rng.random(), rng.random(), rng.random()];
     }
-    let (virt, lut) = virtual_camera_and_table();
+    let (virt, lens) = virtual_camera_and_lens();
     // Rotations large enough that part of the output is uncovered.
-    let r = so3::exp(&Vector3::new(0.1, -0.25, 0.05));
+    let r = so3::exp(&Vector3::new(0.2, -0.7, 0.1));
     let (_, map) = output_map(&virt, &r);
     let (ow, oh) = (W - 64, H - 36);
     let mut out = RgbImage::new(ow, oh, [0; 3]).unwrap();
     let mut valid = Image::new(ow, oh, 0u8).unwrap();
-    let n = direct_into_distorted(&[&src], &[map], &lut, &mut out, &mut valid, false).unwrap();
+    let n = direct_into_distorted(&[&src], &[map], &lens, &mut out, &mut valid, false).unwrap();
     let (mut equal, mut nvalid) = (0usize, 0usize);
     for y in 0..oh {
         for x in 0..ow {
-            let want = distorted_source_position(&map, &lut, x as f32, y as f32)
+            let want = distorted_source_position(&map, &lens, x as f32, y as f32)
                 .and_then(|(u, v)| sample_rgb_u8(&src, u, v));
             let ok = valid[(x, y)] == 1;
             assert_eq!(ok, want.is_some(), "({x}, {y}) coverage");
@@ -132,7 +128,7 @@ fn single_pass_kernel_matches_scalar_sampling_at_the_composed_positions() {
     assert!(equal * 100 >= nvalid * 99, "{equal} of {nvalid} equal");
     // The recursive average's warp uses the same sampler.
     let mut rec = RecursiveAverage::new(ow, oh, 2).unwrap();
-    rec.push_distorted(&src, &map, &lut, false).unwrap();
+    rec.push_distorted(&src, &map, &lens, false).unwrap();
     let mut out2 = RgbImage::new(ow, oh, [0; 3]).unwrap();
     let mut valid2 = Image::new(ow, oh, 0u8).unwrap();
     assert_eq!(rec.render_into(&mut out2, &mut valid2), n);
@@ -140,8 +136,8 @@ fn single_pass_kernel_matches_scalar_sampling_at_the_composed_positions() {
     assert_eq!(valid2, valid);
     // A source of the wrong size is an error, not a panic.
     let small = RgbImage::new(W / 2, H / 2, [0; 3]).unwrap();
-    assert!(direct_into_distorted(&[&small], &[map], &lut, &mut out, &mut valid, false).is_err());
-    assert!(rec.push_distorted(&small, &map, &lut, false).is_err());
+    assert!(direct_into_distorted(&[&small], &[map], &lens, &mut out, &mut valid, false).is_err());
+    assert!(rec.push_distorted(&small, &map, &lens, false).is_err());
 }
 
 /// The scene: a smooth texture (magnified, so that bilinear interpolation is accurate)
@@ -170,7 +166,7 @@ fn rot_of(q: [f64; 4]) -> Rotation3<f64> {
 fn fisheye_output_is_sampled_once_and_matches_the_ideal_pinhole_view() {
     let tex = natural_texture(900, 600, 5).unwrap();
     let cam = Camera::new(W, H, fisheye()).unwrap();
-    let (_, lut) = virtual_camera_and_table();
+    let lut = table();
     for mode in [Mode::Smooth, Mode::Saccade] {
         let params = StabilizerParams {
             downsample: 1,
@@ -236,10 +232,10 @@ fn fisheye_output_is_sampled_once_and_matches_the_ideal_pinhole_view() {
     }
 }
 
-/// Full-resolution output of a distorted camera (`OutputSize::Full`, the table of the
-/// full-resolution virtual camera): with a static camera, each output pixel is the
-/// bilinear sample of the fisheye frame at the exact projection of its ray through the
-/// Kannala–Brandt model (independent of the table), to within rounding (random pixels,
+/// Full-resolution output of a distorted camera (`OutputSize::Full`, the lens at full
+/// resolution): with a static camera, each output pixel is the bilinear sample of the
+/// fisheye frame at the exact `f64` projection of its ray through the Kannala–Brandt
+/// model, to within rounding (random pixels,
 /// ~100 grey levels per pixel of gradient, so a coordinate error of 1e-3 px shows as
 /// ~0.1 grey level on average).
 #[test]
@@ -276,11 +272,16 @@ fn full_resolution_fisheye_output_samples_the_exact_projection() {
             n += 1.0;
         }
     }
+    eprintln!(
+        "full resolution: worst {worst}, mean {} grey levels",
+        sum / n
+    );
     assert!(out.valid_fraction > 0.999, "valid {}", out.valid_fraction);
-    // Measured: worst 2, mean 0.063 (the table's own interpolation, ~6e-4 px here); a table
-    // at half resolution (~2.5e-3 px) gives 0.23.
+    // Measured: worst 1, mean 0.0009 (the closed-form lens: ties of the 1/256 weight
+    // rounding). The interpolated undistortion table this replaced (~6e-4 px) gave worst 2,
+    // mean 0.063; one at half resolution (~2.5e-3 px) 0.23.
     assert!(
-        worst <= 2 && sum / n < 0.1,
+        worst <= 1 && sum / n < 0.01,
         "worst {worst}, mean {}",
         sum / n
     );
