@@ -351,6 +351,8 @@ pub struct SequenceResult {
     pub fps: Option<f64>,
     /// Frames whose rotation solve did not end usable.
     pub track_failures: usize,
+    /// Mean Gauss–Newton iterations of the rotation solve per frame (all pyramid levels).
+    pub lk_iterations_mean: Option<f64>,
     /// Saccades (saccade mode).
     pub saccades: usize,
 }
@@ -375,6 +377,7 @@ impl SequenceResult {
             frames: s.frames,
             fps: None,
             track_failures: 0,
+            lk_iterations_mean: None,
             saccades: 0,
         }
     }
@@ -853,6 +856,7 @@ struct ModeRun {
     rel2: f64,
     n_rel: usize,
     failures: usize,
+    lk_iterations: usize,
     saccades: usize,
 }
 
@@ -1048,6 +1052,7 @@ fn run_sequence(
             rel2: 0.0,
             n_rel: 0,
             failures: 0,
+            lk_iterations: 0,
             saccades: 0,
         });
     }
@@ -1114,6 +1119,7 @@ fn run_sequence(
                         if !out.track.is_usable() {
                             run.failures += 1;
                         }
+                        run.lk_iterations += out.track_iterations;
                         if out.saccade {
                             run.saccades += 1;
                         }
@@ -1212,6 +1218,8 @@ fn run_sequence(
                 .then(|| (run.rel2 / run.n_rel as f64).sqrt()),
             fps: (has_stab && run.time > Duration::ZERO).then(|| n as f64 / run.time.as_secs_f64()),
             track_failures: run.failures,
+            lk_iterations_mean: (run.n_err > 0)
+                .then(|| run.lk_iterations as f64 / run.n_err as f64),
             saccades: run.saccades,
             ..SequenceResult::from_metrics(spec.name, MODES[k], &run.metrics)
         });

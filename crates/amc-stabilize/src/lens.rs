@@ -15,8 +15,8 @@
 //!   `[k1, k2, p1, p2, k3]`): `(x, y) / z`, then the polynomial distortion, valid in front
 //!   of the camera inside the validity radius `r_max`.
 //!
-//! The arctangent is a minimax polynomial, [`atan_over`]: 1.4e-7 rad worst case in `f32`
-//! (8e-5 px at a 560 px focal length). The formulas are branch-free (selects), so the
+//! The arctangent is a minimax polynomial, [`atan_over`]: 1.6e-7 rad worst case in `f32`
+//! (1e-4 px at a 560 px focal length). The formulas are branch-free (selects), so the
 //! kernel's loop over a chunk of samples compiles to 8-lane AVX2 code. This replaced an
 //! interpolated undistortion table (two gathers of four table entries per sample, ~1e-3 px
 //! interpolation error).
@@ -26,8 +26,9 @@ use embodied_core::camera::{Camera, CameraModel, Pinhole};
 use crate::{Error, Result};
 
 /// `atan(a) / a` for `a` in `[0, 1]`, as a polynomial in `t = a^2` (degree 7, fitted for
-/// the least maximum error of `a * atan_over(a^2)` against `atan(a)` on `[0, 1]`:
-/// 3.7e-8 in exact arithmetic, 1.4e-7 evaluated in `f32`; tested in this module).
+/// the least maximum error of `a * atan_over(a^2)` against `atan(a)` on `[0, 1]` by
+/// iteratively reweighted least squares: 3.7e-8 in exact arithmetic, 1.6e-7 evaluated in
+/// `f32`; tested in this module).
 #[inline(always)]
 pub(crate) fn atan_over(t: f32) -> f32 {
     const C: [f32; 8] = [
@@ -40,11 +41,15 @@ pub(crate) fn atan_over(t: f32) -> f32 {
         0.021_862_943,
         -0.004_054_562_7,
     ];
-    let mut p = C[7];
-    for &c in C[..7].iter().rev() {
-        p = p * t + c;
-    }
-    p
+    // Estrin's scheme: a dependency chain of three multiply-adds instead of Horner's
+    // seven, fused (the kernel's loop is latency-bound on these chains). `mul_add` is one
+    // instruction under the kernel's AVX2/FMA dispatch and on aarch64; on an x86-64 CPU
+    // without FMA it is the (exact, slow) libm `fmaf`.
+    let t2 = t * t;
+    let t4 = t2 * t2;
+    let q0 = t2.mul_add(C[3].mul_add(t, C[2]), C[1].mul_add(t, C[0]));
+    let q1 = t2.mul_add(C[7].mul_add(t, C[6]), C[5].mul_add(t, C[4]));
+    t4.mul_add(q1, q0)
 }
 
 /// A Kannala–Brandt lens in `f32`.
@@ -84,7 +89,10 @@ impl Fisheye {
         };
         let t2 = theta * theta;
         let [k1, k2, k3, k4] = self.k;
-        let s = (1.0 + t2 * (k1 + t2 * (k2 + t2 * (k3 + t2 * k4)))) * theta_over_r;
+        // theta_d / theta = 1 + k1 t2 + k2 t2^2 + k3 t2^3 + k4 t2^4 (Estrin's scheme).
+        let t4 = t2 * t2;
+        let ratio = t4.mul_add(t4.mul_add(k4, k3.mul_add(t2, k2)), k1.mul_add(t2, 1.0));
+        let s = ratio * theta_over_r;
         let u = self.f[0] * s * x + self.c[0];
         let v = self.f[1] * s * y + self.c[1];
         (u, v, theta < self.theta_max)
@@ -257,7 +265,9 @@ mod tests {
             let got = f64::from(a * atan_over(a * a));
             worst = worst.max((got - f64::from(a).atan()).abs());
         }
-        assert!(worst < 1.5e-7, "atan error {worst:e}");
+        eprintln!("atan error {worst:e} rad");
+        // Measured 1.64e-7 (without fused multiply-adds 1.79e-7; Horner's scheme 1.37e-7).
+        assert!(worst < 2e-7, "atan error {worst:e}");
     }
 
     /// Rays on a grid (in front of, across and behind the camera, on the axis), against the
