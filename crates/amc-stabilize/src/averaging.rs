@@ -13,11 +13,12 @@
 //! average by `N` again; the recursion meant (and implemented) is on sums,
 //! `S_{j+1} = S_j + I_new - I_old`, `I_{j+1} = S_{j+1} / N`.
 
-use crate::lens::{LensModel, SourceLens};
+use embodied_core::camera::lens32::Lens32;
 use embodied_core::image::{Image, RgbImage};
 use rayon::prelude::*;
 
 use crate::kernel::{self, CHUNK};
+use crate::lens::SourceLens;
 use crate::warp::{PixelMap, WarpSource, ensure_size, use_parallel};
 use crate::{Error, Result};
 
@@ -95,13 +96,13 @@ fn direct_into_with<S: WarpSource>(
     // tasks of `ROWS_PER_TASK` rows (the kernel's setup is per task).
     const ROWS_PER_TASK: usize = 8;
     let rows = |y0: usize, o: &mut [[u8; 3]], m: &mut [u8]| -> usize {
-        match lens.map(|l| (l, &l.model)) {
+        match lens.map(|l| (l, &l.lens)) {
             None => kernel::direct_rows(sources, &kernel::Homography, maps, (y0, w), o, m),
-            Some((source, LensModel::Fisheye(lens))) => {
+            Some((source, Lens32::KannalaBrandt(lens))) => {
                 let c = kernel::Projected { source, lens };
                 kernel::direct_rows(sources, &c, maps, (y0, w), o, m)
             }
-            Some((source, LensModel::RadialTangential(lens))) => {
+            Some((source, Lens32::RadTan(lens))) => {
                 let c = kernel::Projected { source, lens };
                 kernel::direct_rows(sources, &c, maps, (y0, w), o, m)
             }
@@ -255,16 +256,16 @@ impl RecursiveAverage {
                     }
                 },
             );
-            match lens.map(|l| (l, &l.model)) {
+            match lens.map(|l| (l, &l.lens)) {
                 None => kernel::warp_row_packed(source, &kernel::Homography, map, y, wp),
-                Some((source_lens, LensModel::Fisheye(lens))) => {
+                Some((source_lens, Lens32::KannalaBrandt(lens))) => {
                     let c = kernel::Projected {
                         source: source_lens,
                         lens,
                     };
                     kernel::warp_row_packed(source, &c, map, y, wp)
                 }
-                Some((source_lens, LensModel::RadialTangential(lens))) => {
+                Some((source_lens, Lens32::RadTan(lens))) => {
                     let c = kernel::Projected {
                         source: source_lens,
                         lens,

@@ -21,7 +21,9 @@
 //! functions run inside a `pulp` dispatch, so the loops are compiled for AVX2/FMA when
 //! the CPU has them (safe code; the binary still runs on any x86-64).
 
-use crate::lens::{Fisheye, RadialTangential, SourceLens};
+use embodied_core::camera::lens32::{KannalaBrandt32, RadTan32};
+
+use crate::lens::SourceLens;
 use crate::warp::{PixelMap, WarpSource};
 
 /// Output pixels per chunk.
@@ -138,29 +140,29 @@ pub(crate) struct Homography;
 
 /// Distorted sources: the homography gives a position `q` in the pinhole virtual camera,
 /// whose ray the lens projects to the source position ([`crate::lens`]); `lens` is the
-/// concrete model of `source.model`.
+/// concrete model of `source.lens`.
 pub(crate) struct Projected<'a, L> {
     pub(crate) source: &'a SourceLens,
     pub(crate) lens: &'a L,
 }
 
 /// A lens model's projection of a virtual-camera ray: the source pixel and whether the
-/// lens sees the ray ([`crate::lens::Fisheye::project`]).
+/// lens sees the ray ([`KannalaBrandt32::project`]).
 pub(crate) trait Project: Sync {
     fn project(&self, x: f32, y: f32, z: f32) -> (f32, f32, bool);
 }
 
-impl Project for Fisheye {
+impl Project for KannalaBrandt32 {
     #[inline(always)]
     fn project(&self, x: f32, y: f32, z: f32) -> (f32, f32, bool) {
-        Fisheye::project(self, x, y, z)
+        KannalaBrandt32::project(self, x, y, z)
     }
 }
 
-impl Project for RadialTangential {
+impl Project for RadTan32 {
     #[inline(always)]
     fn project(&self, x: f32, y: f32, z: f32) -> (f32, f32, bool) {
-        RadialTangential::project(self, x, y, z)
+        RadTan32::project(self, x, y, z)
     }
 }
 

@@ -14,13 +14,12 @@
 //! bit.
 
 use embodied_core::camera::{Pinhole, UndistortMap};
-
-use crate::lens::SourceLens;
 use embodied_core::image::{Image, RgbImage};
 use nalgebra::{Matrix3, Rotation3};
 use rayon::prelude::*;
 
 use crate::kernel::{self, pack_px};
+use crate::lens::SourceLens;
 use crate::{Error, Result};
 
 /// Output images with at least this many pixels are rendered with rows in parallel (on

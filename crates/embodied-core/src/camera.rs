@@ -14,6 +14,8 @@
 
 use nalgebra::{Matrix2, Matrix2x3, Matrix3, Rotation3, Vector2, Vector3};
 
+pub mod lens32;
+
 use crate::image::Image;
 use crate::{Error, Result};
 
