@@ -21,7 +21,7 @@
 //! functions run inside a `pulp` dispatch, so the loops are compiled for AVX2/FMA when
 //! the CPU has them (safe code; the binary still runs on any x86-64).
 
-use embodied_core::camera::lens32::{KannalaBrandt32, RadTan32};
+use embodied_core::camera::lens32::Project32;
 
 use crate::lens::SourceLens;
 use crate::warp::{PixelMap, WarpSource};
@@ -146,26 +146,6 @@ pub(crate) struct Projected<'a, L> {
     pub(crate) lens: &'a L,
 }
 
-/// A lens model's projection of a virtual-camera ray: the source pixel and whether the
-/// lens sees the ray ([`KannalaBrandt32::project`]).
-pub(crate) trait Project: Sync {
-    fn project(&self, x: f32, y: f32, z: f32) -> (f32, f32, bool);
-}
-
-impl Project for KannalaBrandt32 {
-    #[inline(always)]
-    fn project(&self, x: f32, y: f32, z: f32) -> (f32, f32, bool) {
-        KannalaBrandt32::project(self, x, y, z)
-    }
-}
-
-impl Project for RadTan32 {
-    #[inline(always)]
-    fn project(&self, x: f32, y: f32, z: f32) -> (f32, f32, bool) {
-        RadTan32::project(self, x, y, z)
-    }
-}
-
 /// The ray `m (x, y, 1)` of output pixel `(x, y)` through ray matrix `m`
 /// ([`SourceLens::ray_matrix`]), in the operation order of the kernel's loop (row terms
 /// first), so the scalar [`crate::warp::distorted_source_position`] is bit-identical.
@@ -227,7 +207,7 @@ impl Coords for Homography {
     }
 }
 
-impl<L: Project> Coords for Projected<'_, L> {
+impl<L: Project32> Coords for Projected<'_, L> {
     #[inline(always)]
     fn positions(
         &self,

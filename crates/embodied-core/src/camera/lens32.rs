@@ -121,6 +121,28 @@ impl RadTan32 {
     }
 }
 
+/// A lens model's `f32` projection, for code generic over the model (one monomorphized
+/// loop per model, no per-pixel dispatch).
+pub trait Project32: Copy + Sync {
+    /// The pixel of the camera-frame ray `(x, y, z)` and whether the model sees the ray
+    /// (the pixel is meaningless, possibly non-finite, where not).
+    fn project(&self, x: f32, y: f32, z: f32) -> (f32, f32, bool);
+}
+
+impl Project32 for KannalaBrandt32 {
+    #[inline(always)]
+    fn project(&self, x: f32, y: f32, z: f32) -> (f32, f32, bool) {
+        KannalaBrandt32::project(self, x, y, z)
+    }
+}
+
+impl Project32 for RadTan32 {
+    #[inline(always)]
+    fn project(&self, x: f32, y: f32, z: f32) -> (f32, f32, bool) {
+        RadTan32::project(self, x, y, z)
+    }
+}
+
 /// A distorted lens in `f32` ([`Lens32::new`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Lens32 {
