@@ -314,3 +314,118 @@ fn embodied_core_texture(w: usize, h: usize) -> Vec<u8> {
     }
     v
 }
+
+/// A fisheye user's path end to end: frames of a Kannala–Brandt camera (ROS camera_info,
+/// `distortion_model: equidistant`) turning about its y axis by a known 0.4° per frame,
+/// stabilized at full resolution (the lens projection at 320 x 192) from the estimate at
+/// 160 x 96: the TUM orientations' angles follow the true turn, and every output frame is
+/// written.
+#[test]
+fn fisheye_camera_info_input_follows_a_known_turn() {
+    use amc_stabilize::synth::RotationWorld;
+    use embodied_core::camera::{Camera, KannalaBrandt};
+    use nalgebra::{Rotation3, UnitQuaternion, Vector3};
+
+    let dir = std::env::temp_dir().join(format!("embodied-amc-fe-{}", std::process::id()));
+    let frames = dir.join("fisheye_in");
+    std::fs::create_dir_all(&frames).unwrap();
+    let (w, h) = (320usize, 192usize);
+    let (f, cx, cy, k) = (150.0, 159.5, 95.5, [0.02, -0.005, 0.001, 0.0]);
+    let cam = Camera::new(w, h, KannalaBrandt::new(f, f, cx, cy, k).unwrap()).unwrap();
+    // The texture covers +-76 degrees horizontally, beyond the lens's corners plus the turn,
+    // magnified 2.5x (smooth, so that bilinear resampling is accurate).
+    let world = RotationWorld::new(480, 240, 60.0, 4).unwrap();
+    let step = 0.4f64.to_radians();
+    let n = 12;
+    for i in 0..n {
+        let r = Rotation3::from_axis_angle(&Vector3::y_axis(), step * i as f64);
+        let img = world.render(&cam, &r).unwrap();
+        let rgb = image::RgbImage::from_fn(w as u32, h as u32, |x, y| {
+            image::Rgb(img[(x as usize, y as usize)])
+        });
+        rgb.save(frames.join(format!("f{i:03}.png"))).unwrap();
+    }
+    let yaml = dir.join("camera_info.yaml");
+    std::fs::write(
+        &yaml,
+        format!(
+            "image_width: {w}\nimage_height: {h}\ncamera_name: fisheye\ncamera_matrix:\n  rows: 3\n  cols: 3\n  data: [{f}, 0.0, {cx}, 0.0, {f}, {cy}, 0.0, 0.0, 1.0]\ndistortion_model: equidistant\ndistortion_coefficients:\n  rows: 1\n  cols: 4\n  data: [{}, {}, {}, {}]\n",
+            k[0], k[1], k[2], k[3]
+        ),
+    )
+    .unwrap();
+    let out_dir = dir.join("out");
+    let out = Command::new(env!("CARGO_BIN_EXE_amc-stabilize"))
+        .args([
+            frames.to_str().unwrap(),
+            "-o",
+            out_dir.to_str().unwrap(),
+            "--intrinsics",
+            yaml.to_str().unwrap(),
+            "--downsample",
+            "2",
+            "--frames",
+            "--fps",
+            "30",
+        ])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("results.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["camera_assumed"], false);
+    // TUM rows: t tx ty tz qx qy qz qw; the rotation's angle does not depend on whether
+    // the file holds R_0i or its inverse.
+    let tum = std::fs::read_to_string(out_dir.join("orientation_tum.txt")).unwrap();
+    let rows: Vec<Vec<f64>> = tum
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| l.split_whitespace().map(|x| x.parse().unwrap()).collect())
+        .collect();
+    assert_eq!(rows.len(), n);
+    let mut worst = 0.0f64;
+    for (i, r) in rows.iter().enumerate() {
+        let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(r[7], r[4], r[5], r[6]));
+        let truth = step * i as f64;
+        worst = worst.max((q.angle() - truth).abs().to_degrees());
+        if i > 0 {
+            let axis = q.axis().unwrap();
+            assert!(axis.y.abs() > 0.99, "frame {i}: axis {axis:?}");
+        }
+    }
+    eprintln!("fisheye CLI: worst angle error {worst:.4} deg over {n} frames");
+    assert!(worst < 0.03, "angle error {worst} deg");
+    let written = std::fs::read_dir(out_dir.join("frames")).unwrap().count();
+    assert_eq!(written, n);
+    // The first output frame (view = identity, one frame averaged) against the output
+    // pinhole view rendered directly from the texture: the full-resolution lens
+    // projection through the command line.
+    let params = amc_stabilize::StabilizerParams {
+        downsample: 2,
+        output: amc_stabilize::OutputSize::Full,
+        ..amc_stabilize::StabilizerParams::default()
+    };
+    let stab = amc_stabilize::Stabilizer::new(cam, 30.0, params).unwrap();
+    let (ow, oh) = stab.output_size();
+    let ideal = world
+        .render(
+            &Camera::new(ow, oh, *stab.output_camera()).unwrap(),
+            &Rotation3::identity(),
+        )
+        .unwrap();
+    let got = image::open(out_dir.join("frames").join("frame_000000.png"))
+        .unwrap()
+        .to_rgb8();
+    assert_eq!(got.dimensions(), (ow as u32, oh as u32));
+    let mut sum2 = 0.0;
+    for (x, y, p) in got.enumerate_pixels() {
+        let d = f64::from(p[0]) - f64::from(ideal[(x as usize, y as usize)][0]);
+        sum2 += d * d;
+    }
+    let rms = (sum2 / (ow * oh) as f64).sqrt();
+    eprintln!("fisheye CLI: first frame vs the ideal pinhole view, RMS {rms:.2} grey levels");
+    assert!(rms < 2.0, "RMS {rms}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
