@@ -7,12 +7,29 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::Path;
-use std::process::Command;
+use std::process::{Command, Output};
+
+/// `amc-stabilize ARGS... EXTRA...`.
+fn amc_stabilize(args: &[&str], extra: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_amc-stabilize"))
+        .args(args)
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+/// Asserts that the run `out` succeeded and returns the `results.json` it wrote into
+/// `out_dir`.
+fn results_json(out: &Output, out_dir: &Path) -> serde_json::Value {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    serde_json::from_str(&std::fs::read_to_string(out_dir.join("results.json")).unwrap()).unwrap()
+}
 
 fn run(dir: &Path, extra: &[&str]) -> serde_json::Value {
     std::fs::create_dir_all(dir).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_amc-stabilize"))
-        .args([
+    let out = amc_stabilize(
+        &[
             "--quick",
             "--sequences",
             "Hall",
@@ -26,18 +43,16 @@ fn run(dir: &Path, extra: &[&str]) -> serde_json::Value {
             "5",
             "-o",
             dir.to_str().unwrap(),
-        ])
-        .args(extra)
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
+        ],
+        extra,
+    );
+    let json = results_json(&out, dir);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         stdout.contains("Table 5.2") && stdout.contains("NF RMS"),
         "{stdout}"
     );
-    serde_json::from_str(&std::fs::read_to_string(dir.join("results.json")).unwrap()).unwrap()
+    json
 }
 
 fn get<'a>(json: &'a serde_json::Value, mode: &str) -> &'a serde_json::Value {
@@ -162,9 +177,9 @@ fn shifted_frames(dir: &Path) -> std::path::PathBuf {
 
 /// `amc-stabilize FRAMES -o OUT` at the processing resolution, PNG frames out, 30 fps,
 /// plus `extra` arguments.
-fn stabilize_folder(frames: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_amc-stabilize"))
-        .args([
+fn stabilize_folder(frames: &Path, out: &Path, extra: &[&str]) -> Output {
+    amc_stabilize(
+        &[
             frames.to_str().unwrap(),
             "-o",
             out.to_str().unwrap(),
@@ -175,10 +190,9 @@ fn stabilize_folder(frames: &Path, out: &Path, extra: &[&str]) -> std::process::
             "--frames",
             "--fps",
             "30",
-        ])
-        .args(extra)
-        .output()
-        .unwrap()
+        ],
+        extra,
+    )
 }
 
 #[test]
@@ -188,12 +202,7 @@ fn rolling_shutter_readout_reaches_the_stabilizer_and_a_bad_one_is_an_error() {
     let run_with =
         |ms: &str, out: &Path| stabilize_folder(&frames, out, &["--rolling-shutter-ms", ms]);
     let out_dir = dir.join("out");
-    let out = run_with("8", &out_dir);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out_dir.join("results.json")).unwrap())
-            .unwrap();
+    let json = results_json(&run_with("8", &out_dir), &out_dir);
     assert_eq!(json["params"]["rolling_shutter_readout_s"], 0.008);
     let tum = std::fs::read_to_string(out_dir.join("orientation_tum.txt")).unwrap();
     assert_eq!(tum.lines().count(), 12);
@@ -235,9 +244,7 @@ fn real_input_folder_writes_video_tum_and_gcsv() {
     assert!(sum(2) > 3.0 * (sum(1) + sum(3)), "{rows:?}");
     let n_frames = std::fs::read_dir(out_dir.join("frames")).unwrap().count();
     assert_eq!(n_frames, 12);
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out_dir.join("results.json")).unwrap())
-            .unwrap();
+    let json = results_json(&out, &out_dir);
     assert_eq!(json["frames"], 12);
     assert_eq!(json["camera_assumed"], true);
     let _ = std::fs::remove_dir_all(&dir);
@@ -270,8 +277,8 @@ fn mcap_image_topic_is_read_at_its_stamped_rate() {
     }
     rec.finish().unwrap();
     let out_dir = dir.join("out");
-    let out = Command::new(env!("CARGO_BIN_EXE_amc-stabilize"))
-        .args([
+    let out = amc_stabilize(
+        &[
             path.to_str().unwrap(),
             "-o",
             out_dir.to_str().unwrap(),
@@ -282,14 +289,10 @@ fn mcap_image_topic_is_read_at_its_stamped_rate() {
             "--frames",
             "--mode",
             "saccade",
-        ])
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out_dir.join("results.json")).unwrap())
-            .unwrap();
+        ],
+        &[],
+    );
+    let json = results_json(&out, &out_dir);
     assert_eq!(json["frames"], 10);
     // 40 ms between stamps.
     assert!(
@@ -355,8 +358,8 @@ fn fisheye_camera_info_input_follows_a_known_turn() {
     )
     .unwrap();
     let out_dir = dir.join("out");
-    let out = Command::new(env!("CARGO_BIN_EXE_amc-stabilize"))
-        .args([
+    let out = amc_stabilize(
+        &[
             frames.to_str().unwrap(),
             "-o",
             out_dir.to_str().unwrap(),
@@ -367,14 +370,10 @@ fn fisheye_camera_info_input_follows_a_known_turn() {
             "--frames",
             "--fps",
             "30",
-        ])
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out_dir.join("results.json")).unwrap())
-            .unwrap();
+        ],
+        &[],
+    );
+    let json = results_json(&out, &out_dir);
     assert_eq!(json["camera_assumed"], false);
     // TUM rows: t tx ty tz qx qy qz qw; the rotation's angle does not depend on whether
     // the file holds R_0i or its inverse.
