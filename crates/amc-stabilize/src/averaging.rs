@@ -90,20 +90,21 @@ fn direct_into_with<S: WarpSource>(
         ));
     }
     Error::check_size("valid mask", out.dimensions(), valid.dimensions())?;
-    let w = out.width();
+    let (w, h) = out.dimensions();
     // Rows in chunks of `kernel::CHUNK` pixels: per chunk, each source frame in turn
     // (sequential reads of the map and the sums; no per-pixel loop over frames). Parallel
     // tasks of `ROWS_PER_TASK` rows (the kernel's setup is per task).
     const ROWS_PER_TASK: usize = 8;
+    let interpolate = lens.is_some_and(|l| kernel::interpolates(l, maps, (w, h)));
     let rows = |y0: usize, o: &mut [[u8; 3]], m: &mut [u8]| -> usize {
         match lens.map(|l| (l, &l.lens)) {
             None => kernel::direct_rows(sources, &kernel::Homography, maps, (y0, w), o, m),
             Some((source, Lens32::KannalaBrandt(lens))) => {
-                let c = kernel::Projected { source, lens };
+                let c = kernel::Projected::new(source, lens, interpolate);
                 kernel::direct_rows(sources, &c, maps, (y0, w), o, m)
             }
             Some((source, Lens32::RadTan(lens))) => {
-                let c = kernel::Projected { source, lens };
+                let c = kernel::Projected::new(source, lens, interpolate);
                 kernel::direct_rows(sources, &c, maps, (y0, w), o, m)
             }
         }
@@ -242,6 +243,8 @@ impl RecursiveAverage {
         let slot = self.next;
         let full = self.len == self.capacity;
         let w = self.width;
+        let interpolate = lens
+            .is_some_and(|l| kernel::interpolates(l, std::slice::from_ref(map), (w, self.height)));
         let warped = &mut self.warped[slot];
         // Per row: subtract the leaving frame, warp the new one into its slot, add it.
         let row = |y: usize, (rb, (ga, wp)): (&mut [u32], (&mut [u32], &mut [u32]))| {
@@ -259,17 +262,11 @@ impl RecursiveAverage {
             match lens.map(|l| (l, &l.lens)) {
                 None => kernel::warp_row_packed(source, &kernel::Homography, map, y, wp),
                 Some((source_lens, Lens32::KannalaBrandt(lens))) => {
-                    let c = kernel::Projected {
-                        source: source_lens,
-                        lens,
-                    };
+                    let c = kernel::Projected::new(source_lens, lens, interpolate);
                     kernel::warp_row_packed(source, &c, map, y, wp)
                 }
                 Some((source_lens, Lens32::RadTan(lens))) => {
-                    let c = kernel::Projected {
-                        source: source_lens,
-                        lens,
-                    };
+                    let c = kernel::Projected::new(source_lens, lens, interpolate);
                     kernel::warp_row_packed(source, &c, map, y, wp)
                 }
             };

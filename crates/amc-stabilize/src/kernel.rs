@@ -21,7 +21,7 @@
 //! functions run inside a `pulp` dispatch, so the loops are compiled for AVX2/FMA when
 //! the CPU has them (safe code; the binary still runs on any x86-64).
 
-use embodied_core::camera::lens32::Project32;
+use embodied_core::camera::lens32::{Lens32, Project32};
 
 use crate::lens::SourceLens;
 use crate::warp::{PixelMap, WarpSource};
@@ -142,8 +142,116 @@ pub(crate) struct Homography;
 /// whose ray the lens projects to the source position ([`crate::lens`]); `lens` is the
 /// concrete model of `source.lens`.
 pub(crate) struct Projected<'a, L> {
-    pub(crate) source: &'a SourceLens,
-    pub(crate) lens: &'a L,
+    source: &'a SourceLens,
+    lens: &'a L,
+    /// Whether the lens is evaluated at knots only ([`KNOT`]) and interpolated between
+    /// them ([`Projected::new`] checks the interpolation's accuracy).
+    interpolate: bool,
+}
+
+/// Knot spacing (output pixels) of the interpolated lens: the exact projection at every
+/// `KNOT`-th pixel of a row, cubic Lagrange interpolation through the four nearest knots
+/// in between. The error of the cubic grows as `KNOT^4` times the fourth derivative of
+/// the pixel map along the row; for the benchmark's fisheye it is 2e-4 px at the
+/// processing resolution (focal 140 px) and 1e-6 px at 720p, against 2e-3 px of the
+/// kernel's 1/256 weight quantization.
+pub(crate) const KNOT: usize = 8;
+/// Knots per chunk: one before, `CHUNK / KNOT + 1` covering it, one after (the cubic of
+/// interval `i` uses knots `i - 1 ..= i + 2`), padded to two 8-lane vectors.
+const KNOTS: usize = 16;
+const _: () = assert!(CHUNK % KNOT == 0 && CHUNK / KNOT + 3 <= KNOTS);
+/// Largest interpolation error (px) [`Projected::new`] accepts at its check points; above
+/// it the lens is evaluated at every pixel.
+pub(crate) const MAX_INTERPOLATION_ERROR_PX: f32 = 1e-3;
+
+/// Cubic Lagrange weights of the knots at `-1, 0, 1, 2` (in knot spacings) for the
+/// position `t` in `[0, 1)`.
+#[inline(always)]
+fn cubic_weights(t: f32) -> [f32; 4] {
+    [
+        -t * (t - 1.0) * (t - 2.0) / 6.0,
+        (t + 1.0) * (t - 1.0) * (t - 2.0) / 2.0,
+        -(t + 1.0) * t * (t - 2.0) / 2.0,
+        (t + 1.0) * t * (t - 1.0) / 6.0,
+    ]
+}
+
+/// [`cubic_weights`] at the pixels `t = k / KNOT` of an interval, by weight then pixel.
+const fn weight_table() -> [[f32; KNOT]; 4] {
+    let mut w = [[0.0; KNOT]; 4];
+    let mut k = 0;
+    while k < KNOT {
+        let t = k as f32 / KNOT as f32;
+        w[0][k] = -t * (t - 1.0) * (t - 2.0) / 6.0;
+        w[1][k] = (t + 1.0) * (t - 1.0) * (t - 2.0) / 2.0;
+        w[2][k] = -(t + 1.0) * t * (t - 2.0) / 2.0;
+        w[3][k] = (t + 1.0) * t * (t - 1.0) / 6.0;
+        k += 1;
+    }
+    w
+}
+const WEIGHTS: [[f32; KNOT]; 4] = weight_table();
+
+/// Whether the kernel may interpolate the lens of `source` between knots for warps through
+/// `maps` into an output of `out_size`: at the midpoints of the intervals at the ends and
+/// the middle of the first, middle and last rows (where the field is widest) the cubic is
+/// within [`MAX_INTERPOLATION_ERROR_PX`] of the exact projection for every map. False
+/// for a strongly distorted lens at a low resolution: the kernel then evaluates the lens
+/// at every pixel. Decided once per call of the warps (a few hundred projections).
+pub(crate) fn interpolates(
+    source: &SourceLens,
+    maps: &[PixelMap],
+    out_size: (usize, usize),
+) -> bool {
+    match &source.lens {
+        Lens32::KannalaBrandt(l) => Projected::new(source, l, false).interpolates(maps, out_size),
+        Lens32::RadTan(l) => Projected::new(source, l, false).interpolates(maps, out_size),
+    }
+}
+
+impl<'a, L: Project32> Projected<'a, L> {
+    /// The coordinates of `lens`, the concrete model of `source.lens`; interpolated
+    /// between knots when `interpolate` ([`interpolates`]).
+    pub(crate) fn new(source: &'a SourceLens, lens: &'a L, interpolate: bool) -> Self {
+        Self {
+            source,
+            lens,
+            interpolate,
+        }
+    }
+
+    fn interpolates(&self, maps: &[PixelMap], (w, h): (usize, usize)) -> bool {
+        w >= 2 * KNOT && maps.iter().all(|map| self.interpolation_ok(map, w, h))
+    }
+
+    fn interpolation_ok(&self, map: &PixelMap, w: usize, h: usize) -> bool {
+        let m = self.source.ray_matrix(&map.m);
+        let last = (w - 1) / KNOT - 1;
+        for y in [0, h / 2, h.saturating_sub(1)] {
+            for i in [0, last / 2, last] {
+                let at = |x: f32| {
+                    let (rx, ry, rz) = ray_at(&m, x, y as f32);
+                    self.lens.project(rx, ry, rz)
+                };
+                let x0 = (i * KNOT) as f32;
+                let kn = [-1.0f32, 0.0, 1.0, 2.0].map(|j| at(x0 + j * KNOT as f32));
+                let (u, v, seen) = at(x0 + 0.5 * KNOT as f32);
+                if !(seen && kn.iter().all(|k| k.2 && k.0.is_finite() && k.1.is_finite())) {
+                    // Where the lens does not see a knot the kernel evaluates exactly.
+                    continue;
+                }
+                let wt = cubic_weights(0.5);
+                let ui: f32 = (0..4).map(|j| wt[j] * kn[j].0).sum();
+                let vi: f32 = (0..4).map(|j| wt[j] * kn[j].1).sum();
+                let err = (ui - u).abs().max((vi - v).abs());
+                // NaN (a degenerate cubic) refuses too.
+                if err.is_nan() || err > MAX_INTERPOLATION_ERROR_PX {
+                    return false;
+                }
+            }
+        }
+        true
+    }
 }
 
 /// The ray `m (x, y, 1)` of output pixel `(x, y)` through ray matrix `m`
@@ -207,6 +315,77 @@ impl Coords for Homography {
     }
 }
 
+impl<L: Project32> Projected<'_, L> {
+    /// The source position `(u, v)` of each output pixel `(x0 + k, y)`, `k < len <=
+    /// CHUNK`, through ray matrix `m` ([`SourceLens::ray_matrix`]), and whether the lens
+    /// sees its ray: `sink(k, u, v, seen)`. Interpolated between knots when
+    /// `self.interpolate` (then also called for the pixels of the last interval past
+    /// `len`, which the caller does not read), exact otherwise.
+    #[inline(always)]
+    pub(crate) fn for_each_position(
+        &self,
+        m: &[f32; 9],
+        y: usize,
+        x0: usize,
+        len: usize,
+        mut sink: impl FnMut(usize, f32, f32, bool),
+    ) {
+        let yf = y as f32;
+        let (c0, c1, c2) = (m[1] * yf + m[2], m[4] * yf + m[5], m[7] * yf + m[8]);
+        let x0 = x0 as i32;
+        let len = len.min(CHUNK);
+        let exact = |k: usize| {
+            let xf = (x0 + k as i32) as f32;
+            let (rx, ry, rz) = (m[0] * xf + c0, m[3] * xf + c1, m[6] * xf + c2);
+            self.lens.project(rx, ry, rz)
+        };
+        if !self.interpolate {
+            for k in 0..len {
+                let (u, v, seen) = exact(k);
+                sink(k, u, v, seen);
+            }
+            return;
+        }
+        // The exact projection at the knots `x0 + (j - 1) KNOT` (an 8-lane loop) ...
+        let mut ku = [0.0f32; KNOTS];
+        let mut kv = [0.0f32; KNOTS];
+        let mut kok = [false; KNOTS];
+        for j in 0..KNOTS {
+            let xf = (x0 + (j as i32 - 1) * KNOT as i32) as f32;
+            let (rx, ry, rz) = (m[0] * xf + c0, m[3] * xf + c1, m[6] * xf + c2);
+            let (u, v, seen) = self.lens.project(rx, ry, rz);
+            ku[j] = u;
+            kv[j] = v;
+            kok[j] = seen && u.is_finite() && v.is_finite();
+        }
+        // ... and the cubic through the four knots around each interval. Where the lens
+        // does not see one of them (the edge of its field) the interval is exact: the
+        // field is a convex cone, so a row crosses its edge once, and between two seen
+        // knots every pixel is seen.
+        for i in 0..len.div_ceil(KNOT) {
+            if !(kok[i] && kok[i + 1] && kok[i + 2] && kok[i + 3]) {
+                for k in i * KNOT..((i + 1) * KNOT).min(len) {
+                    let (u, v, seen) = exact(k);
+                    sink(k, u, v, seen);
+                }
+                continue;
+            }
+            // Relative to the interval's first knot (the weights sum to 1), so the
+            // rounding is that of the few-pixel differences, not of the coordinates.
+            let (u1, v1) = (ku[i + 1], kv[i + 1]);
+            let (du0, du2, du3) = (ku[i] - u1, ku[i + 2] - u1, ku[i + 3] - u1);
+            let (dv0, dv2, dv3) = (kv[i] - v1, kv[i + 2] - v1, kv[i + 3] - v1);
+            #[allow(clippy::needless_range_loop)] // `t` indexes three tables and the sink
+            for t in 0..KNOT {
+                let [a, c, d] = [WEIGHTS[0][t], WEIGHTS[2][t], WEIGHTS[3][t]];
+                let u = u1 + (a * du0 + c * du2 + d * du3);
+                let v = v1 + (a * dv0 + c * dv2 + d * dv3);
+                sink(i * KNOT + t, u, v, true);
+            }
+        }
+    }
+}
+
 impl<L: Project32> Coords for Projected<'_, L> {
     #[inline(always)]
     fn positions(
@@ -222,17 +401,12 @@ impl<L: Project32> Coords for Projected<'_, L> {
         let (wm1, hm1) = ((w - 1) as f32, (h - 1) as f32);
         let (wm2, hm2) = ((w - 2) as i32, (h - 2) as i32);
         let m = self.source.ray_matrix(&map.m);
-        let yf = y as f32;
-        let (c0, c1, c2) = (m[1] * yf + m[2], m[4] * yf + m[5], m[7] * yf + m[8]);
-        let x0 = x0 as i32;
-        for k in 0..len.min(CHUNK) {
-            let xf = (x0 + k as i32) as f32;
-            let (rx, ry, rz) = (m[0] * xf + c0, m[3] * xf + c1, m[6] * xf + c2);
-            let (u, v, seen) = self.lens.project(rx, ry, rz);
+        let pos = &mut scratch.pos;
+        self.for_each_position(&m, y, x0, len, |k, u, v, seen| {
             // NaN (no ray, a degenerate one) fails every comparison.
             let inside = seen && u >= 0.0 && v >= 0.0 && u <= wm1 && v <= hm1;
-            taps(u, v, inside, w, wm2, hm2, k, &mut scratch.pos);
-        }
+            taps(u, v, inside, w, wm2, hm2, k, pos);
+        });
     }
 }
 
@@ -632,6 +806,7 @@ pub(crate) fn warp_row_packed<S: WarpSource + ?Sized, C: Coords + ?Sized>(
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used)]
+    use super::*;
     use embodied_core::camera::Pinhole;
     use embodied_core::image::{Image, RgbImage};
     use nalgebra::{Rotation3, Vector3};
@@ -643,6 +818,131 @@ mod tests {
         PackedFrame, PixelMap, downsample_box_rgb_into, sample_rgb_u8, source_from_output_matrix,
         warp_rgb_into,
     };
+
+    /// The benchmark's fisheye at the processing resolution (`embodied_sim`'s 1280 x 720
+    /// Kannala–Brandt camera downsampled 4x) and output maps into its 240 x 134 margin
+    /// crop, rotated by up to ~35° and by 60°.
+    fn benchmark_lens_and_maps() -> (crate::lens::SourceLens, Vec<PixelMap>) {
+        use embodied_core::camera::{Camera, KannalaBrandt};
+        let model = KannalaBrandt::new(140.0, 140.0, 159.875, 89.875, [-0.01, 0.0, 0.0, 0.0]);
+        let cam = Camera::new(320, 180, model.unwrap()).unwrap();
+        let lens = crate::lens::SourceLens::new(&cam).unwrap();
+        let out = Pinhole::new(140.0, 140.0, 119.5, 66.5).unwrap();
+        let maps = [
+            [0.0, 0.0, 0.0],
+            [0.1, -0.2, 0.05],
+            [-0.3, 0.25, 0.4],
+            [0.0, 1.05, 0.0],
+        ]
+        .into_iter()
+        .map(|w| {
+            let r = Rotation3::from_scaled_axis(Vector3::from(w));
+            PixelMap::new(&source_from_output_matrix(lens.virtual_camera(), &r, &out))
+        })
+        .collect();
+        (lens, maps)
+    }
+
+    /// Source positions of every output pixel through `c`, row-major; `None` where the
+    /// lens does not see the ray.
+    fn lens_positions<L: Project32>(
+        c: &Projected<'_, L>,
+        map: &PixelMap,
+        (w, h): (usize, usize),
+    ) -> Vec<Option<(f32, f32)>> {
+        let m = c.source.ray_matrix(&map.m);
+        let mut out = vec![None; w * h];
+        for y in 0..h {
+            for x0 in (0..w).step_by(CHUNK) {
+                let len = (w - x0).min(CHUNK);
+                c.for_each_position(&m, y, x0, len, |k, u, v, seen| {
+                    if k < len {
+                        out[y * w + x0 + k] = seen.then_some((u, v));
+                    }
+                });
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn interpolated_lens_matches_the_exact_projection() {
+        let (lens, maps) = benchmark_lens_and_maps();
+        let Lens32::KannalaBrandt(kb) = &lens.lens else {
+            panic!("a fisheye lens");
+        };
+        let size = (240, 134);
+        assert!(interpolates(&lens, &maps, size));
+        let mut worst = 0.0f32;
+        for map in &maps {
+            let exact = lens_positions(&Projected::new(&lens, kb, false), map, size);
+            let interp = lens_positions(&Projected::new(&lens, kb, true), map, size);
+            for (e, i) in exact.iter().zip(&interp) {
+                // Coverage is identical ...
+                assert_eq!(e.is_some(), i.is_some());
+                if let (Some(e), Some(i)) = (e, i) {
+                    worst = worst.max((e.0 - i.0).abs().max((e.1 - i.1).abs()));
+                }
+            }
+        }
+        eprintln!("interpolated lens: worst {worst:.2e} px");
+        // ... and the positions within the cubic's error (2e-4 px predicted for this
+        // lens at this focal length) plus the f32 rounding of both.
+        assert!(worst < 5e-4, "worst {worst} px");
+    }
+
+    #[test]
+    fn interpolated_lens_is_exact_where_a_row_crosses_the_edge_of_the_field() {
+        use embodied_core::camera::{Camera, KannalaBrandt};
+        // theta_d = theta (1 - 0.2 theta^2) peaks at theta = 1.29 rad (74°): the lens sees
+        // nothing beyond. Turned by 0.8 rad, the output's right part is outside the field.
+        let model = KannalaBrandt::new(140.0, 140.0, 159.5, 89.5, [-0.2, 0.0, 0.0, 0.0]);
+        let cam = Camera::new(320, 180, model.unwrap()).unwrap();
+        let lens = crate::lens::SourceLens::new(&cam).unwrap();
+        let Lens32::KannalaBrandt(kb) = &lens.lens else {
+            panic!("a fisheye lens");
+        };
+        let out = Pinhole::new(140.0, 140.0, 119.5, 66.5).unwrap();
+        let r = Rotation3::from_scaled_axis(Vector3::new(0.1, 0.8, 0.0));
+        let map = PixelMap::new(&source_from_output_matrix(lens.virtual_camera(), &r, &out));
+        let size = (240, 134);
+        let exact = lens_positions(&Projected::new(&lens, kb, false), &map, size);
+        // Forced (the check would refuse this lens: its curvature near the edge).
+        let interp = lens_positions(&Projected::new(&lens, kb, true), &map, size);
+        let unseen = exact.iter().filter(|p| p.is_none()).count();
+        assert!(unseen > 1000 && unseen < exact.len() / 2, "{unseen} unseen");
+        for (k, (e, i)) in exact.iter().zip(&interp).enumerate() {
+            assert_eq!(e.is_some(), i.is_some(), "pixel {k}");
+            if let (Some(e), Some(i)) = (e, i) {
+                assert!(i.0.is_finite() && i.1.is_finite() && e.0.is_finite());
+            }
+        }
+    }
+
+    #[test]
+    fn a_strongly_distorted_lens_at_low_resolution_is_evaluated_exactly() {
+        use embodied_core::camera::{Camera, RadTan};
+        // Barrel distortion of -30 % at the corners of a 160 x 90 frame: the cubic between
+        // knots 8 px apart misses by ~0.06 px, so every pixel is projected exactly.
+        let model = RadTan::new(70.0, 70.0, 79.5, 44.5, [-0.3, 0.1, 0.0, 0.0, 0.0]).unwrap();
+        let lens = crate::lens::SourceLens::new(&Camera::new(160, 90, model).unwrap()).unwrap();
+        let out = Pinhole::new(70.0, 70.0, 59.5, 33.5).unwrap();
+        let map = PixelMap::new(&source_from_output_matrix(
+            lens.virtual_camera(),
+            &Rotation3::identity(),
+            &out,
+        ));
+        assert!(!interpolates(&lens, &[map], (120, 67)));
+        // The benchmark's fisheye interpolates, but not with this map among its maps.
+        let (bench, mut maps) = benchmark_lens_and_maps();
+        assert!(interpolates(&bench, &maps, (240, 134)));
+        maps.push(PixelMap::new(&source_from_output_matrix(
+            bench.virtual_camera(),
+            &Rotation3::identity(),
+            &Pinhole::new(20.0, 20.0, 119.5, 66.5).unwrap(),
+        )));
+        assert!(!interpolates(&bench, &maps, (240, 134)));
+    }
 
     fn random_image(w: usize, h: usize, rng: &mut ChaCha8Rng) -> RgbImage {
         let mut img = RgbImage::new(w, h, [0; 3]).unwrap();

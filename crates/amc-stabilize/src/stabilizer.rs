@@ -147,6 +147,12 @@ pub struct StabilizerParams {
     pub lk_coarse_step_tol_px: Option<f64>,
     /// Where each rotation solve starts (default [`LkWarmStart::Previous`], Algorithm 1).
     pub lk_warm_start: LkWarmStart,
+    /// Extrapolate the rotation solver's Gauss–Newton steps by Anderson acceleration
+    /// (`lk_tracker::SolverParams::accelerate`; default true). The solution is the same
+    /// fixed point; on the shaking flights the finest level needs about a third fewer
+    /// passes, because motion blur, parallax and the rolling shutter make the
+    /// inverse-compositional steps converge linearly (see the docs).
+    pub lk_accelerate: bool,
     /// Render outputs of at least [`crate::warp::PARALLEL_MIN_PIXELS`] pixels with rows in
     /// parallel on the current rayon pool (default true). The processing-resolution path
     /// (rotation estimation, 240 x 134 output) is always single-threaded.
@@ -181,6 +187,7 @@ impl Default for StabilizerParams {
             lk_step_tol_px: 5e-3,
             lk_coarse_step_tol_px: Some(0.05),
             lk_warm_start: LkWarmStart::Previous,
+            lk_accelerate: true,
             parallel: true,
             rolling_shutter_readout_s: 0.0,
         }
@@ -197,6 +204,7 @@ impl StabilizerParams {
                 selection: self.lk_selection.into(),
                 max_iterations: self.lk_max_iterations,
                 step_tol_px: self.lk_step_tol_px,
+                accelerate: self.lk_accelerate,
                 ..SolverParams::default()
             },
             pyramid_levels: self.lk_pyramid_levels,

@@ -277,9 +277,10 @@ fn full_resolution_fisheye_output_samples_the_exact_projection() {
         sum / n
     );
     assert!(out.valid_fraction > 0.999, "valid {}", out.valid_fraction);
-    // Measured: worst 1, mean 0.0009 (the closed-form lens: ties of the 1/256 weight
-    // rounding). The interpolated undistortion table this replaced (~6e-4 px) gave worst 2,
-    // mean 0.063; one at half resolution (~2.5e-3 px) 0.23.
+    // Measured: worst 1, mean 0.0033 (the closed-form lens, evaluated at every 8th pixel
+    // and interpolated by cubics in between: ties of the 1/256 weight rounding; 0.0009
+    // with the lens at every pixel). The interpolated undistortion table this replaced
+    // (~6e-4 px) gave worst 2, mean 0.063; one at half resolution (~2.5e-3 px) 0.23.
     assert!(
         worst <= 1 && sum / n < 0.01,
         "worst {worst}, mean {}",
