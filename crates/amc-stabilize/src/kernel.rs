@@ -12,8 +12,8 @@
 //!
 //! Per output row segment of [`SEGMENT`] pixels, each source frame is swept over the
 //! segment in chunks of [`CHUNK`] pixels: (1) the homography positions (exact division;
-//! for a distorted source, the ray projected through the lens in closed form,
-//! [`Projected`]),
+//! for a distorted source, the ray projected through the lens in closed form at knots
+//! every [`KNOT`] pixels and cubics between, [`Projected`]),
 //! weights, tap indices and coverage masks in a branch-free loop (vectorized), and a
 //! prefetch of the source rows [`AHEAD_ROWS`] below; (2) the taps gathered, the two of a
 //! source row as one 8-byte load (scalar loads, the only non-vectorized step); (3) the

@@ -1,6 +1,9 @@
-//! The projection of a distorted source camera in `f32`, evaluated per sample by the
-//! single-pass warps ([`crate::averaging::direct_into_distorted`],
-//! [`crate::averaging::RecursiveAverage::push_distorted`]).
+//! The projection of a distorted source camera in `f32`, evaluated by the single-pass
+//! warps ([`crate::averaging::direct_into_distorted`],
+//! [`crate::averaging::RecursiveAverage::push_distorted`]): exactly at every 8th output
+//! pixel of a row and by cubic interpolation between, when that is within 1e-3 px of
+//! the lens at check points of every map; at every pixel otherwise (the kernel's
+//! `Projected`).
 //!
 //! A warp map ([`crate::warp::PixelMap`]) takes an output pixel to a pixel `q` of the
 //! source's *pinhole virtual camera* (the pinhole with the lens's `fx, fy, cx, cy`), in

@@ -39,7 +39,8 @@
 //!   pinhole virtual camera with the same `fx, fy, cx, cy` (precomputed `UndistortMap`),
 //!   so the rotation warp is exactly `K R K^-1`. The RGB frame is buffered distorted and
 //!   sampled ONCE at render time: output pixel -> `K R K^-1` -> virtual pixel `q` -> its
-//!   ray projected through the lens in closed form ([`lens::SourceLens`]) -> bilinear
+//!   ray projected through the lens in closed form ([`lens::SourceLens`]; at every 8th
+//!   pixel of a row, cubics between, within 2e-4 px at 320 x 180) -> bilinear
 //!   sample of the distorted frame (undistorting and then warping would resample twice
 //!   and blur).
 //! - Output size: `Processing` crops `round(margin w)` and `round(margin h)` pixels per
