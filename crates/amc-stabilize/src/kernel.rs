@@ -22,6 +22,7 @@
 //! the CPU has them (safe code; the binary still runs on any x86-64).
 
 use embodied_core::camera::lens32::{Lens32, Project32};
+use embodied_core::gather::TapIndices;
 
 use crate::lens::SourceLens;
 use crate::warp::{PixelMap, WarpSource};
@@ -411,7 +412,8 @@ impl<L: Project32> Coords for Projected<'_, L> {
 }
 
 /// The AVX2 token when this CPU has AVX2 (`pulp`'s safe runtime detection): the taps of
-/// a [`WarpSource::packed_rows`] source are then gathered by [`gather_rows`].
+/// a [`WarpSource::packed_rows`] source are then gathered by
+/// `embodied_core::gather::bilinear_taps`.
 #[derive(Clone, Copy)]
 pub(crate) struct Simd(
     #[cfg(target_arch = "x86_64")] Option<pulp::x86::V3>,
@@ -426,144 +428,6 @@ impl Simd {
         return Self(pulp::x86::V3::try_new());
         #[cfg(not(target_arch = "x86_64"))]
         Self(None)
-    }
-}
-
-/// The four taps of each sample, as [`WarpSource::gather`], from row-major packed pixels
-/// `d` of width `w`, eight samples at a time: when the eight taps lie in one or two
-/// adjacent rows and span at most 15 columns, three rows of 16 pixels are loaded and the
-/// taps picked by lane permutes (`vpermd`), instead of 32 scalar loads and stores.
-/// Other groups, and the tail, take the scalar loads. `xs`, `ys` are the tap columns and
-/// rows, `idx = ys * w + xs`; uncovered samples (`ok` 0) get arbitrary in-image taps.
-#[cfg(target_arch = "x86_64")]
-#[inline(always)]
-fn gather_rows(
-    simd: pulp::x86::V3,
-    d: &[u32],
-    w: usize,
-    (idx, xs, ys, ok): (&[u32], &[u32], &[u32], &[u32]),
-    taps: &mut [[u32; CHUNK]; 4],
-) {
-    use core::arch::x86_64::__m256i;
-    use pulp::bytemuck::cast;
-    let (avx, avx2) = (simd.avx, simd.avx2);
-    let len = idx
-        .len()
-        .min(xs.len())
-        .min(ys.len())
-        .min(ok.len())
-        .min(CHUNK);
-    let rows = if w >= 16 { d.len() / w } else { 0 };
-    let load16 = |r: usize| -> Option<(__m256i, __m256i)> {
-        let s = d.get(r..r + 16)?;
-        let (lo, hi) = s.split_first_chunk::<8>()?;
-        let hi = hi.first_chunk::<8>()?;
-        Some((cast(*lo), cast(*hi)))
-    };
-    // Lane `j` of the 16 pixels `(lo, hi)` at offsets `o` (0..16): `vpermd` uses the low
-    // three bits, the blend picks the half.
-    let seven = avx._mm256_set1_epi32(7);
-    let pick = |(lo, hi): (__m256i, __m256i), o: __m256i| {
-        avx2._mm256_blendv_epi8(
-            avx2._mm256_permutevar8x32_epi32(lo, o),
-            avx2._mm256_permutevar8x32_epi32(hi, o),
-            avx2._mm256_cmpgt_epi32(o, seven),
-        )
-    };
-    let one = avx._mm256_set1_epi32(1);
-    let fourteen = avx._mm256_set1_epi32(14);
-    let zero = avx._mm256_setzero_si256();
-    let [ta, tb, tc, td] = &mut *taps;
-    // Groups that do not fit one or two rows: gathered by scalar loads afterwards.
-    let mut fallback = [0usize; CHUNK / 8];
-    let mut n_fallback = 0;
-    let mut k = 0;
-    while k + 8 <= len && rows >= 2 {
-        let lanes = |a: &[u32]| -> [u32; 8] { core::array::from_fn(|j| a[k + j]) };
-        let (x, y, m) = (lanes(xs), lanes(ys), lanes(ok));
-        // Base column and row guessed from the ends of the group (monotonic for
-        // near-identity maps), then every lane checked.
-        let xb = x[0].min(x[7]).min((w - 16) as u32);
-        let y0 = y[0].min(y[7]);
-        let r0 = y0 as usize * w + xb as usize;
-        let (xv, yv, mv): (__m256i, __m256i, __m256i) = (cast(x), cast(y), cast(m));
-        let o = avx2._mm256_and_si256(
-            avx2._mm256_sub_epi32(xv, avx._mm256_set1_epi32(xb as i32)),
-            mv,
-        );
-        let dy = avx2._mm256_and_si256(
-            avx2._mm256_sub_epi32(yv, avx._mm256_set1_epi32(y0 as i32)),
-            mv,
-        );
-        // Unsigned o <= 14 and dy <= 1 in every lane (negative differences are huge).
-        let fits = avx2._mm256_and_si256(
-            avx2._mm256_cmpeq_epi32(avx2._mm256_max_epu32(o, fourteen), fourteen),
-            avx2._mm256_cmpeq_epi32(avx2._mm256_max_epu32(dy, one), one),
-        );
-        let two_rows = avx2._mm256_movemask_epi8(avx2._mm256_cmpgt_epi32(dy, zero)) != 0;
-        let rows_needed = if two_rows { 3 } else { 2 };
-        let loaded = if avx2._mm256_movemask_epi8(fits) == -1 && (y0 as usize) + rows_needed <= rows
-        {
-            match (load16(r0), load16(r0 + w)) {
-                (Some(row0), Some(row1)) => {
-                    let o1 = avx2._mm256_add_epi32(o, one);
-                    let (mut a, mut b) = (pick(row0, o), pick(row0, o1));
-                    let (mut c, mut e) = (pick(row1, o), pick(row1, o1));
-                    let mut ok2 = true;
-                    if two_rows {
-                        if let Some(row2) = load16(r0 + 2 * w) {
-                            let lower = avx2._mm256_cmpgt_epi32(dy, zero);
-                            let (c2, e2) = (pick(row2, o), pick(row2, o1));
-                            a = avx2._mm256_blendv_epi8(a, c, lower);
-                            b = avx2._mm256_blendv_epi8(b, e, lower);
-                            c = avx2._mm256_blendv_epi8(c, c2, lower);
-                            e = avx2._mm256_blendv_epi8(e, e2, lower);
-                        } else {
-                            ok2 = false;
-                        }
-                    }
-                    if ok2 {
-                        for (t, v) in [(&mut *ta, a), (&mut *tb, b), (&mut *tc, c), (&mut *td, e)] {
-                            let v: [u32; 8] = cast(v);
-                            t[k..k + 8].copy_from_slice(&v);
-                        }
-                    }
-                    ok2
-                }
-                _ => false,
-            }
-        } else {
-            false
-        };
-        if !loaded {
-            fallback[n_fallback] = k;
-            n_fallback += 1;
-        }
-        k += 8;
-    }
-    for &k in &fallback[..n_fallback] {
-        gather_scalar(d, w, &idx[k..k + 8], k, taps);
-    }
-    if k < len {
-        gather_scalar(d, w, &idx[k..len], k, taps);
-    }
-}
-
-/// Scalar tap loads for samples `k0 + j` at `idx[j]` (clamped into `d`).
-#[inline(always)]
-fn gather_scalar(d: &[u32], w: usize, idx: &[u32], k0: usize, taps: &mut [[u32; CHUNK]; 4]) {
-    let [a, b, c, e] = taps;
-    let Some(max) = d.len().checked_sub(w + 2) else {
-        return;
-    };
-    for (j, &i) in idx.iter().enumerate() {
-        let k = k0 + j;
-        if k >= CHUNK {
-            break;
-        }
-        let i = (i as usize).min(max);
-        let t = &d[i..i + w + 2];
-        (a[k], b[k], c[k], e[k]) = (t[0], t[1], t[w], t[w + 1]);
     }
 }
 
@@ -620,12 +484,18 @@ pub(crate) fn accumulate<S: WarpSource + ?Sized, C: Coords + ?Sized>(
     match (simd.0, src.packed_rows()) {
         #[cfg(target_arch = "x86_64")]
         (Some(v3), Some(data)) => {
-            gather_rows(
+            let [a, b, c, e] = &mut *taps;
+            embodied_core::gather::bilinear_taps(
                 v3,
                 data,
                 w,
-                (&idx[..len], &xs[..len], &ys[..len], &ok[..len]),
-                taps,
+                TapIndices {
+                    idx: &idx[..len],
+                    xs: &xs[..len],
+                    ys: &ys[..len],
+                    ok: &ok[..len],
+                },
+                [a, b, c, e],
             );
         }
         _ => src.gather(&idx[..len], taps),

@@ -153,6 +153,13 @@ pub struct StabilizerParams {
     /// passes, because motion blur, parallax and the rolling shutter make the
     /// inverse-compositional steps converge linearly (see the docs).
     pub lk_accelerate: bool,
+    /// Halve a rejected rotation step of at most 1 px in the line search
+    /// (`lk_tracker::SolverParams::halve_small_steps`; default false). Algorithm 1's line
+    /// search keeps the loss from increasing either way; without the halvings a rejected
+    /// small step ends the solve. On the shaking flights 8 % of those halvings were
+    /// accepted, the orientation errors and image metrics stayed the same to 4 digits,
+    /// and the finest level's passes fell by an eighth (see the docs).
+    pub lk_halve_small_steps: bool,
     /// Render outputs of at least [`crate::warp::PARALLEL_MIN_PIXELS`] pixels with rows in
     /// parallel on the current rayon pool (default true). The processing-resolution path
     /// (rotation estimation, 240 x 134 output) is always single-threaded.
@@ -188,6 +195,7 @@ impl Default for StabilizerParams {
             lk_coarse_step_tol_px: Some(0.05),
             lk_warm_start: LkWarmStart::Previous,
             lk_accelerate: true,
+            lk_halve_small_steps: false,
             parallel: true,
             rolling_shutter_readout_s: 0.0,
         }
@@ -205,6 +213,7 @@ impl StabilizerParams {
                 max_iterations: self.lk_max_iterations,
                 step_tol_px: self.lk_step_tol_px,
                 accelerate: self.lk_accelerate,
+                halve_small_steps: self.lk_halve_small_steps,
                 ..SolverParams::default()
             },
             pyramid_levels: self.lk_pyramid_levels,

@@ -236,20 +236,10 @@ impl WarpSource for PackedFrame {
     }
     #[inline(always)]
     fn gather(&self, idx: &[u32], taps: &mut [[u32; kernel::CHUNK]; 4]) {
-        let w = self.width;
-        if w < 2 || self.height < 2 {
-            return;
-        }
-        // Clamping to the last valid top-left tap bounds every load (`d.len() = max + w +
-        // 2`); one range check per sample covers its four taps.
-        let max = (self.height - 2) * w + w - 2;
-        let d = &self.data[..max + w + 2];
+        // Indices are clamped to the last valid top-left tap: every load is in bounds.
+        let d = &self.data[..(self.width * self.height).min(self.data.len())];
         let [a, b, c, e] = taps;
-        for (k, &i) in idx.iter().enumerate().take(kernel::CHUNK) {
-            let i = (i as usize).min(max);
-            let t = &d[i..i + w + 2];
-            (a[k], b[k], c[k], e[k]) = (t[0], t[1], t[w], t[w + 1]);
-        }
+        embodied_core::gather::bilinear_taps_scalar(d, self.width, idx, [a, b, c, e]);
     }
     #[inline(always)]
     fn prefetch(&self, i: usize) {

@@ -8,6 +8,7 @@
 //! | [`align`] | Umeyama alignment, stamp association and ATE (2.10), as `evo_ape --align` |
 //! | [`so3`] | rotations: exp/log, hat/vee, Jacobians, quaternions, Euler angles (f64, with f32 glam mirrors) |
 //! | [`camera`] | pinhole and Kannala–Brandt fisheye: project, unproject, Jacobians, undistortion maps |
+//! | [`gather`] | the four taps of eight bilinear samples at a time (AVX2 row permutes, scalar fallback) |
 //! | [`image`] | `Image<T>`, PNG I/O, bilinear sampling, gradients, pyramids, downsampling |
 //! | [`signal`] | time series, resampling, integrals, the double integral J{f} (2.6), first-order filters |
 //! | [`lsq`] | dense linear least squares (QR or normal-equation Cholesky) with rank and conditioning checks |
@@ -22,6 +23,7 @@
 pub mod align;
 pub mod camera;
 mod error;
+pub mod gather;
 pub mod image;
 pub mod lsq;
 pub mod qp;

@@ -2,7 +2,9 @@
 //!
 //! See the crate documentation for the equations and the loss definition.
 
+use embodied_core::gather;
 use embodied_core::image::GrayImage;
+use pulp::bytemuck::{cast_slice, cast_slice_mut};
 
 use crate::linalg::{Cholesky, MAX_COLS, Sym};
 use crate::template::{GradientKind, PixelSelection, Rect, SD_BLOCK, TemplateData};
@@ -95,6 +97,14 @@ pub struct SolverParams {
     /// is at the minimum to that resolution: [`Status::Converged`]; above it,
     /// [`Status::Diverged`].
     pub stall_step_px: f64,
+    /// Whether the line search halves a rejected step of at most `stall_step_px` (default
+    /// true). False ends such a solve at once, as [`Status::Converged`] (what the halvings
+    /// end in when none is accepted): on blurred, rolling-shutter or parallax-laden
+    /// images the loss rejects small steps at the estimate's noise floor, and halving
+    /// them rarely helps (8 % of the halvings on the shaking flights of chapter 5 were
+    /// accepted, and each costs a pass over the template). Larger steps are still halved,
+    /// which is what keeps a solve from diverging.
+    pub halve_small_steps: bool,
     /// [`Status::LeftImage`] when fewer than this fraction of the template pixels warp
     /// inside the image.
     pub min_valid_fraction: f64,
@@ -120,6 +130,7 @@ impl Default for SolverParams {
             loss_rel_tol: 1e-9,
             max_halvings: 5,
             stall_step_px: 1.0,
+            halve_small_steps: true,
             min_valid_fraction: 0.5,
             min_hessian_ratio: 1e-6,
             min_gradient_rms: 1e-3,
@@ -427,8 +438,9 @@ fn round_i32(f: f32) -> i32 {
 ///
 /// Per block of [`SD_BLOCK`] pixels, in loops the compiler vectorizes where it can:
 /// (1) warp, inside-mask, clamped cell index and fractions; (2) the four-tap gather
-/// (scalar loads); (3) interpolation and masked residuals; then `SD^T r` as `C` dot
-/// products with the block's steepest-descent columns.
+/// (`embodied_core::gather`: row permutes under AVX2, scalar loads otherwise); (3)
+/// interpolation and masked residuals; then `SD^T r` as `C` dot products with the
+/// block's steepest-descent columns.
 ///
 /// The loops run inside a `pulp` dispatch: compiled for AVX2/FMA when the CPU has them
 /// (safe code, runtime detection; baseline x86-64 otherwise). The sums use fixed 8-lane
@@ -483,14 +495,21 @@ fn pass_impl<W: Warp, const C: usize, const ROBUST: bool>(
     let (xlim_f, ylim_f) = (xlim as f32, ylim as f32);
     let (x_hi, y_hi) = (xmax + BORDER_EPS_PX, ymax + BORDER_EPS_PX);
     let wi = w as i32;
-    let span = w + 2;
     let (alpha, beta, huber_k) = (model.alpha, model.beta, model.huber_k);
     let mut g = [0.0f64; C];
     let mut h = [[0.0f64; C]; C];
     let (mut sum_rho, mut sum_r2) = (0.0f64, 0.0f64);
     let mut n_valid = 0usize;
     out.invalid.clear();
-    let mut idx = [0i32; SD_BLOCK];
+    let mut idx = [0u32; SD_BLOCK];
+    let mut cols = [0u32; SD_BLOCK];
+    let mut rows = [0u32; SD_BLOCK];
+    let mut ok = [0u32; SD_BLOCK];
+    #[cfg(target_arch = "x86_64")]
+    let simd = pulp::x86::V3::try_new();
+    #[cfg(not(target_arch = "x86_64"))]
+    let simd: Option<()> = None;
+    let data_bits: &[u32] = cast_slice(data);
     let mut fxs = [0.0f32; SD_BLOCK];
     let mut fys = [0.0f32; SD_BLOCK];
     let mut mask = [0.0f32; SD_BLOCK];
@@ -527,43 +546,39 @@ fn pass_impl<W: Warp, const C: usize, const ROBUST: bool>(
             let y0 = round_i32(fmin(vc - 0.5, ylim_f));
             fxs[k] = uc - x0 as f32;
             fys[k] = vc - y0 as f32;
-            idx[k] = y0 * wi + x0;
+            // Non-negative: the clamped position is at least 0 (round(-0.5) = 0).
+            idx[k] = (y0 * wi + x0) as u32;
+            cols[k] = x0 as u32;
+            rows[k] = y0 as u32;
+            ok[k] = if inside { u32::MAX } else { 0 };
         }
-        // (2) Gather, per group of 8 pixels. Under a warp close to a translation (small
-        // rotations), consecutive template pixels of a row usually fall into consecutive
-        // cells of one image row: then the four taps of the 8 pixels are 4 unaligned
-        // 8-float loads (rows `i..i + 9` and `i + w..i + w + 9`); otherwise one pixel at a
-        // time. The taps are the same values either way.
-        for j in 0..SD_BLOCK / 8 {
-            let g = 8 * j;
-            let first = idx[g];
-            let mut off = 0i32;
-            for l in 0..8 {
-                off |= idx[g + l] ^ first.wrapping_add(l as i32);
-            }
-            if off == 0 {
-                let i = first as usize;
-                if let (Some(top), Some(bot)) = (
-                    data.get(i..i.wrapping_add(9)),
-                    data.get(i.wrapping_add(w)..i.wrapping_add(w + 9)),
-                ) {
-                    taps[0][g..g + 8].copy_from_slice(&top[..8]);
-                    taps[1][g..g + 8].copy_from_slice(&top[1..]);
-                    taps[2][g..g + 8].copy_from_slice(&bot[..8]);
-                    taps[3][g..g + 8].copy_from_slice(&bot[1..]);
-                    continue;
-                }
-            }
-            for k in g..g + 8 {
-                let i = idx[k] as usize;
-                if let Some(&[p00, p01, .., p10, p11]) = data.get(i..i + span) {
-                    taps[0][k] = p00;
-                    taps[1][k] = p01;
-                    taps[2][k] = p10;
-                    taps[3][k] = p11;
-                } else {
-                    mask[k] = 0.0;
-                }
+        // (2) Gather: `embodied_core::gather` serves groups of 8 pixels whose taps lie in
+        // one or two image rows (any warp near the identity) from three row loads and
+        // lane permutes under AVX2, the rest by scalar loads. The taps are the same
+        // values either way; the positions are clamped, so every tap is in the image.
+        {
+            let [t0, t1, t2, t3] = &mut taps;
+            let taps_bits: [&mut [u32]; 4] = [
+                cast_slice_mut(t0),
+                cast_slice_mut(t1),
+                cast_slice_mut(t2),
+                cast_slice_mut(t3),
+            ];
+            match simd {
+                #[cfg(target_arch = "x86_64")]
+                Some(v3) => gather::bilinear_taps(
+                    v3,
+                    data_bits,
+                    w,
+                    gather::TapIndices {
+                        idx: &idx,
+                        xs: &cols,
+                        ys: &rows,
+                        ok: &ok,
+                    },
+                    taps_bits,
+                ),
+                _ => gather::bilinear_taps_scalar(data_bits, w, &idx, taps_bits),
             }
         }
         // (3) Interpolate, residual, masked; count the valid pixels in lanes.
@@ -1069,6 +1084,9 @@ impl<W: Warp> Solver<W> {
             let mut scaled = [0.0f64; MAX_COLS];
             for trial in first_trial..=self.params.max_halvings as i64 {
                 if trial > 0 {
+                    if !self.params.halve_small_steps && step_px <= self.params.stall_step_px {
+                        break;
+                    }
                     s *= 0.5;
                     if s * step_px < self.params.step_tol_px && photometric_small {
                         // A step below the tolerance would be "converged" anyway.

@@ -1,0 +1,89 @@
+//! The line search without small-step halvings (`SolverParams::halve_small_steps =
+//! false`): a rejected step of at most `stall_step_px` ends the solve as converged
+//! instead of being halved. At an image's noise floor (noise and blur, as in a shaking
+//! camera's frames) that saves the passes the halvings cost and leaves the estimate where
+//! it was; steps above `stall_step_px` are still halved.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use embodied_core::image::GrayImage;
+use lk_tracker::synth::{self, Problem};
+use lk_tracker::{Info, Rotation, Solver, SolverParams, Status, Warp};
+
+/// Solves `image` from the identity with the given line-search settings and a tolerance
+/// far below the noise floor (so the solve ends in the line search, not the tolerance).
+fn solve(
+    p: &Problem<Rotation>,
+    image: &GrayImage,
+    halve_small_steps: bool,
+    stall_step_px: f64,
+) -> (Rotation, Info) {
+    let params = SolverParams {
+        halve_small_steps,
+        stall_step_px,
+        step_tol_px: 1e-6,
+        max_iterations: 100,
+        ..p.params.clone()
+    };
+    let mut s = Solver::new(p.template(), p.rect, p.geometry, params).unwrap();
+    let start = Rotation::identity(&p.geometry);
+    s.solve(image, &start).unwrap()
+}
+
+/// A noisy, blurred view of the rotation problem's scene.
+fn noisy_view(p: &Problem<Rotation>, seed: u64) -> (Rotation, GrayImage) {
+    let truth = Rotation::from_params(&p.geometry, &[0.011, -0.016, 0.012]).unwrap();
+    let mut image = synth::gaussian_blur(&p.render(&truth).unwrap(), 0.8).unwrap();
+    synth::add_gaussian_noise(&mut image, 0.03, seed).unwrap();
+    (truth, image)
+}
+
+#[test]
+fn small_rejected_steps_end_the_solve_without_halvings() {
+    let p = synth::rotation_problem(31).unwrap();
+    let mut halved = 0;
+    for seed in 0..4 {
+        let (truth, image) = noisy_view(&p, seed);
+        let (w_halve, info_halve) = solve(&p, &image, true, 1.0);
+        let (w_skip, info_skip) = solve(&p, &image, false, 1.0);
+        eprintln!(
+            "seed {seed}: with halvings {} passes ({} halvings, {:?}), without {} passes \
+             ({:?}); estimates {:.1e} px apart, {:.4} px from the truth",
+            info_halve.passes,
+            info_halve.halvings,
+            info_halve.status,
+            info_skip.passes,
+            info_skip.status,
+            synth::corner_rms_px(&w_halve, &w_skip, &p.rect),
+            synth::corner_rms_px(&w_skip, &truth, &p.rect),
+        );
+        halved += info_halve.halvings;
+        assert_eq!(info_skip.status, Status::Converged);
+        assert_eq!(info_skip.halvings, 0);
+        assert!(info_skip.passes <= info_halve.passes);
+        // Both at the noise floor: what the halvings add is below the noise's effect.
+        let apart = synth::corner_rms_px(&w_halve, &w_skip, &p.rect);
+        assert!(apart < 0.01, "estimates {apart} px apart");
+        let err = synth::corner_rms_px(&w_skip, &truth, &p.rect);
+        assert!(err < 0.05, "{err} px from the truth");
+    }
+    // The set-up must reach the noise floor: the halving solves did halve.
+    assert!(halved > 0, "no solve halved a step: the test does not test anything");
+}
+
+#[test]
+fn steps_above_the_stall_size_are_still_halved() {
+    // With `stall_step_px` 0 no step counts as small: the option must change nothing.
+    let p = synth::rotation_problem(31).unwrap();
+    let mut halved = 0;
+    for seed in 0..4 {
+        let (_, image) = noisy_view(&p, seed);
+        let (w_halve, info_halve) = solve(&p, &image, true, 0.0);
+        let (w_skip, info_skip) = solve(&p, &image, false, 0.0);
+        halved += info_halve.halvings;
+        assert_eq!(info_skip.halvings, info_halve.halvings);
+        assert_eq!(info_skip.passes, info_halve.passes);
+        assert_eq!(info_skip.status, info_halve.status);
+        assert_eq!(w_skip.params(), w_halve.params());
+    }
+    assert!(halved > 0, "no solve halved a step: the test does not test anything");
+}
