@@ -67,7 +67,10 @@ fn small_rejected_steps_end_the_solve_without_halvings() {
         assert!(err < 0.05, "{err} px from the truth");
     }
     // The set-up must reach the noise floor: the halving solves did halve.
-    assert!(halved > 0, "no solve halved a step: the test does not test anything");
+    assert!(
+        halved > 0,
+        "no solve halved a step: the test does not test anything"
+    );
 }
 
 #[test]
@@ -85,5 +88,8 @@ fn steps_above_the_stall_size_are_still_halved() {
         assert_eq!(info_skip.status, info_halve.status);
         assert_eq!(w_skip.params(), w_halve.params());
     }
-    assert!(halved > 0, "no solve halved a step: the test does not test anything");
+    assert!(
+        halved > 0,
+        "no solve halved a step: the test does not test anything"
+    );
 }
