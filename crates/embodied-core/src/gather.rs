@@ -47,22 +47,23 @@ impl TapIndices<'_> {
     }
 }
 
+/// The samples both the indices (`n`) and all four tap arrays have room for.
+#[inline(always)]
+fn common_len(n: usize, taps: &[&mut [u32]; 4]) -> usize {
+    taps.iter().fold(n, |m, t| m.min(t.len()))
+}
+
 /// The four taps `(x, y)`, `(x + 1, y)`, `(x, y + 1)`, `(x + 1, y + 1)` of each sample of
 /// `at` from the `w`-wide grid `d`, written to `taps[0..4][k]`, by scalar loads. Indices
 /// are clamped into `d` (every load is valid; a caller that keeps `idx <= d.len() - w - 2`
 /// gets exactly its taps). Nothing is written when `d` is shorter than `w + 2`.
 #[inline(always)]
 pub fn bilinear_taps_scalar(d: &[u32], w: usize, idx: &[u32], taps: [&mut [u32]; 4]) {
+    let n = common_len(idx.len(), &taps);
     let [a, b, c, e] = taps;
     let Some(max) = d.len().checked_sub(w + 2) else {
         return;
     };
-    let n = idx
-        .len()
-        .min(a.len())
-        .min(b.len())
-        .min(c.len())
-        .min(e.len());
     for k in 0..n {
         let i = (idx[k] as usize).min(max);
         let t = &d[i..i + w + 2];
@@ -86,13 +87,8 @@ pub fn bilinear_taps(
     use core::arch::x86_64::__m256i;
     use pulp::bytemuck::cast;
     let (avx, avx2) = (simd.avx, simd.avx2);
+    let len = common_len(at.len(), &taps);
     let [ta, tb, tc, td] = taps;
-    let len = at
-        .len()
-        .min(ta.len())
-        .min(tb.len())
-        .min(tc.len())
-        .min(td.len());
     let TapIndices { idx, xs, ys, ok } = at;
     let rows = if w >= 16 { d.len() / w } else { 0 };
     let load16 = |r: usize| -> Option<(__m256i, __m256i)> {

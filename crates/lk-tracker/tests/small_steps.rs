@@ -37,14 +37,25 @@ fn noisy_view(p: &Problem<Rotation>, seed: u64) -> (Rotation, GrayImage) {
     (truth, image)
 }
 
+/// One noisy view (`seed`) solved with and without small-step halvings at
+/// `stall_step_px`: the truth, then `(estimate, info)` with and without.
+fn solve_both(
+    p: &Problem<Rotation>,
+    seed: u64,
+    stall_step_px: f64,
+) -> (Rotation, (Rotation, Info), (Rotation, Info)) {
+    let (truth, image) = noisy_view(p, seed);
+    let with = solve(p, &image, true, stall_step_px);
+    let without = solve(p, &image, false, stall_step_px);
+    (truth, with, without)
+}
+
 #[test]
 fn small_rejected_steps_end_the_solve_without_halvings() {
     let p = synth::rotation_problem(31).unwrap();
     let mut halved = 0;
     for seed in 0..4 {
-        let (truth, image) = noisy_view(&p, seed);
-        let (w_halve, info_halve) = solve(&p, &image, true, 1.0);
-        let (w_skip, info_skip) = solve(&p, &image, false, 1.0);
+        let (truth, (w_halve, info_halve), (w_skip, info_skip)) = solve_both(&p, seed, 1.0);
         eprintln!(
             "seed {seed}: with halvings {} passes ({} halvings, {:?}), without {} passes \
              ({:?}); estimates {:.1e} px apart, {:.4} px from the truth",
@@ -79,9 +90,7 @@ fn steps_above_the_stall_size_are_still_halved() {
     let p = synth::rotation_problem(31).unwrap();
     let mut halved = 0;
     for seed in 0..4 {
-        let (_, image) = noisy_view(&p, seed);
-        let (w_halve, info_halve) = solve(&p, &image, true, 0.0);
-        let (w_skip, info_skip) = solve(&p, &image, false, 0.0);
+        let (_, (w_halve, info_halve), (w_skip, info_skip)) = solve_both(&p, seed, 0.0);
         halved += info_halve.halvings;
         assert_eq!(info_skip.halvings, info_halve.halvings);
         assert_eq!(info_skip.passes, info_halve.passes);
