@@ -433,10 +433,10 @@ pub fn downsample_box_rgb_into(
         kernel::dispatch(
             #[inline(always)]
             || match factor {
-                2 => box_row::<2>(data, w, yo, o),
-                3 => box_row::<3>(data, w, yo, o),
-                4 => box_row::<4>(data, w, yo, o),
-                _ => box_row::<8>(data, w, yo, o),
+                2 => box_row::<2>(data, w, yo, 0, o),
+                3 => box_row::<3>(data, w, yo, 0, o),
+                4 => box_row_4(data, w, yo, o),
+                _ => box_row::<8>(data, w, yo, 0, o),
             },
         )
     };
@@ -451,20 +451,71 @@ pub fn downsample_box_rgb_into(
     Ok(())
 }
 
+/// [`box_row`] for `F = 4`, the default downsampling, in groups of 8 output pixels whose
+/// loops have fixed lengths (so they vectorize without bounds checks): the 4 input rows'
+/// 96 bytes summed into 16-bit column sums, the 4 sums 3 apart of each channel added
+/// (`sum_k col[i + 3k]`, the channel of `i` over 4 neighbouring pixels) and rounded to
+/// means, and the means at `i = 12 x + c` kept. The last
+/// `len % 8` pixels take [`box_row`]. Same sums, so the same rounded means.
+#[inline(always)]
+fn box_row_4(data: &[[u8; 3]], w: usize, yo: usize, out: &mut [[u8; 3]]) {
+    const G: usize = 8;
+    let bytes = data[yo * 4 * w..(yo * 4 + 4) * w].as_flattened();
+    let stride = 3 * w;
+    let groups = out.len() / G;
+    for (g, o) in out[..groups * G].chunks_exact_mut(G).enumerate() {
+        let row = |dy: usize| -> Option<&[u8; 12 * G]> {
+            let s = dy * stride + g * 12 * G;
+            bytes.get(s..s + 12 * G)?.try_into().ok()
+        };
+        let (Some(r0), Some(r1), Some(r2), Some(r3)) = (row(0), row(1), row(2), row(3)) else {
+            return;
+        };
+        // 9 zero columns past the end, so that `col[i + 9]` stays in the array.
+        let mut col = [0u16; 12 * G + 16];
+        for i in 0..12 * G {
+            col[i] = u16::from(r0[i]) + u16::from(r1[i]) + u16::from(r2[i]) + u16::from(r3[i]);
+        }
+        // The means of all 96 positions (4 spare bytes for the 4-byte reads below); a
+        // mean of 16 bytes is at most 255.
+        let mut mean = [0u8; 12 * G + 4];
+        for i in 0..12 * G {
+            mean[i] = ((col[i] + col[i + 3] + col[i + 6] + col[i + 9] + 8) >> 4) as u8;
+        }
+        // Pixel `x` is the 3 bytes at `12 x`: copied as 4-byte words whose fourth byte the
+        // next pixel overwrites (one spare byte at the end).
+        let mut px = [0u8; 3 * G + 1];
+        for x in 0..G {
+            let mut b = [0u8; 4];
+            b.copy_from_slice(&mean[12 * x..12 * x + 4]);
+            px[3 * x..3 * x + 4].copy_from_slice(&b);
+        }
+        o.as_flattened_mut().copy_from_slice(&px[..3 * G]);
+    }
+    box_row::<4>(data, w, yo, groups * G, &mut out[groups * G..]);
+}
+
 /// Output pixels per block of [`box_row`] (its column sums stay on the stack).
 const BOX_BLOCK: usize = 64;
 
-/// Output row `yo` of the `F x F` box downsampling (`F <= 8`) of a `w`-wide RGB image, in
+/// Output pixels `first..first + out.len()` of row `yo` of the `F x F` box downsampling
+/// (`F <= 8`) of a `w`-wide RGB image, in
 /// blocks of [`BOX_BLOCK`] output pixels: the `F` input rows summed byte-wise into 16-bit
 /// column sums (a vectorized pass), then `F` columns per output channel. Same sums, so
 /// the same rounded means, as a per-pixel loop.
 #[inline(always)]
-fn box_row<const F: usize>(data: &[[u8; 3]], w: usize, yo: usize, out: &mut [[u8; 3]]) {
+fn box_row<const F: usize>(
+    data: &[[u8; 3]],
+    w: usize,
+    yo: usize,
+    first: usize,
+    out: &mut [[u8; 3]],
+) {
     let n = (F * F) as u32;
     let bytes = data[yo * F * w..(yo * F + F) * w].as_flattened();
     let mut col = [0u16; BOX_BLOCK * 8 * 3];
     for (bo, ob) in out.chunks_mut(BOX_BLOCK).enumerate() {
-        let x0 = bo * BOX_BLOCK * F;
+        let x0 = (first + bo * BOX_BLOCK) * F;
         let nin = (ob.len() * F * 3).min(col.len());
         let col = &mut col[..nin];
         col.fill(0);

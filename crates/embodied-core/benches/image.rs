@@ -1,10 +1,11 @@
 //! Criterion benchmarks of `embodied_core::image`: bilinear sampling, pyramid reduction and
-//! box downsampling.
+//! box downsampling, and the fisheye undistortion table.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::hint::black_box;
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use embodied_core::camera::{Camera, KannalaBrandt, UndistortMap};
 use embodied_core::image::{GrayImage, Image, RgbImage};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -86,5 +87,31 @@ fn bench_box(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_bilinear, bench_pyr_down, bench_box);
+/// `UndistortMap::apply_into` at the synthetic flight benchmark's processing resolution: a
+/// 320 x 180 Kannala–Brandt frame to the 320 x 180 pinhole the rotation tracker uses.
+fn bench_undistort(c: &mut Criterion) {
+    let kb = KannalaBrandt::new(140.0, 140.0, 159.5, 89.5, [0.05, -0.02, 0.005, -0.001]).unwrap();
+    let source = Camera::new(320, 180, kb).unwrap();
+    let target = Camera::pinhole_with_hfov(320, 180, 100f64.to_radians()).unwrap();
+    let map = UndistortMap::new(&source, &target, None).unwrap();
+    let img = textured(320, 180, 6);
+    let mut out = map.apply(&img, 0.0).unwrap();
+    let mut group = c.benchmark_group("undistort_fisheye_320x180");
+    group.throughput(Throughput::Elements(320 * 180));
+    group.bench_function("apply_into", |b| {
+        b.iter(|| {
+            map.apply_into(black_box(&img), 0.0, &mut out).unwrap();
+            black_box(&out);
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(
+    benches,
+    bench_bilinear,
+    bench_pyr_down,
+    bench_box,
+    bench_undistort
+);
 criterion_main!(benches);

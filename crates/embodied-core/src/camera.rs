@@ -1088,7 +1088,7 @@ pub struct UndistortMap {
     planes: (Vec<f32>, Vec<f32>),
     /// The bilinear taps of every entry in the source image, built by the first
     /// [`UndistortMap::apply_into`] (the map is fixed, so each frame only interpolates).
-    taps: std::sync::OnceLock<Vec<SourceTap>>,
+    taps: std::sync::OnceLock<SourceTaps>,
 }
 
 /// Equal when the tables are (the tap cache is a function of them).
@@ -1108,15 +1108,98 @@ impl PartialEq for UndistortMap {
     }
 }
 
-/// One entry of [`UndistortMap`]'s tap cache: the top-left source pixel `i00` (`u32::MAX`
-/// where the entry samples nothing) and the bilinear fractions, as
-/// [`Image::sample_bilinear`] computes them (same cell choice on the last row and
-/// column, same operation order, so the same values bit for bit).
-#[derive(Debug, Clone, Copy)]
-struct SourceTap {
-    i00: u32,
-    fx: f32,
-    fy: f32,
+/// [`UndistortMap`]'s tap cache, one entry per target pixel in planes (so that
+/// [`crate::gather::bilinear_taps`] and the interpolation run 8 lanes wide): the top-left
+/// source pixel `idx = ys * w + xs`, the bilinear fractions `fx`, `fy` as
+/// [`Image::sample_bilinear`] computes them (same cell choice on the last row and column,
+/// same operation order, so the same values bit for bit), and `ok` all ones where the
+/// entry samples the source (0 where it samples nothing: `idx`, `xs`, `ys` are then 0).
+#[derive(Debug, Clone, Default)]
+struct SourceTaps {
+    idx: Vec<u32>,
+    xs: Vec<u32>,
+    ys: Vec<u32>,
+    ok: Vec<u32>,
+    fx: Vec<f32>,
+    fy: Vec<f32>,
+}
+
+/// The interpolation of [`UndistortMap::apply_into`] for a source at least 2 x 2
+/// pixels: taps gathered per block of [`UNDISTORT_BLOCK`] outputs, then
+/// `lerp(lerp(p00, p10, fx), lerp(p01, p11, fx), fy)` (the order of
+/// [`Image::sample_bilinear`]) or `fill`, in a `pulp` dispatch so that it vectorizes.
+struct UndistortOp<'a> {
+    taps: &'a SourceTaps,
+    /// The source's grey levels as bits.
+    source: &'a [u32],
+    source_width: usize,
+    fill: f32,
+    out: &'a mut [f32],
+}
+
+/// Outputs per block of [`UndistortOp`] (its tap arrays stay on the stack).
+const UNDISTORT_BLOCK: usize = 64;
+
+impl pulp::WithSimd for UndistortOp<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let Self {
+            taps,
+            source,
+            source_width: w,
+            fill,
+            out,
+        } = self;
+        #[cfg(target_arch = "x86_64")]
+        let v3 = pulp::x86::V3::try_new();
+        let mut t = [[0u32; UNDISTORT_BLOCK]; 4];
+        let lerp = |a: f32, b: f32, t: f32| a + t * (b - a);
+        for (b, o) in out.chunks_mut(UNDISTORT_BLOCK).enumerate() {
+            let r = b * UNDISTORT_BLOCK..b * UNDISTORT_BLOCK + o.len();
+            let (Some(idx), Some(xs), Some(ys), Some(ok), Some(fx), Some(fy)) = (
+                taps.idx.get(r.clone()),
+                taps.xs.get(r.clone()),
+                taps.ys.get(r.clone()),
+                taps.ok.get(r.clone()),
+                taps.fx.get(r.clone()),
+                taps.fy.get(r),
+            ) else {
+                return;
+            };
+            let n = o.len();
+            let [t00, t10, t01, t11] = &mut t;
+            let dst = [&mut t00[..n], &mut t10[..n], &mut t01[..n], &mut t11[..n]];
+            #[cfg(target_arch = "x86_64")]
+            match v3 {
+                Some(v3) => crate::gather::bilinear_taps(
+                    v3,
+                    source,
+                    w,
+                    crate::gather::TapIndices { idx, xs, ys, ok },
+                    dst,
+                ),
+                None => crate::gather::bilinear_taps_scalar(source, w, idx, dst),
+            }
+            #[cfg(not(target_arch = "x86_64"))]
+            {
+                let _ = (xs, ys);
+                crate::gather::bilinear_taps_scalar(source, w, idx, dst);
+            }
+            let [t00, t10, t01, t11] = &t;
+            let p = t00.iter().zip(t10).zip(t01.iter().zip(t11));
+            let w = fx.iter().zip(fy).zip(ok);
+            for (o, (((&p00, &p10), (&p01, &p11)), ((&fx, &fy), &ok))) in o.iter_mut().zip(p.zip(w))
+            {
+                let f = f32::from_bits;
+                let top = lerp(f(p00), f(p10), fx);
+                let bottom = lerp(f(p01), f(p11), fx);
+                let v = lerp(top, bottom, fy);
+                *o = if ok != 0 { v } else { fill };
+            }
+        }
+    }
 }
 
 impl UndistortMap {
@@ -1267,22 +1350,38 @@ impl UndistortMap {
         let (sw, sh) = (self.source_width, self.source_height);
         let taps = self.taps.get_or_init(|| self.source_taps());
         let d = source.as_slice();
-        // As `Image::sample_bilinear` (degenerate 1-pixel-wide or -high sources included).
+        if sw >= 2 && sh >= 2 {
+            pulp::Arch::new().dispatch(UndistortOp {
+                taps,
+                source: pulp::bytemuck::cast_slice(d),
+                source_width: sw,
+                fill,
+                out: out.as_mut_slice(),
+            });
+            return Ok(());
+        }
+        // A 1-pixel-wide or -high source: as `Image::sample_bilinear` (a degenerate tap
+        // step of 0 along the missing axis).
         let (dx, dy) = (usize::from(sw > 1), if sh > 1 { sw } else { 0 });
         let Some(max) = d.len().checked_sub(dx + dy + 1) else {
             out.as_mut_slice().fill(fill);
             return Ok(());
         };
         let lerp = |a: f32, b: f32, t: f32| a + t * (b - a);
-        for (o, t) in out.as_mut_slice().iter_mut().zip(taps) {
-            *o = if t.i00 == u32::MAX {
+        let entries = taps
+            .idx
+            .iter()
+            .zip(&taps.ok)
+            .zip(taps.fx.iter().zip(&taps.fy));
+        for (o, ((&i00, &ok), (&fx, &fy))) in out.as_mut_slice().iter_mut().zip(entries) {
+            *o = if ok == 0 {
                 fill
             } else {
-                let i = (t.i00 as usize).min(max);
+                let i = (i00 as usize).min(max);
                 let s = &d[i..=i + dx + dy];
-                let top = lerp(s[0], s[dx], t.fx);
-                let bottom = lerp(s[dy], s[dy + dx], t.fx);
-                lerp(top, bottom, t.fy)
+                let top = lerp(s[0], s[dx], fx);
+                let bottom = lerp(s[dy], s[dy + dx], fx);
+                lerp(top, bottom, fy)
             };
         }
         Ok(())
@@ -1292,7 +1391,7 @@ impl UndistortMap {
     /// [`Image::sample_bilinear`] at the entry, entries up to `BORDER_SLACK_PX` outside
     /// the border clamped onto it (they are f32 rounding: an identity map's last column
     /// is 639.00006, not 639); `u32::MAX` where the entry is NaN or outside the source.
-    fn source_taps(&self) -> Vec<SourceTap> {
+    fn source_taps(&self) -> SourceTaps {
         let (sw, sh) = (self.source_width, self.source_height);
         let (max_u, max_v) = (sw.saturating_sub(1) as f32, sh.saturating_sub(1) as f32);
         let clamp = |c: f32, max: f32| {
@@ -1302,30 +1401,31 @@ impl UndistortMap {
                 c
             }
         };
-        let none = SourceTap {
-            i00: u32::MAX,
-            fx: 0.0,
-            fy: 0.0,
-        };
-        self.map
-            .iter()
-            .map(|&[u, v]| {
-                let (x, y) = (clamp(u, max_u), clamp(v, max_v));
-                // Written so that NaN fails the test.
-                if !(x >= 0.0 && x <= max_u && y >= 0.0 && y <= max_v) {
-                    return none;
+        let mut t = SourceTaps::default();
+        for &[u, v] in &self.map {
+            let (x, y) = (clamp(u, max_u), clamp(v, max_v));
+            let x0 = (x as usize).min(sw.saturating_sub(2));
+            let y0 = (y as usize).min(sh.saturating_sub(2));
+            // Written so that NaN fails the test.
+            let inside = x >= 0.0 && x <= max_u && y >= 0.0 && y <= max_v;
+            let entry = match (inside, u32::try_from(y0 * sw + x0)) {
+                (true, Ok(i00)) if i00 != u32::MAX => {
+                    Some((i00, x0, y0, x - x0 as f32, y - y0 as f32))
                 }
-                let x0 = (x as usize).min(sw.saturating_sub(2));
-                let y0 = (y as usize).min(sh.saturating_sub(2));
-                match u32::try_from(y0 * sw + x0) {
-                    Ok(i00) if i00 != u32::MAX => SourceTap {
-                        i00,
-                        fx: x - x0 as f32,
-                        fy: y - y0 as f32,
-                    },
-                    _ => none,
-                }
-            })
-            .collect()
+                _ => None,
+            };
+            let (i00, x0, y0, fx, fy, ok) = match entry {
+                // `x0 <= i00` and `y0 <= i00` when the sample is valid, so both fit u32.
+                Some((i00, x0, y0, fx, fy)) => (i00, x0 as u32, y0 as u32, fx, fy, u32::MAX),
+                None => (0, 0, 0, 0.0, 0.0, 0),
+            };
+            t.idx.push(i00);
+            t.xs.push(x0);
+            t.ys.push(y0);
+            t.ok.push(ok);
+            t.fx.push(fx);
+            t.fy.push(fy);
+        }
+        t
     }
 }
