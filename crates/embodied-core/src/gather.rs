@@ -1,6 +1,7 @@
 //! The four taps of bilinear samples from a row-major grid of 32-bit cells, eight samples
 //! at a time: the gather under every warped-image loop of the workspace (the
-//! inverse-compositional pass of `lk-tracker`, the frame average of `amc-stabilize`).
+//! inverse-compositional pass of `lk-tracker`, the frame average of `amc-stabilize`, the
+//! interpolation of [`crate::camera::UndistortMap::apply_into`]).
 //!
 //! Under a warp close to the identity (small rotations, near-unit scale) eight
 //! consecutive samples of an output row fall into one or two adjacent rows of the source
