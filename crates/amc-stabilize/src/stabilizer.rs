@@ -160,6 +160,13 @@ pub struct StabilizerParams {
     /// accepted, the orientation errors and image metrics stayed the same to 4 digits,
     /// and the finest level's passes fell by an eighth (see the docs).
     pub lk_halve_small_steps: bool,
+    /// After a rejected extrapolated step, try the plain Gauss–Newton step when that is
+    /// at most 1 px (`lk_tracker::SolverParams::retry_rejected_extrapolation`; default
+    /// false: the solve ends where it is). The loss still never increases. On the shaking
+    /// flights this saves an eighth of the finest level's passes (4.28 → 3.75 per solve)
+    /// with the orientation errors and image metrics unchanged, also without translation
+    /// (see the docs).
+    pub lk_retry_rejected_extrapolation: bool,
     /// Render outputs of at least [`crate::warp::PARALLEL_MIN_PIXELS`] pixels with rows in
     /// parallel on the current rayon pool (default true). The processing-resolution path
     /// (rotation estimation, 240 x 134 output) is always single-threaded.
@@ -196,6 +203,7 @@ impl Default for StabilizerParams {
             lk_warm_start: LkWarmStart::Previous,
             lk_accelerate: true,
             lk_halve_small_steps: false,
+            lk_retry_rejected_extrapolation: false,
             parallel: true,
             rolling_shutter_readout_s: 0.0,
         }
@@ -214,6 +222,7 @@ impl StabilizerParams {
                 step_tol_px: self.lk_step_tol_px,
                 accelerate: self.lk_accelerate,
                 halve_small_steps: self.lk_halve_small_steps,
+                retry_rejected_extrapolation: self.lk_retry_rejected_extrapolation,
                 ..SolverParams::default()
             },
             pyramid_levels: self.lk_pyramid_levels,

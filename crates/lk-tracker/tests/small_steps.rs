@@ -2,7 +2,8 @@
 //! false`): a rejected step of at most `stall_step_px` ends the solve as converged
 //! instead of being halved. At an image's noise floor (noise and blur, as in a shaking
 //! camera's frames) that saves the passes the halvings cost and leaves the estimate where
-//! it was; steps above `stall_step_px` are still halved.
+//! it was; steps above `stall_step_px` are still halved. The same for the plain step
+//! after a rejected extrapolation (`SolverParams::retry_rejected_extrapolation = false`).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use embodied_core::image::GrayImage;
@@ -101,4 +102,76 @@ fn steps_above_the_stall_size_are_still_halved() {
         halved > 0,
         "no solve halved a step: the test does not test anything"
     );
+}
+
+/// Solves `image` from the identity with Anderson acceleration, no small-step halvings,
+/// and with or without the plain step after a rejected extrapolation.
+fn solve_accelerated(
+    p: &Problem<Rotation>,
+    image: &GrayImage,
+    retry_rejected_extrapolation: bool,
+    stall_step_px: f64,
+) -> (Rotation, Info) {
+    let params = SolverParams {
+        accelerate: true,
+        halve_small_steps: false,
+        retry_rejected_extrapolation,
+        stall_step_px,
+        step_tol_px: 1e-6,
+        max_iterations: 100,
+        ..p.params.clone()
+    };
+    let mut s = Solver::new(p.template(), p.rect, p.geometry, params).unwrap();
+    let start = Rotation::identity(&p.geometry);
+    s.solve(image, &start).unwrap()
+}
+
+#[test]
+fn a_rejected_extrapolation_of_a_small_step_ends_the_solve() {
+    let p = synth::rotation_problem(31).unwrap();
+    let mut shortened = 0;
+    for seed in 0..6 {
+        let (truth, image) = noisy_view(&p, seed);
+        let (w_retry, info_retry) = solve_accelerated(&p, &image, true, 1.0);
+        let (w_stop, info_stop) = solve_accelerated(&p, &image, false, 1.0);
+        eprintln!(
+            "seed {seed}: retrying {} passes ({:?}), stopping {} passes ({:?}); estimates \
+             {:.1e} px apart, {:.4} px from the truth",
+            info_retry.passes,
+            info_retry.status,
+            info_stop.passes,
+            info_stop.status,
+            synth::corner_rms_px(&w_retry, &w_stop, &p.rect),
+            synth::corner_rms_px(&w_stop, &truth, &p.rect),
+        );
+        assert_eq!(info_stop.status, Status::Converged);
+        assert!(info_stop.passes <= info_retry.passes);
+        shortened += usize::from(info_stop.passes < info_retry.passes);
+        // Both at the noise floor: what the retried steps add is below the noise's effect.
+        let apart = synth::corner_rms_px(&w_retry, &w_stop, &p.rect);
+        assert!(apart < 0.02, "estimates {apart} px apart");
+        let err = synth::corner_rms_px(&w_stop, &truth, &p.rect);
+        assert!(err < 0.05, "{err} px from the truth");
+    }
+    // The set-up must reach the noise floor: some extrapolation was rejected.
+    assert!(
+        shortened > 0,
+        "no solve was shortened: the test does not test anything"
+    );
+}
+
+#[test]
+fn larger_steps_are_tried_after_a_rejected_extrapolation() {
+    // With `stall_step_px` 0 no step counts as small: the option must change nothing
+    // (the test above shows that on these views it does change solves at 1 px).
+    let p = synth::rotation_problem(31).unwrap();
+    for seed in 0..6 {
+        let (_, image) = noisy_view(&p, seed);
+        let (w_retry, info_retry) = solve_accelerated(&p, &image, true, 0.0);
+        let (w_stop, info_stop) = solve_accelerated(&p, &image, false, 0.0);
+        assert_eq!(info_stop.passes, info_retry.passes);
+        assert_eq!(info_stop.halvings, info_retry.halvings);
+        assert_eq!(info_stop.status, info_retry.status);
+        assert_eq!(w_stop.params(), w_retry.params());
+    }
 }
