@@ -51,32 +51,47 @@ fn solve_both(
     (truth, with, without)
 }
 
+/// The checks of a solve that stops at the noise floor (`stopped`) against the one that
+/// goes on (`full`) on the same view: converged, in no more passes, at the same estimate
+/// (within `max_apart` px) and within 0.05 px of the truth.
+fn assert_stops_at_the_noise_floor(
+    p: &Problem<Rotation>,
+    truth: &Rotation,
+    (w_full, info_full): &(Rotation, Info),
+    (w_stop, info_stop): &(Rotation, Info),
+    max_apart: f64,
+) {
+    let apart = synth::corner_rms_px(w_full, w_stop, &p.rect);
+    let err = synth::corner_rms_px(w_stop, truth, &p.rect);
+    eprintln!(
+        "going on: {} passes ({} halvings, {:?}); stopping: {} passes ({:?}); estimates \
+         {apart:.1e} px apart, {err:.4} px from the truth",
+        info_full.passes, info_full.halvings, info_full.status, info_stop.passes, info_stop.status,
+    );
+    assert_eq!(info_stop.status, Status::Converged);
+    assert!(info_stop.passes <= info_full.passes);
+    // Both at the noise floor: what the further trials add is below the noise's effect.
+    assert!(apart < max_apart, "estimates {apart} px apart");
+    assert!(err < 0.05, "{err} px from the truth");
+}
+
+/// Two solves that must be the same, pass for pass.
+fn assert_same_solve((w_a, info_a): &(Rotation, Info), (w_b, info_b): &(Rotation, Info)) {
+    assert_eq!(info_a.passes, info_b.passes);
+    assert_eq!(info_a.halvings, info_b.halvings);
+    assert_eq!(info_a.status, info_b.status);
+    assert_eq!(w_a.params(), w_b.params());
+}
+
 #[test]
 fn small_rejected_steps_end_the_solve_without_halvings() {
     let p = synth::rotation_problem(31).unwrap();
     let mut halved = 0;
     for seed in 0..4 {
-        let (truth, (w_halve, info_halve), (w_skip, info_skip)) = solve_both(&p, seed, 1.0);
-        eprintln!(
-            "seed {seed}: with halvings {} passes ({} halvings, {:?}), without {} passes \
-             ({:?}); estimates {:.1e} px apart, {:.4} px from the truth",
-            info_halve.passes,
-            info_halve.halvings,
-            info_halve.status,
-            info_skip.passes,
-            info_skip.status,
-            synth::corner_rms_px(&w_halve, &w_skip, &p.rect),
-            synth::corner_rms_px(&w_skip, &truth, &p.rect),
-        );
-        halved += info_halve.halvings;
-        assert_eq!(info_skip.status, Status::Converged);
-        assert_eq!(info_skip.halvings, 0);
-        assert!(info_skip.passes <= info_halve.passes);
-        // Both at the noise floor: what the halvings add is below the noise's effect.
-        let apart = synth::corner_rms_px(&w_halve, &w_skip, &p.rect);
-        assert!(apart < 0.01, "estimates {apart} px apart");
-        let err = synth::corner_rms_px(&w_skip, &truth, &p.rect);
-        assert!(err < 0.05, "{err} px from the truth");
+        let (truth, with, without) = solve_both(&p, seed, 1.0);
+        halved += with.1.halvings;
+        assert_eq!(without.1.halvings, 0);
+        assert_stops_at_the_noise_floor(&p, &truth, &with, &without, 0.01);
     }
     // The set-up must reach the noise floor: the halving solves did halve.
     assert!(
@@ -91,12 +106,9 @@ fn steps_above_the_stall_size_are_still_halved() {
     let p = synth::rotation_problem(31).unwrap();
     let mut halved = 0;
     for seed in 0..4 {
-        let (_, (w_halve, info_halve), (w_skip, info_skip)) = solve_both(&p, seed, 0.0);
-        halved += info_halve.halvings;
-        assert_eq!(info_skip.halvings, info_halve.halvings);
-        assert_eq!(info_skip.passes, info_halve.passes);
-        assert_eq!(info_skip.status, info_halve.status);
-        assert_eq!(w_skip.params(), w_halve.params());
+        let (_, with, without) = solve_both(&p, seed, 0.0);
+        halved += with.1.halvings;
+        assert_same_solve(&with, &without);
     }
     assert!(
         halved > 0,
@@ -132,26 +144,10 @@ fn a_rejected_extrapolation_of_a_small_step_ends_the_solve() {
     let mut shortened = 0;
     for seed in 0..6 {
         let (truth, image) = noisy_view(&p, seed);
-        let (w_retry, info_retry) = solve_accelerated(&p, &image, true, 1.0);
-        let (w_stop, info_stop) = solve_accelerated(&p, &image, false, 1.0);
-        eprintln!(
-            "seed {seed}: retrying {} passes ({:?}), stopping {} passes ({:?}); estimates \
-             {:.1e} px apart, {:.4} px from the truth",
-            info_retry.passes,
-            info_retry.status,
-            info_stop.passes,
-            info_stop.status,
-            synth::corner_rms_px(&w_retry, &w_stop, &p.rect),
-            synth::corner_rms_px(&w_stop, &truth, &p.rect),
-        );
-        assert_eq!(info_stop.status, Status::Converged);
-        assert!(info_stop.passes <= info_retry.passes);
-        shortened += usize::from(info_stop.passes < info_retry.passes);
-        // Both at the noise floor: what the retried steps add is below the noise's effect.
-        let apart = synth::corner_rms_px(&w_retry, &w_stop, &p.rect);
-        assert!(apart < 0.02, "estimates {apart} px apart");
-        let err = synth::corner_rms_px(&w_stop, &truth, &p.rect);
-        assert!(err < 0.05, "{err} px from the truth");
+        let retry = solve_accelerated(&p, &image, true, 1.0);
+        let stop = solve_accelerated(&p, &image, false, 1.0);
+        shortened += usize::from(stop.1.passes < retry.1.passes);
+        assert_stops_at_the_noise_floor(&p, &truth, &retry, &stop, 0.02);
     }
     // The set-up must reach the noise floor: some extrapolation was rejected.
     assert!(
@@ -167,11 +163,8 @@ fn larger_steps_are_tried_after_a_rejected_extrapolation() {
     let p = synth::rotation_problem(31).unwrap();
     for seed in 0..6 {
         let (_, image) = noisy_view(&p, seed);
-        let (w_retry, info_retry) = solve_accelerated(&p, &image, true, 0.0);
-        let (w_stop, info_stop) = solve_accelerated(&p, &image, false, 0.0);
-        assert_eq!(info_stop.passes, info_retry.passes);
-        assert_eq!(info_stop.halvings, info_retry.halvings);
-        assert_eq!(info_stop.status, info_retry.status);
-        assert_eq!(w_stop.params(), w_retry.params());
+        let retry = solve_accelerated(&p, &image, true, 0.0);
+        let stop = solve_accelerated(&p, &image, false, 0.0);
+        assert_same_solve(&retry, &stop);
     }
 }
