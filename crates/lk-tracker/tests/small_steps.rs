@@ -10,21 +10,20 @@ use embodied_core::image::GrayImage;
 use lk_tracker::synth::{self, Problem};
 use lk_tracker::{Info, Rotation, Solver, SolverParams, Status, Warp};
 
-/// Solves `image` from the identity with the given line-search settings and a tolerance
-/// far below the noise floor (so the solve ends in the line search, not the tolerance).
+/// Solves `image` from the identity with the problem's parameters as `set` changes
+/// them, at a tolerance far below the noise floor (so the solve ends in the line search,
+/// not the tolerance).
 fn solve(
     p: &Problem<Rotation>,
     image: &GrayImage,
-    halve_small_steps: bool,
-    stall_step_px: f64,
+    set: impl FnOnce(&mut SolverParams),
 ) -> (Rotation, Info) {
-    let params = SolverParams {
-        halve_small_steps,
-        stall_step_px,
+    let mut params = SolverParams {
         step_tol_px: 1e-6,
         max_iterations: 100,
         ..p.params.clone()
     };
+    set(&mut params);
     let mut s = Solver::new(p.template(), p.rect, p.geometry, params).unwrap();
     let start = Rotation::identity(&p.geometry);
     s.solve(image, &start).unwrap()
@@ -46,8 +45,14 @@ fn solve_both(
     stall_step_px: f64,
 ) -> (Rotation, (Rotation, Info), (Rotation, Info)) {
     let (truth, image) = noisy_view(p, seed);
-    let with = solve(p, &image, true, stall_step_px);
-    let without = solve(p, &image, false, stall_step_px);
+    let halvings = |halve_small_steps| {
+        move |s: &mut SolverParams| {
+            s.halve_small_steps = halve_small_steps;
+            s.stall_step_px = stall_step_px;
+        }
+    };
+    let with = solve(p, &image, halvings(true));
+    let without = solve(p, &image, halvings(false));
     (truth, with, without)
 }
 
@@ -116,26 +121,20 @@ fn steps_above_the_stall_size_are_still_halved() {
     );
 }
 
-/// Solves `image` from the identity with Anderson acceleration, no small-step halvings,
-/// and with or without the plain step after a rejected extrapolation.
+/// Solves `image` with Anderson acceleration, no small-step halvings, and with or
+/// without the plain step after a rejected extrapolation.
 fn solve_accelerated(
     p: &Problem<Rotation>,
     image: &GrayImage,
     retry_rejected_extrapolation: bool,
     stall_step_px: f64,
 ) -> (Rotation, Info) {
-    let params = SolverParams {
-        accelerate: true,
-        halve_small_steps: false,
-        retry_rejected_extrapolation,
-        stall_step_px,
-        step_tol_px: 1e-6,
-        max_iterations: 100,
-        ..p.params.clone()
-    };
-    let mut s = Solver::new(p.template(), p.rect, p.geometry, params).unwrap();
-    let start = Rotation::identity(&p.geometry);
-    s.solve(image, &start).unwrap()
+    solve(p, image, |s| {
+        s.accelerate = true;
+        s.halve_small_steps = false;
+        s.retry_rejected_extrapolation = retry_rejected_extrapolation;
+        s.stall_step_px = stall_step_px;
+    })
 }
 
 #[test]
