@@ -18,7 +18,7 @@
 //! prefetch of the source rows [`AHEAD_ROWS`] below; (2) the taps gathered, the two of a
 //! source row as one 8-byte load (scalar loads, the only non-vectorized step); (3) the
 //! interpolation and masked accumulation (vectorized). The row
-//! functions run inside a `pulp` dispatch, so the loops are compiled for AVX2/FMA when
+//! functions run inside a `pulp` dispatch, so the loops are compiled for AVX-512 or AVX2/FMA when
 //! the CPU has them (safe code; the binary still runs on any x86-64).
 
 use embodied_core::camera::lens32::{Lens32, Project32};

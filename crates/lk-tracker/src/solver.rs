@@ -452,7 +452,7 @@ fn round_i32(f: f32) -> i32 {
 /// interpolation and masked residuals; then `SD^T r` as `C` dot products with the
 /// block's steepest-descent columns.
 ///
-/// The loops run inside a `pulp` dispatch: compiled for AVX2/FMA when the CPU has them
+/// The loops run inside a `pulp` dispatch: compiled for AVX-512 or AVX2/FMA when the CPU has them
 /// (safe code, runtime detection; baseline x86-64 otherwise). The sums use fixed 8-lane
 /// accumulators, so the result does not depend on the instruction set.
 #[inline(never)]

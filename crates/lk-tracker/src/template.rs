@@ -468,7 +468,7 @@ impl TemplateData {
     /// rectangle row with `all`): per run, the intensities and gradients (interior pixels
     /// index the image rows directly, with the arithmetic of [`gradient_at`]), then the
     /// steepest-descent values straight into the block layout. The sums are taken from
-    /// the finished blocks, in f64 lanes. Runs inside a `pulp` dispatch (AVX2/FMA when
+    /// the finished blocks, in f64 lanes. Runs inside a `pulp` dispatch (AVX-512 or AVX2/FMA when
     /// available).
     fn fill<W: Warp, const C: usize>(
         &mut self,
