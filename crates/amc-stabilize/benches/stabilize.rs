@@ -577,7 +577,82 @@ fn push_profile() {
     }
 }
 
+/// `AMC_LENS_PROFILE=1 cargo bench -p amc-stabilize --bench stabilize`: the direct
+/// average (5.14) of 6 frames at the processing resolution (320 x 180 -> 240 x 134, one
+/// thread), the same packed frames and rotations read as pinhole frames
+/// ([`direct_into`]) and as the benchmark's fisheye ([`direct_into_distorted`]),
+/// alternated, minimum of `AMC_STAGE_REPS` (default 15): what the lens costs.
+fn lens_profile() {
+    use amc_stabilize::averaging::direct_into_distorted;
+    use amc_stabilize::lens::SourceLens;
+    use std::time::Instant;
+    let reps: usize = std::env::var("AMC_STAGE_REPS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(15);
+    let time_min = |f: &mut dyn FnMut()| {
+        let mut best = f64::INFINITY;
+        for _ in 0..reps {
+            let t = Instant::now();
+            f();
+            best = best.min(t.elapsed().as_secs_f64());
+        }
+        best
+    };
+    let (f, cx, cy) = (140.0, 159.5, 89.5);
+    let (Ok(world), Ok(pin), Ok(kb)) = (
+        RotationWorld::new(520, 320, f, 3),
+        Pinhole::new(f, f, cx, cy),
+        KannalaBrandt::new(f, f, cx, cy, [-0.01, 0.0, 0.0, 0.0]),
+    ) else {
+        return;
+    };
+    let (Ok(cam), Ok(fisheye), Ok(out_cam)) = (
+        Camera::new(320, 180, pin),
+        Camera::new(320, 180, kb),
+        Pinhole::new(f, f, cx - 40.0, cy - 23.0),
+    ) else {
+        return;
+    };
+    let (Ok(frames), Ok(lens)) = (
+        shaking_frames(&world, &cam, 60.0, 1.5, 6),
+        SourceLens::new(&fisheye),
+    ) else {
+        return;
+    };
+    let packed: Vec<PackedFrame> = frames.iter().map(PackedFrame::from_rgb).collect();
+    let view = periodic_shake(3, 60.0, 1.5);
+    let maps: Vec<PixelMap> = (0..6)
+        .map(|i| {
+            let r = periodic_shake(i, 60.0, 1.5).inverse() * view;
+            PixelMap::new(&source_from_output_matrix(&pin, &r, &out_cam))
+        })
+        .collect();
+    let (Ok(mut out), Ok(mut valid)) = (RgbImage::new(240, 134, [0; 3]), Image::new(240, 134, 0u8))
+    else {
+        return;
+    };
+    for _ in 0..5 {
+        let t_pin = time_min(&mut || {
+            let _ = direct_into(&packed, &maps, &mut out, &mut valid, false);
+        });
+        let t_lens = time_min(&mut || {
+            let _ = direct_into_distorted(&packed, &maps, &lens, &mut out, &mut valid, false);
+        });
+        println!(
+            "direct6 320x180 -> 240x134, 1 thread: pinhole {:.3} ms, fisheye lens {:.3} ms ({:.2}x)",
+            1e3 * t_pin,
+            1e3 * t_lens,
+            t_lens / t_pin
+        );
+    }
+}
+
 fn main() {
+    if std::env::var_os("AMC_LENS_PROFILE").is_some() {
+        lens_profile();
+        return;
+    }
     if std::env::var_os("AMC_STAGE_PROFILE").is_some() {
         stage_profile();
         return;
