@@ -253,6 +253,12 @@ fn run() -> Result<()> {
                 report.fps_stab, report.fps_sacc
             );
             print!("{}", headlines_text(&report.headlines));
+            if args.quick {
+                println!(
+                    "\n(--quick: two short, small sequences, to check that everything runs; the goals \
+                     are those of the full benchmark, which is the same command without --quick)"
+                );
+            }
             if args.sharpness_study {
                 println!("\n{}", sharpness_text(&report.sequences));
             }
