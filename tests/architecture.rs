@@ -109,6 +109,53 @@ fn workspace_dependency_edges_follow_design_md() {
     );
 }
 
+/// The dev profile's rule (`Cargo.toml`, `docs/ARCHITECTURE.md`): `[profile.dev.package."*"]`
+/// optimizes every dependency and outranks `build-override`, so each proc macro must be
+/// named with `opt-level = 0`, or a clean CI spends minutes optimizing code that only runs
+/// inside the compiler. Fails on a proc macro (of the resolved graph) without its line.
+#[test]
+fn proc_macros_are_unoptimized_in_the_dev_profile() {
+    let dir = env!("CARGO_MANIFEST_DIR");
+    let metadata = MetadataCommand::new()
+        .manifest_path(format!("{dir}/Cargo.toml"))
+        .exec()
+        .expect("cargo metadata runs");
+    let manifest = std::fs::read_to_string(format!("{dir}/Cargo.toml")).expect("Cargo.toml");
+    let resolve = metadata
+        .resolve
+        .as_ref()
+        .expect("metadata has the resolved graph");
+    let mut proc_macros = Vec::new();
+    for node in &resolve.nodes {
+        let Some(package) = metadata.packages.iter().find(|p| p.id == node.id) else {
+            continue;
+        };
+        let is_member = metadata.workspace_members.contains(&package.id);
+        if !is_member && package.targets.iter().any(|t| t.is_proc_macro()) {
+            proc_macros.push(package.name.to_string());
+        }
+    }
+    proc_macros.sort();
+    proc_macros.dedup();
+    assert!(
+        proc_macros.iter().any(|n| n == "serde_derive"),
+        "no serde_derive among the proc macros {proc_macros:?}: the check would be vacuous"
+    );
+    let missing: Vec<&String> = proc_macros
+        .iter()
+        .filter(|name| {
+            !manifest
+                .lines()
+                .any(|l| l.trim() == format!("{name}.opt-level = 0"))
+        })
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "proc macros built optimized in the dev profile (add `NAME.opt-level = 0` under \
+         `[profile.dev.package]` in Cargo.toml, with their parsers if new): {missing:?}"
+    );
+}
+
 #[test]
 fn checker_flags_forbidden_edges() {
     let members: Vec<String> = [
