@@ -100,7 +100,7 @@
 //! arithmetic are vectorized (SSE2 baseline). A solve is 3 passes from 0.5 px: the second
 //! Gauss–Newton step is still 0.03–0.07 px, the third below `step_tol_px`.
 //!
-//! Accuracy ([`synth`] problems, `tests/recover.rs`): noise-free corner RMS error
+//! Accuracy ([`synth`] problems, `tests/suite/recover.rs`): noise-free corner RMS error
 //! 0.001–0.016 px; with Gaussian noise of 2/255, 0.002–0.05 px. The texture is
 //! `natural_texture` through a 1 px Gaussian PSF: `fractal_noise` has so little
 //! fine-scale contrast (RMS gradient 0.006 per px) that the Cramér–Rao bound of the
