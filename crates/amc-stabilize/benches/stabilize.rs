@@ -344,24 +344,32 @@ mod reference {
     }
 }
 
+/// The profiles' repetitions: `AMC_STAGE_REPS`, else `default`.
+fn stage_reps(default: usize) -> usize {
+    std::env::var("AMC_STAGE_REPS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(default)
+}
+
+/// The minimum wall time (s) of `reps` runs of `f`: robust to other jobs on a shared
+/// machine, unlike a mean.
+fn time_min(reps: usize, f: &mut dyn FnMut()) -> f64 {
+    let mut best = f64::INFINITY;
+    for _ in 0..reps {
+        let t = std::time::Instant::now();
+        f();
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    best
+}
+
 /// `AMC_STAGE_PROFILE=1 cargo bench -p amc-stabilize --bench stabilize`: per-stage
 /// minimum-of-N wall times (N = `AMC_STAGE_REPS`, default 5), the reference (pre-issue-7) and the current kernel
 /// interleaved (robust on a shared, loaded machine), and their outputs compared.
 fn stage_profile() {
-    use std::time::Instant;
-    let reps: usize = std::env::var("AMC_STAGE_REPS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(5);
-    let time_min = |f: &mut dyn FnMut()| {
-        let mut best = f64::INFINITY;
-        for _ in 0..reps {
-            let t = Instant::now();
-            f();
-            best = best.min(t.elapsed().as_secs_f64());
-        }
-        best
-    };
+    let reps = stage_reps(5);
+    let time_min = |f: &mut dyn FnMut()| time_min(reps, f);
     for (w, h, f, zoom, ow, oh) in [
         (320usize, 180usize, 185.0, 1.0, 240usize, 134usize),
         (1280, 720, 740.0, 320.0 / 240.0, 1280, 720),
@@ -463,10 +471,7 @@ fn stage_profile() {
 /// configurations (`AMC_PUSH_ONLY=<substring>` selects some).
 fn push_profile() {
     use std::time::Instant;
-    let reps: usize = std::env::var("AMC_STAGE_REPS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(7);
+    let reps = stage_reps(7);
     let frames_n = 90;
     // `AMC_PUSH_ONLY=<substring>`: only the configurations whose name contains it.
     let only = std::env::var("AMC_PUSH_ONLY").unwrap_or_default();
@@ -585,20 +590,8 @@ fn push_profile() {
 fn lens_profile() {
     use amc_stabilize::averaging::direct_into_distorted;
     use amc_stabilize::lens::SourceLens;
-    use std::time::Instant;
-    let reps: usize = std::env::var("AMC_STAGE_REPS")
-        .ok()
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(15);
-    let time_min = |f: &mut dyn FnMut()| {
-        let mut best = f64::INFINITY;
-        for _ in 0..reps {
-            let t = Instant::now();
-            f();
-            best = best.min(t.elapsed().as_secs_f64());
-        }
-        best
-    };
+    let reps = stage_reps(15);
+    let time_min = |f: &mut dyn FnMut()| time_min(reps, f);
     let (f, cx, cy) = (140.0, 159.5, 89.5);
     let (Ok(world), Ok(pin), Ok(kb)) = (
         RotationWorld::new(520, 320, f, 3),
