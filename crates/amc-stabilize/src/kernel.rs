@@ -416,7 +416,7 @@ impl<L: Project32> Coords for Projected<'_, L> {
 /// `embodied_core::gather::bilinear_taps`.
 #[derive(Clone, Copy)]
 pub(crate) struct Simd(
-    #[cfg(target_arch = "x86_64")] Option<pulp::x86::V3>,
+    #[cfg(target_arch = "x86_64")] pub(crate) Option<pulp::x86::V3>,
     #[cfg(not(target_arch = "x86_64"))] Option<()>,
 );
 
@@ -989,6 +989,25 @@ mod tests {
                 let mut got = RgbImage::new(1, 1, [0; 3]).unwrap();
                 downsample_box_rgb_into(&img, factor, &mut got, parallel).unwrap();
                 assert_eq!(got, want, "factor {factor}");
+            }
+        }
+        // Factor 4's groups of 8 output pixels: widths that end a group exactly at the
+        // image's end (where the last 16-byte load would leave the image), one that leaves
+        // a remainder of input columns, and rows shorter than a group; extreme values
+        // (sums up to 16 x 255, rounding at every half).
+        for (w, h) in [(320, 180), (64, 8), (32, 4), (33, 7), (130, 9), (1280, 12)] {
+            for bright in [false, true] {
+                let mut img = random_image(w, h, &mut rng);
+                if bright {
+                    for p in img.as_mut_slice() {
+                        *p = p.map(|c| if c > 127 { 255 } else { c / 16 * 16 + 8 });
+                    }
+                }
+                let mut want = RgbImage::new(1, 1, [0; 3]).unwrap();
+                img.downsample_box_into(4, &mut want).unwrap();
+                let mut got = RgbImage::new(1, 1, [0; 3]).unwrap();
+                downsample_box_rgb_into(&img, 4, &mut got, false).unwrap();
+                assert_eq!(got, want, "{w} x {h}");
             }
         }
         let mut out = RgbImage::new(1, 1, [0; 3]).unwrap();

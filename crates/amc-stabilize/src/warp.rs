@@ -429,13 +429,14 @@ pub fn downsample_box_rgb_into(
     let (w1, h1) = (w / factor, h / factor);
     ensure_size(out, w1, h1, [0; 3]);
     let data = src.as_slice();
+    let simd = kernel::Simd::detect();
     let rows = |(yo, o): (usize, &mut [[u8; 3]])| {
         kernel::dispatch(
             #[inline(always)]
             || match factor {
                 2 => box_row::<2>(data, w, yo, 0, o),
                 3 => box_row::<3>(data, w, yo, 0, o),
-                4 => box_row_4(data, w, yo, o),
+                4 => box_row_4(simd, data, w, yo, o),
                 _ => box_row::<8>(data, w, yo, 0, o),
             },
         )
@@ -451,15 +452,22 @@ pub fn downsample_box_rgb_into(
     Ok(())
 }
 
-/// [`box_row`] for `F = 4`, the default downsampling, in groups of 8 output pixels whose
-/// loops have fixed lengths (so they vectorize without bounds checks): the 4 input rows'
-/// 96 bytes summed into 16-bit column sums, the 4 sums 3 apart of each channel added
-/// (`sum_k col[i + 3k]`, the channel of `i` over 4 neighbouring pixels) and rounded to
-/// means, and the means at `i = 12 x + c` kept. The last
-/// `len % 8` pixels take [`box_row`]. Same sums, so the same rounded means.
+/// [`box_row`] for `F = 4`, the default downsampling, in groups of 8 output pixels: with
+/// AVX2, [`box_groups_4_avx2`]; otherwise loops of fixed lengths (so they vectorize
+/// without bounds checks): the 4 input rows' 96 bytes summed into 16-bit column sums, the
+/// 4 sums 3 apart of each channel added (`sum_k col[i + 3k]`, the channel of `i` over 4
+/// neighbouring pixels) and rounded to means, and the means at `i = 12 x + c` kept. The
+/// pixels after the groups take [`box_row`]. Same sums, so the same rounded means.
 #[inline(always)]
-fn box_row_4(data: &[[u8; 3]], w: usize, yo: usize, out: &mut [[u8; 3]]) {
+fn box_row_4(simd: kernel::Simd, data: &[[u8; 3]], w: usize, yo: usize, out: &mut [[u8; 3]]) {
     const G: usize = 8;
+    #[cfg(target_arch = "x86_64")]
+    if let Some(v3) = simd.0 {
+        let done = box_groups_4_avx2(v3, data, w, yo, out) * G;
+        box_row::<4>(data, w, yo, done, &mut out[done..]);
+        return;
+    }
+    let _ = simd;
     let bytes = data[yo * 4 * w..(yo * 4 + 4) * w].as_flattened();
     let stride = 3 * w;
     let groups = out.len() / G;
@@ -493,6 +501,93 @@ fn box_row_4(data: &[[u8; 3]], w: usize, yo: usize, out: &mut [[u8; 3]]) {
         o.as_flattened_mut().copy_from_slice(&px[..3 * G]);
     }
     box_row::<4>(data, w, yo, groups * G, &mut out[groups * G..]);
+}
+
+/// The 4 x 4 box means of output row `yo` in groups of 8 pixels with AVX2; returns the
+/// number of groups written (the caller finishes the row from `8 x` that). Output pixel
+/// `x`'s 4 input pixels in input row `dy` are the 12 bytes at `12 x` of that row's
+/// group: a 16-byte load (4 bytes past them, so a group whose last load would leave the
+/// image is left to the caller), shuffled within its 128-bit lane to
+/// `r0 r1 r2 r3 g0 g1 g2 g3 b0 b1 b2 b3` and summed in pairs into 16 bits
+/// (`vpmaddubsw` by ones, max 510); the 4 rows added (max 2040), the pairs added into 32
+/// bits (`vpmaddwd` by ones: the channel sums `S` of the 16 pixels, max 4080), rounded as
+/// `(S + 8) >> 4` and packed to bytes. Vector `j` holds pixels `j` (low lane) and
+/// `j + 4` (high lane), so that the packs leave pixels 0..3 and 4..7 in order in the two
+/// lanes. Same sums and rounding as [`box_row`], so the same bytes.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn box_groups_4_avx2(
+    simd: pulp::x86::V3,
+    data: &[[u8; 3]],
+    w: usize,
+    yo: usize,
+    out: &mut [[u8; 3]],
+) -> usize {
+    use core::arch::x86_64::{__m128i, __m256i};
+    use pulp::bytemuck::cast;
+    const G: usize = 8;
+    // 8 pixels' 96 bytes and the 4 bytes the last 16-byte load reads past them.
+    const WINDOW: usize = 12 * G + 4;
+    let (avx, avx2) = (simd.avx, simd.avx2);
+    // Every row from the group's first on: loads may run into the next input row (those
+    // bytes are shuffled away) but not past the image.
+    let Some(bytes) = data.get(yo * 4 * w..) else {
+        return 0;
+    };
+    let bytes = bytes.as_flattened();
+    let stride = 3 * w;
+    let channels: [i8; 16] = [0, 3, 6, 9, 1, 4, 7, 10, 2, 5, 8, 11, -1, -1, -1, -1];
+    let channels: __m256i = cast([channels, channels]);
+    // Bytes `R G B 0` of 4 pixels per lane to 12 bytes, then the two lanes' 12 bytes
+    // joined into 24 (32-bit lanes 0, 1, 2 and 4, 5, 6).
+    let compact: [i8; 16] = [0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1];
+    let compact: __m256i = cast([compact, compact]);
+    let join: __m256i = cast([0u32, 1, 2, 4, 5, 6, 7, 7]);
+    let ones8 = avx._mm256_set1_epi8(1);
+    let ones16 = avx._mm256_set1_epi16(1);
+    let eight = avx._mm256_set1_epi16(8);
+    let flat = out.as_flattened_mut();
+    let groups = flat.len() / (3 * G);
+    for g in 0..groups {
+        let s = g * 12 * G;
+        let mut acc = [avx._mm256_setzero_si256(); 4];
+        for dy in 0..4 {
+            let start = dy * stride + s;
+            let Some(row) = bytes.get(start..start + WINDOW) else {
+                return g;
+            };
+            let Ok(row) = <&[u8; WINDOW]>::try_from(row) else {
+                return g;
+            };
+            let load = |x: usize| -> __m128i {
+                let mut b = [0u8; 16];
+                b.copy_from_slice(&row[12 * x..12 * x + 16]);
+                cast(b)
+            };
+            for (j, a) in acc.iter_mut().enumerate() {
+                let v = avx2
+                    ._mm256_inserti128_si256::<1>(avx._mm256_castsi128_si256(load(j)), load(j + 4));
+                let v = avx2._mm256_shuffle_epi8(v, channels);
+                *a = avx2._mm256_add_epi16(*a, avx2._mm256_maddubs_epi16(v, ones8));
+            }
+        }
+        let sum = acc.map(|a| avx2._mm256_madd_epi16(a, ones16));
+        let mean = |a: __m256i, b: __m256i| {
+            avx2._mm256_srli_epi16::<4>(avx2._mm256_add_epi16(avx2._mm256_packs_epi32(a, b), eight))
+        };
+        let bytes8 = avx2._mm256_packus_epi16(mean(sum[0], sum[1]), mean(sum[2], sum[3]));
+        let px = avx2._mm256_permutevar8x32_epi32(avx2._mm256_shuffle_epi8(bytes8, compact), join);
+        let px: [u8; 32] = cast(px);
+        // 32-byte store where the row has room (the last 8 bytes are the next group's, written
+        // after), else the 24 bytes.
+        let d = 3 * G * g;
+        if let Some(o) = flat.get_mut(d..d + 32) {
+            o.copy_from_slice(&px);
+        } else if let Some(o) = flat.get_mut(d..d + 3 * G) {
+            o.copy_from_slice(&px[..3 * G]);
+        }
+    }
+    groups
 }
 
 /// Output pixels per block of [`box_row`] (its column sums stay on the stack).
