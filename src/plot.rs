@@ -373,6 +373,42 @@ impl Figure {
     }
 }
 
+/// A `size` strip of RGB bytes (row-major, 3 per pixel) with `labels` centred in equal
+/// columns, white on dark grey: the captions above the panels of a side-by-side video.
+///
+/// # Errors
+/// When the text cannot be drawn.
+pub fn caption_strip(size: (u32, u32), labels: &[&str]) -> Result<Vec<u8>> {
+    register_font();
+    let (w, h) = size;
+    let mut rgb = vec![0u8; w as usize * h as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
+        root.fill(&CAPTION_BACKGROUND)
+            .map_err(|e| anyhow!("caption: {e}"))?;
+        let style = TextStyle::from(("sans-serif", 0.7 * f64::from(h)).into_font())
+            .color(&WHITE)
+            .pos(plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Center,
+                plotters::style::text_anchor::VPos::Center,
+            ));
+        for (area, label) in root
+            .split_evenly((1, labels.len().max(1)))
+            .iter()
+            .zip(labels)
+        {
+            let (aw, ah) = area.dim_in_pixel();
+            area.draw_text(label, &style, ((aw / 2) as i32, (ah / 2) as i32))
+                .map_err(|e| anyhow!("caption {label:?}: {e}"))?;
+        }
+        root.present().map_err(|e| anyhow!("caption: {e}"))?;
+    }
+    Ok(rgb)
+}
+
+/// The background of [`caption_strip`].
+pub const CAPTION_BACKGROUND: RGBColor = RGBColor(24, 24, 24);
+
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used)]
@@ -409,6 +445,28 @@ mod tests {
         let non_white = img.pixels().filter(|p| p.0 != [255, 255, 255]).count();
         assert!(non_white > 2000, "only {non_white} non-white pixels");
         assert!(img.pixels().any(|p| p.0 == [31, 119, 180]));
+    }
+
+    /// Each label is drawn inside its own column: bright pixels in every column, none in
+    /// an empty one, the background elsewhere.
+    #[test]
+    fn caption_strip_draws_each_label_in_its_column() {
+        let (w, h) = (600u32, 20u32);
+        let rgb = caption_strip((w, h), &["input", "", "saccade (5.15)"]).unwrap();
+        assert_eq!(rgb.len(), (w * h * 3) as usize);
+        let bright_in = |x0: u32, x1: u32| {
+            (0..h)
+                .flat_map(|y| (x0..x1).map(move |x| ((y * w + x) * 3) as usize))
+                .filter(|&i| rgb[i] > 128)
+                .count()
+        };
+        assert!(bright_in(0, 200) > 20, "first label");
+        assert_eq!(bright_in(200, 400), 0, "empty label");
+        assert!(
+            bright_in(400, 600) > 2 * bright_in(0, 200),
+            "longer label, more ink"
+        );
+        assert_eq!(&rgb[..3], &[24, 24, 24]);
     }
 
     #[test]
