@@ -475,7 +475,21 @@ fn push_profile() {
     let frames_n = 90;
     // `AMC_PUSH_ONLY=<substring>`: only the configurations whose name contains it.
     let only = std::env::var("AMC_PUSH_ONLY").unwrap_or_default();
-    let profile = |name: &str, cam: Camera, frames: &[RgbImage], params: StabilizerParams| {
+    // `AMC_PUSH_COLD=<MB>`: before every push, write and read a buffer of that size (more
+    // than the last-level cache), untimed, as the benchmark binary's renderer does
+    // between frames: the stabilizer's own state then comes from memory.
+    let cold_mb: usize = std::env::var("AMC_PUSH_COLD")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(0);
+    let mut evict = vec![0u64; cold_mb << 17];
+    let mut evict_caches = move || {
+        for (i, v) in evict.iter_mut().enumerate() {
+            *v = v.wrapping_add(i as u64);
+        }
+        std::hint::black_box(evict.iter().fold(0u64, |a, &v| a ^ v));
+    };
+    let mut profile = |name: &str, cam: Camera, frames: &[RgbImage], params: StabilizerParams| {
         if !name.contains(only.as_str()) {
             return;
         }
@@ -486,6 +500,9 @@ fn push_profile() {
             };
             let mut out = stab.output_buffer();
             for (i, b) in best.iter_mut().enumerate() {
+                if cold_mb > 0 {
+                    evict_caches();
+                }
                 let t = Instant::now();
                 let _ = stab.push_into(&frames[i % frames.len()], &mut out);
                 *b = b.min(t.elapsed().as_secs_f64());
@@ -493,9 +510,14 @@ fn push_profile() {
         }
         let t: f64 = best[6..].iter().sum::<f64>() / (frames_n - 6) as f64;
         println!(
-            "{name:<40} {:8.3} ms/frame  {:7.1} fps  (per-frame min of {reps})",
+            "{name:<40} {:8.3} ms/frame  {:7.1} fps  (per-frame min of {reps}{})",
             1e3 * t,
-            1.0 / t
+            1.0 / t,
+            if cold_mb > 0 {
+                format!(", caches evicted by {cold_mb} MB before each push")
+            } else {
+                String::new()
+            }
         );
     };
     let small = StabilizerParams {
