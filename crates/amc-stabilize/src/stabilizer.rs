@@ -198,7 +198,7 @@ impl Default for StabilizerParams {
             lk_pyramid_levels: 3,
             lk_template_margin: 0.0,
             lk_max_iterations: 30,
-            lk_step_tol_px: 5e-3,
+            lk_step_tol_px: 0.02,
             lk_coarse_step_tol_px: Some(0.05),
             lk_warm_start: LkWarmStart::Previous,
             lk_accelerate: true,
