@@ -138,8 +138,11 @@ pub struct StabilizerParams {
     /// Rotation solver iteration cap per frame (default 30).
     pub lk_max_iterations: usize,
     /// Rotation solver stopping tolerance: stop when the next Gauss–Newton step moves no
-    /// frame corner by more than this (processing pixels; default 0.005, about 0.0015° at
-    /// 320 x 180 and 80° field of view).
+    /// frame corner by more than this (processing pixels; default 0.02, about 0.006° at
+    /// 320 x 180 and 80° field of view: a tenth of the error that blur, parallax and the
+    /// rolling shutter leave on the benchmark's flights, whose frame-to-frame errors and
+    /// image metrics are the same as with 0.005 to 3 digits, with a fifth fewer passes at
+    /// the finest level; see `docs/amc-stabilize.md`).
     pub lk_step_tol_px: f64,
     /// Stopping tolerance of the coarse pyramid levels, in pixels of each level (default
     /// 0.05; `None`: `lk_step_tol_px`, every level alike). A coarse level only
