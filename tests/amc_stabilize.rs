@@ -249,6 +249,35 @@ fn an_input_that_does_not_exist_is_named_in_the_error() {
 }
 
 #[test]
+fn an_output_named_like_a_video_file_is_refused_before_anything_is_written() {
+    let dir = std::env::temp_dir().join(format!("embodied-amc-out-{}", std::process::id()));
+    let frames = shifted_frames(&dir);
+    let file_like = dir.join("stable.mp4");
+    let out = amc_stabilize(
+        &[frames.to_str().unwrap(), "-o", file_like.to_str().unwrap()],
+        &[],
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(stderr.contains("names the output folder"), "{stderr}");
+    assert!(
+        stderr.contains("-o ") && stderr.contains("stable "),
+        "{stderr}"
+    );
+    assert!(!file_like.exists(), "no folder named stable.mp4");
+    // An existing folder of that name is taken as it is.
+    std::fs::create_dir_all(&file_like).unwrap();
+    let ok = stabilize_folder(&frames, &file_like, &[]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    assert!(file_like.join("results.json").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn an_input_that_breaks_off_keeps_the_frames_before_it() {
     let dir = std::env::temp_dir().join(format!("embodied-amc-break-{}", std::process::id()));
     let frames = shifted_frames(&dir);

@@ -1773,6 +1773,7 @@ pub fn run_benchmark(opts: &BenchmarkOptions) -> Result<BenchmarkReport> {
     let config = config_for(opts);
     // The processing resolution stays 320 x 180 (the dissertation's) at any input size.
     let downsample = (config.width / 320).max(1);
+    check_output_folder(&opts.out)?;
     std::fs::create_dir_all(&opts.out)
         .with_context(|| format!("cannot create {}", opts.out.display()))?;
     let plot_name = opts.plot_sequence.clone().unwrap_or_else(|| {
@@ -2363,6 +2364,36 @@ pub fn write_orientation_tum(path: &Path, orientations: &[[f64; 4]], fps: f64) -
     Ok(())
 }
 
+/// File name endings that `-o` (an output folder) is refused with: a user who writes
+/// `-o stable.mp4` means a video file and would otherwise get a folder of that name.
+const FILE_LIKE_OUTPUT_ENDINGS: [&str; 12] = [
+    "mp4", "mkv", "mov", "avi", "webm", "m4v", "mcap", "png", "jpg", "jpeg", "csv", "json",
+];
+
+/// `out` must name a folder: an existing directory, or a new path whose name does not end
+/// like a file of [`FILE_LIKE_OUTPUT_ENDINGS`].
+fn check_output_folder(out: &Path) -> Result<()> {
+    if out.is_dir() {
+        return Ok(());
+    }
+    let ending = out
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    if let Some(e) = ending.filter(|e| FILE_LIKE_OUTPUT_ENDINGS.contains(&e.as_str())) {
+        let folder = out.with_extension("");
+        bail!(
+            "-o/--out names the output folder, and {} looks like a .{e} file: give a folder, \
+             e.g. -o {} (the stabilized video is written into it as \
+             <input name>_stabilized.mp4, next to metrics.csv, results.json, metrics.png, \
+             orientation_tum.txt and the .gcsv log)",
+            out.display(),
+            folder.display()
+        );
+    }
+    Ok(())
+}
+
 /// Stabilizes a real input: writes the stabilized video (or frames), `metrics.csv`,
 /// `results.json`, `metrics.png`, `orientation_tum.txt` and `<stem>.gcsv` into the
 /// output folder.
@@ -2370,6 +2401,7 @@ pub fn write_orientation_tum(path: &Path, orientations: &[[f64; 4]], fps: f64) -
 /// # Errors
 /// On input, camera, stabilizer or file errors.
 pub fn stabilize_input(opts: &InputOptions) -> Result<InputReport> {
+    check_output_folder(&opts.out)?;
     std::fs::create_dir_all(&opts.out)
         .with_context(|| format!("cannot create {}", opts.out.display()))?;
     let (mut source, fps) = FrameSource::open(&opts.input, opts.topic.as_deref(), opts.fps)?;
