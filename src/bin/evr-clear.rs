@@ -37,7 +37,7 @@ struct Args {
     #[arg(long, default_value_t = 0.0)]
     turning_radius_cm: f64,
     /// Output folder.
-    #[arg(long, default_value = "results/evr-clear")]
+    #[arg(short = 'o', long, default_value = "results/evr-clear")]
     out: PathBuf,
 }
 

@@ -32,7 +32,7 @@ struct Args {
     #[arg(long)]
     trials: Option<usize>,
     /// Output folder.
-    #[arg(long, default_value = "results/evr-touch")]
+    #[arg(short = 'o', long, default_value = "results/evr-touch")]
     out: PathBuf,
 }
 

@@ -32,7 +32,7 @@ struct Args {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Output folder.
-    #[arg(long, default_value = "results")]
+    #[arg(short = 'o', long, default_value = "results")]
     out: PathBuf,
     /// Run only the experiments whose name contains this (repeatable).
     #[arg(long)]

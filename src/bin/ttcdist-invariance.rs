@@ -32,7 +32,7 @@ struct Args {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Output folder.
-    #[arg(long, default_value = "results/ttcdist-invariance")]
+    #[arg(short = 'o', long, default_value = "results/ttcdist-invariance")]
     out: PathBuf,
     /// Actuator gains to try (repeatable); default 1 and 2.
     #[arg(long = "b")]

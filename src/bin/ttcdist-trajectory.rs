@@ -46,7 +46,7 @@ struct Args {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Output folder: results.json, TUM files, plots.
-    #[arg(long)]
+    #[arg(short = 'o', long)]
     out: Option<PathBuf>,
     /// Number of synthetic sequences (1-10, from seq1).
     #[arg(long, default_value_t = 10)]
