@@ -129,6 +129,7 @@ fn bench(c: &mut Criterion) {
             &frames,
             StabilizerParams {
                 lk_selection: LkSelection::Subsample(16_000),
+                lk_finest_row_step: 1,
                 ..small.clone()
             },
         );
@@ -584,6 +585,34 @@ fn push_profile() {
             ..full
         };
         profile("saccade_fisheye_1280x720_full_output", cam, &frames, sacc);
+    }
+    // `AMC_PUSH_FLIGHT=<sequence>` (e.g. FF2): the synthetic benchmark's own frames
+    // (embodied-sim, full settings, seed 1, frames 0..90 rendered once), the path its
+    // `fps_stab` times: rotation with translation parallax, rolling shutter, motion blur
+    // and corrupted rows take more Gauss–Newton passes than the pure shake above.
+    if let Ok(name) = std::env::var("AMC_PUSH_FLIGHT")
+        && let Some(spec) = embodied_sim::flight_benchmark::sequence(&name)
+        && let Ok(seq) = embodied_sim::flight_benchmark::FlightSequence::new(
+            &spec,
+            &embodied_sim::flight_benchmark::BenchmarkConfig::full(),
+            1,
+        )
+    {
+        let frames: Vec<RgbImage> = (0..frames_n)
+            .filter_map(|i| seq.render(i).ok().map(|f| f.image))
+            .collect();
+        let p = StabilizerParams {
+            parallel: false,
+            ..StabilizerParams::default()
+        };
+        if frames.len() == frames_n {
+            profile(
+                &format!("smooth_flight_{name}_processing"),
+                *seq.camera(),
+                &frames,
+                p,
+            );
+        }
     }
     if let (Ok(world), Ok(model)) = (
         RotationWorld::new(1600, 1000, 740.0, 2),

@@ -246,8 +246,10 @@ impl RecursiveAverage {
         let interpolate = lens
             .is_some_and(|l| kernel::interpolates(l, std::slice::from_ref(map), (w, self.height)));
         let warped = &mut self.warped[slot];
-        // Per row: subtract the leaving frame, warp the new one into its slot, add it.
-        let row = |y: usize, (rb, (ga, wp)): (&mut [u32], (&mut [u32], &mut [u32]))| {
+        // Per band of `kernel::KNOT` rows (the bands of the direct average's sweep):
+        // subtract the leaving frame, warp the new one into its slot, add it.
+        let band = kernel::KNOT * w;
+        let rows = |b: usize, (rb, (ga, wp)): (&mut [u32], (&mut [u32], &mut [u32]))| {
             kernel::dispatch(
                 #[inline(always)]
                 || {
@@ -259,15 +261,16 @@ impl RecursiveAverage {
                     }
                 },
             );
+            let y0 = b * kernel::KNOT;
             match lens.map(|l| (l, &l.lens)) {
-                None => kernel::warp_row_packed(source, &kernel::Homography, map, y, wp),
+                None => kernel::warp_rows_packed(source, &kernel::Homography, map, (y0, w), wp),
                 Some((source_lens, Lens32::KannalaBrandt(lens))) => {
                     let c = kernel::Projected::new(source_lens, lens, interpolate);
-                    kernel::warp_row_packed(source, &c, map, y, wp)
+                    kernel::warp_rows_packed(source, &c, map, (y0, w), wp)
                 }
                 Some((source_lens, Lens32::RadTan(lens))) => {
                     let c = kernel::Projected::new(source_lens, lens, interpolate);
-                    kernel::warp_row_packed(source, &c, map, y, wp)
+                    kernel::warp_rows_packed(source, &c, map, (y0, w), wp)
                 }
             };
             kernel::dispatch(
@@ -282,16 +285,20 @@ impl RecursiveAverage {
         };
         if use_parallel(parallel, w * self.height) {
             self.sums_rb
-                .par_chunks_mut(w)
-                .zip(self.sums_ga.par_chunks_mut(w).zip(warped.par_chunks_mut(w)))
+                .par_chunks_mut(band)
+                .zip(
+                    self.sums_ga
+                        .par_chunks_mut(band)
+                        .zip(warped.par_chunks_mut(band)),
+                )
                 .enumerate()
-                .for_each(|(y, r)| row(y, r));
+                .for_each(|(b, r)| rows(b, r));
         } else {
             self.sums_rb
-                .chunks_mut(w)
-                .zip(self.sums_ga.chunks_mut(w).zip(warped.chunks_mut(w)))
+                .chunks_mut(band)
+                .zip(self.sums_ga.chunks_mut(band).zip(warped.chunks_mut(band)))
                 .enumerate()
-                .for_each(|(y, r)| row(y, r));
+                .for_each(|(b, r)| rows(b, r));
         }
         self.next = (slot + 1) % self.capacity;
         if !full {

@@ -20,6 +20,16 @@
 //! interpolation and masked accumulation (vectorized). The row
 //! functions run inside a `pulp` dispatch, so the loops are compiled for AVX-512 or AVX2/FMA when
 //! the CPU has them (safe code; the binary still runs on any x86-64).
+//!
+//! A distorted source whose lens is interpolated ([`Coords::banded`]) is swept in bands of
+//! [`KNOT`] output rows instead, each in segments of [`BAND_SEGMENT`] pixels: per segment
+//! and source the exact projections at the band's four knot rows ([`Band`]), then the
+//! band's rows, whose knots are the cubic across those rows. The lens is evaluated at 4
+//! rows per 8 and in one long loop, instead of at every row in two vectors per chunk (the
+//! chains of the lens polynomials are latency-bound): −4.6 % for the benchmark's 6-frame
+//! fisheye average at 240 x 134, −7 % for the 720p fisheye output. The direct
+//! ([`direct_rows`]) and the recursive ([`warp_rows_packed`]) averages sweep the same
+//! bands, so they sample the same positions and agree bit for bit.
 
 use embodied_core::camera::lens32::{Lens32, Project32};
 use embodied_core::gather::TapIndices;
@@ -85,6 +95,9 @@ pub(crate) struct Scratch {
     pos: Positions,
     /// The four taps of each sample: top-left, top-right, bottom-left, bottom-right.
     taps: [[u32; CHUNK]; 4],
+    /// The lens knots of the current band ([`Coords::prepare_band`]; inactive outside
+    /// [`direct_rows`]' banded sweep).
+    band: Band,
 }
 
 /// The source taps of each sample of a chunk ([`Coords::positions`]): the top-left tap
@@ -112,6 +125,7 @@ impl Scratch {
                 ys: [0; CHUNK],
             },
             taps: [[0; CHUNK]; 4],
+            band: Band::new(),
         }
     }
 }
@@ -121,6 +135,17 @@ impl Scratch {
 /// ([`Projected`], distorted sources sampled once). Selected once per call, so the
 /// pinhole loop carries no per-sample work for the distorted case.
 pub(crate) trait Coords: Sync {
+    /// Whether [`direct_rows`] should sweep the output in bands of [`KNOT`] rows and call
+    /// [`Coords::prepare_band`] per band, segment and source (an interpolated lens).
+    fn banded(&self) -> bool {
+        false
+    }
+
+    /// Sets up `scratch`'s [`Band`] for `map` at the band of rows `y0 ..< y0 + KNOT`
+    /// (`y0` a multiple of [`KNOT`]) and the segment of [`BAND_SEGMENT`] output pixels from
+    /// `x0`.
+    fn prepare_band(&self, _map: &PixelMap, _y0: usize, _x0: usize, _scratch: &mut Scratch) {}
+
     /// Fills `idx`, `wx`, `wy`, `ok` of `scratch` for output pixels `(x0 + k, y)`,
     /// `k < len <= CHUNK`, of a `w x h` source (`w, h >= 2`).
     #[allow(clippy::too_many_arguments)]
@@ -161,6 +186,56 @@ pub(crate) const KNOT: usize = 8;
 /// interval `i` uses knots `i - 1 ..= i + 2`), padded to two 8-lane vectors.
 const KNOTS: usize = 16;
 const _: () = assert!(CHUNK % KNOT == 0 && CHUNK / KNOT + 3 <= KNOTS);
+/// Output pixels per segment of a band ([`Band`]): the sums of a band's [`KNOT`] rows
+/// over one segment stay in L1 (16 KB).
+pub(crate) const BAND_SEGMENT: usize = 256;
+/// Knot columns of a band: those of its last chunk's window end at
+/// `BAND_SEGMENT / KNOT + KNOTS - CHUNK / KNOT`.
+const BAND_KNOTS: usize = BAND_SEGMENT / KNOT + KNOTS - CHUNK / KNOT;
+const _: () = assert!(BAND_SEGMENT % CHUNK == 0 && BAND_KNOTS % 8 == 0);
+
+/// The lens knots of one source map around one band of [`KNOT`] output rows and one
+/// segment of [`BAND_SEGMENT`] pixels: the exact projections at rows `y0 + (r - 1) KNOT`,
+/// `r < 4`, and columns `x0 + (c - 1) KNOT`, `c < BAND_KNOTS`. A row of the band takes
+/// its knots from the cubic through these four rows (the same Lagrange weights as along
+/// a row), so the lens is evaluated at 4 rows per 8 instead of at every row, in one long
+/// independent loop instead of two vectors per chunk.
+pub(crate) struct Band {
+    active: bool,
+    y0: usize,
+    x0: usize,
+    u: [[f32; BAND_KNOTS]; 4],
+    v: [[f32; BAND_KNOTS]; 4],
+    seen: [[bool; BAND_KNOTS]; 4],
+}
+
+impl Band {
+    /// An inactive band (no knots yet).
+    #[inline(always)]
+    fn new() -> Self {
+        Self {
+            active: false,
+            y0: 0,
+            x0: 0,
+            u: [[0.0; BAND_KNOTS]; 4],
+            v: [[0.0; BAND_KNOTS]; 4],
+            seen: [[false; BAND_KNOTS]; 4],
+        }
+    }
+
+    /// The first knot column of the chunk of output pixels `(x0 .., y)` when this band
+    /// holds its knots.
+    #[inline(always)]
+    fn column_of(&self, y: usize, x0: usize) -> Option<usize> {
+        let dx = x0.checked_sub(self.x0)?;
+        let inside = self.active
+            && y >= self.y0
+            && y < self.y0 + KNOT
+            && dx % KNOT == 0
+            && dx / KNOT + KNOTS <= BAND_KNOTS;
+        inside.then_some(dx / KNOT)
+    }
+}
 /// Largest interpolation error (px) [`Projected::new`] accepts at its check points; above
 /// it the lens is evaluated at every pixel.
 pub(crate) const MAX_INTERPOLATION_ERROR_PX: f32 = 1e-3;
@@ -228,23 +303,34 @@ impl<'a, L: Project32> Projected<'a, L> {
     fn interpolation_ok(&self, map: &PixelMap, w: usize, h: usize) -> bool {
         let m = self.source.ray_matrix(&map.m);
         let last = (w - 1) / KNOT - 1;
+        let at = |x: f32, y: f32| {
+            let (rx, ry, rz) = ray_at(&m, x, y);
+            self.lens.project(rx, ry, rz)
+        };
+        // The cubic's error at the middle of the interval from `p` along `d` (one knot
+        // spacing), `None` where the lens does not see a knot (the kernel evaluates
+        // exactly there).
+        let cubic_error = |(x, y): (f32, f32), (dx, dy): (f32, f32)| -> Option<f32> {
+            let kn = [-1.0f32, 0.0, 1.0, 2.0].map(|j| at(x + j * dx, y + j * dy));
+            let (u, v, seen) = at(x + 0.5 * dx, y + 0.5 * dy);
+            if !(seen && kn.iter().all(|k| k.2 && k.0.is_finite() && k.1.is_finite())) {
+                return None;
+            }
+            let wt = cubic_weights(0.5);
+            let ui: f32 = (0..4).map(|j| wt[j] * kn[j].0).sum();
+            let vi: f32 = (0..4).map(|j| wt[j] * kn[j].1).sum();
+            Some((ui - u).abs().max((vi - v).abs()))
+        };
+        let k = KNOT as f32;
         for y in [0, h / 2, h.saturating_sub(1)] {
             for i in [0, last / 2, last] {
-                let at = |x: f32| {
-                    let (rx, ry, rz) = ray_at(&m, x, y as f32);
-                    self.lens.project(rx, ry, rz)
-                };
                 let x0 = (i * KNOT) as f32;
-                let kn = [-1.0f32, 0.0, 1.0, 2.0].map(|j| at(x0 + j * KNOT as f32));
-                let (u, v, seen) = at(x0 + 0.5 * KNOT as f32);
-                if !(seen && kn.iter().all(|k| k.2 && k.0.is_finite() && k.1.is_finite())) {
-                    // Where the lens does not see a knot the kernel evaluates exactly.
-                    continue;
-                }
-                let wt = cubic_weights(0.5);
-                let ui: f32 = (0..4).map(|j| wt[j] * kn[j].0).sum();
-                let vi: f32 = (0..4).map(|j| wt[j] * kn[j].1).sum();
-                let err = (ui - u).abs().max((vi - v).abs());
+                // Along the row, and across the rows of its band (the banded sweep,
+                // [`direct_bands`], interpolates the knots of a row between the band's
+                // knot rows): to leading order the errors add.
+                let along = cubic_error((x0, y as f32), (k, 0.0));
+                let across = cubic_error((x0, (y / KNOT * KNOT) as f32), (0.0, k));
+                let err = along.unwrap_or(0.0) + across.unwrap_or(0.0);
                 // NaN (a degenerate cubic) refuses too.
                 if err.is_nan() || err > MAX_INTERPOLATION_ERROR_PX {
                     return false;
@@ -322,10 +408,15 @@ impl<L: Project32> Projected<'_, L> {
     /// sees its ray: `sink(k, u, v, seen)`. Interpolated between knots when
     /// `self.interpolate` (then also called for the pixels of the last interval past
     /// `len`, which the caller does not read), exact otherwise.
+    ///
+    /// With `band` (holding this chunk's knots, [`Band::column_of`]) the knots of row `y`
+    /// come from the cubic through the band's four knot rows; a knot that one of those
+    /// rows does not see is projected exactly at `y`.
     #[inline(always)]
     pub(crate) fn for_each_position(
         &self,
         m: &[f32; 9],
+        band: Option<&Band>,
         y: usize,
         x0: usize,
         len: usize,
@@ -347,17 +438,56 @@ impl<L: Project32> Projected<'_, L> {
             }
             return;
         }
-        // The exact projection at the knots `x0 + (j - 1) KNOT` (an 8-lane loop) ...
+        // The knots `x0 + (j - 1) KNOT` of this row: exact projections (an 8-lane loop) or
+        // from the band's knot rows ...
         let mut ku = [0.0f32; KNOTS];
         let mut kv = [0.0f32; KNOTS];
         let mut kok = [false; KNOTS];
-        for j in 0..KNOTS {
+        let knot = |j: usize| {
             let xf = (x0 + (j as i32 - 1) * KNOT as i32) as f32;
             let (rx, ry, rz) = (m[0] * xf + c0, m[3] * xf + c1, m[6] * xf + c2);
             let (u, v, seen) = self.lens.project(rx, ry, rz);
-            ku[j] = u;
-            kv[j] = v;
-            kok[j] = seen && u.is_finite() && v.is_finite();
+            (u, v, seen && u.is_finite() && v.is_finite())
+        };
+        match band.and_then(|b| Some((b, b.column_of(y, x0 as usize)?))) {
+            Some((b, c)) => {
+                let t = y - b.y0;
+                let [a, cw, d] = [WEIGHTS[0][t], WEIGHTS[2][t], WEIGHTS[3][t]];
+                let col =
+                    |r: &[f32; BAND_KNOTS]| -> [f32; KNOTS] { core::array::from_fn(|j| r[c + j]) };
+                let (u0, u1, u2, u3) = (col(&b.u[0]), col(&b.u[1]), col(&b.u[2]), col(&b.u[3]));
+                let (v0, v1, v2, v3) = (col(&b.v[0]), col(&b.v[1]), col(&b.v[2]), col(&b.v[3]));
+                let mut all = true;
+                for j in 0..KNOTS {
+                    // Relative to the band's first row, as along a row.
+                    ku[j] =
+                        u1[j] + (a * (u0[j] - u1[j]) + cw * (u2[j] - u1[j]) + d * (u3[j] - u1[j]));
+                    kv[j] =
+                        v1[j] + (a * (v0[j] - v1[j]) + cw * (v2[j] - v1[j]) + d * (v3[j] - v1[j]));
+                    let seen =
+                        b.seen[0][c + j] & b.seen[1][c + j] & b.seen[2][c + j] & b.seen[3][c + j];
+                    kok[j] = seen;
+                    all &= seen;
+                }
+                if !all {
+                    for j in 0..KNOTS {
+                        if !kok[j] {
+                            (ku[j], kv[j], kok[j]) = knot(j);
+                        }
+                    }
+                }
+            }
+            None => {
+                // Written out (not through `knot`) so that it stays an 8-lane loop.
+                for j in 0..KNOTS {
+                    let xf = (x0 + (j as i32 - 1) * KNOT as i32) as f32;
+                    let (rx, ry, rz) = (m[0] * xf + c0, m[3] * xf + c1, m[6] * xf + c2);
+                    let (u, v, seen) = self.lens.project(rx, ry, rz);
+                    ku[j] = u;
+                    kv[j] = v;
+                    kok[j] = seen && u.is_finite() && v.is_finite();
+                }
+            }
         }
         // ... and the cubic through the four knots around each interval. Where the lens
         // does not see one of them (the edge of its field) the interval is exact: the
@@ -387,7 +517,41 @@ impl<L: Project32> Projected<'_, L> {
     }
 }
 
+impl<L: Project32> Projected<'_, L> {
+    /// The band's knots ([`Band`]) for `map`: exact projections at its four knot rows.
+    #[inline(always)]
+    fn fill_band(&self, map: &PixelMap, y0: usize, x0: usize, band: &mut Band) {
+        let m = self.source.ray_matrix(&map.m);
+        for r in 0..4 {
+            let yf = (y0 as i32 + (r as i32 - 1) * KNOT as i32) as f32;
+            let (c0, c1, c2) = (m[1] * yf + m[2], m[4] * yf + m[5], m[7] * yf + m[8]);
+            for c in 0..BAND_KNOTS {
+                let xf = (x0 as i32 + (c as i32 - 1) * KNOT as i32) as f32;
+                let (rx, ry, rz) = (m[0] * xf + c0, m[3] * xf + c1, m[6] * xf + c2);
+                let (u, v, seen) = self.lens.project(rx, ry, rz);
+                band.u[r][c] = u;
+                band.v[r][c] = v;
+                band.seen[r][c] = seen && u.is_finite() && v.is_finite();
+            }
+        }
+        band.active = true;
+        band.y0 = y0;
+        band.x0 = x0;
+    }
+}
+
 impl<L: Project32> Coords for Projected<'_, L> {
+    fn banded(&self) -> bool {
+        self.interpolate
+    }
+
+    #[inline(always)]
+    fn prepare_band(&self, map: &PixelMap, y0: usize, x0: usize, scratch: &mut Scratch) {
+        if self.interpolate {
+            self.fill_band(map, y0, x0, &mut scratch.band);
+        }
+    }
+
     #[inline(always)]
     fn positions(
         &self,
@@ -402,8 +566,8 @@ impl<L: Project32> Coords for Projected<'_, L> {
         let (wm1, hm1) = ((w - 1) as f32, (h - 1) as f32);
         let (wm2, hm2) = ((w - 2) as i32, (h - 2) as i32);
         let m = self.source.ray_matrix(&map.m);
-        let pos = &mut scratch.pos;
-        self.for_each_position(&m, y, x0, len, |k, u, v, seen| {
+        let Scratch { pos, band, .. } = scratch;
+        self.for_each_position(&m, Some(band), y, x0, len, |k, u, v, seen| {
             // NaN (no ray, a degenerate one) fails every comparison.
             let inside = seen && u >= 0.0 && v >= 0.0 && u <= wm1 && v <= hm1;
             taps(u, v, inside, w, wm2, hm2, k, pos);
@@ -467,6 +631,7 @@ pub(crate) fn accumulate<S: WarpSource + ?Sized, C: Coords + ?Sized>(
                 ys,
             },
         taps,
+        ..
     } = scratch;
     if ok[..len].iter().all(|&o| o == 0) {
         return;
@@ -588,6 +753,9 @@ pub(crate) fn direct_rows<S: WarpSource, C: Coords + ?Sized>(
     if w == 0 {
         return 0;
     }
+    if coords.banded() {
+        return direct_bands(sources, coords, maps, (y0, w), out, valid);
+    }
     dispatch(
         #[inline(always)]
         || {
@@ -631,15 +799,97 @@ pub(crate) fn direct_rows<S: WarpSource, C: Coords + ?Sized>(
     )
 }
 
-/// One output row of a single warp (5.13) into packed words `R | G << 8 | B << 16 |
-/// covered << 24` (0 where not covered); returns the number of covered pixels.
-pub(crate) fn warp_row_packed<S: WarpSource + ?Sized, C: Coords + ?Sized>(
+/// [`direct_rows`] for [`Coords::banded`] coordinates: bands of [`KNOT`] rows (aligned
+/// to multiples of [`KNOT`] in the whole output, so a task's first and last bands may be
+/// partial), each in segments of [`BAND_SEGMENT`] pixels; per segment and source the
+/// band's lens knots are prepared once and the band's rows accumulated, then the means
+/// written.
+fn direct_bands<S: WarpSource, C: Coords + ?Sized>(
+    sources: &[S],
+    coords: &C,
+    maps: &[PixelMap],
+    (y0, w): (usize, usize),
+    out: &mut [[u8; 3]],
+    valid: &mut [u8],
+) -> usize {
+    let total = sources.len() as u32;
+    let rows = out.len().min(valid.len()) / w;
+    dispatch(
+        #[inline(always)]
+        || {
+            let mut rb = [[0u32; BAND_SEGMENT]; KNOT];
+            let mut ga = [[0u32; BAND_SEGMENT]; KNOT];
+            let mut scratch = Scratch::new();
+            let simd = Simd::detect();
+            let mut nvalid = 0;
+            let end = y0 + rows;
+            let mut y = y0;
+            while y < end {
+                let band_y0 = y / KNOT * KNOT;
+                let n = (band_y0 + KNOT).min(end) - y;
+                for sx0 in (0..w).step_by(BAND_SEGMENT) {
+                    let len = (w - sx0).min(BAND_SEGMENT);
+                    for r in 0..n {
+                        rb[r][..len].fill(0);
+                        ga[r][..len].fill(0);
+                    }
+                    for (s, map) in sources.iter().zip(maps) {
+                        coords.prepare_band(map, band_y0, sx0, &mut scratch);
+                        for r in 0..n {
+                            for (ci, (rb, ga)) in rb[r][..len]
+                                .chunks_mut(CHUNK)
+                                .zip(ga[r][..len].chunks_mut(CHUNK))
+                                .enumerate()
+                            {
+                                accumulate(
+                                    simd,
+                                    s,
+                                    coords,
+                                    map,
+                                    y + r,
+                                    sx0 + ci * CHUNK,
+                                    rb,
+                                    ga,
+                                    &mut scratch,
+                                );
+                            }
+                        }
+                    }
+                    for r in 0..n {
+                        let at = (y + r - y0) * w + sx0;
+                        nvalid += write_means(
+                            &rb[r][..len],
+                            &ga[r][..len],
+                            total,
+                            &mut out[at..at + len],
+                            &mut valid[at..at + len],
+                        );
+                    }
+                }
+                y += n;
+            }
+            nvalid
+        },
+    )
+}
+
+/// Output rows `y0, y0 + 1, ...` of a single warp (5.13) into packed words `R | G << 8 |
+/// B << 16 | covered << 24` (0 where not covered), `out` holding whole rows of width `w`;
+/// returns the number of covered pixels. [`Coords::banded`] coordinates are swept in
+/// bands as [`direct_rows`] sweeps them, so the recursive average (5.15) samples exactly
+/// where the direct average (5.14) does.
+pub(crate) fn warp_rows_packed<S: WarpSource + ?Sized, C: Coords + ?Sized>(
     src: &S,
     coords: &C,
     map: &PixelMap,
-    y: usize,
+    (y0, w): (usize, usize),
     out: &mut [u32],
 ) -> usize {
+    if w == 0 {
+        return 0;
+    }
+    let rows = out.len() / w;
+    let banded = coords.banded();
     dispatch(
         #[inline(always)]
         || {
@@ -648,25 +898,44 @@ pub(crate) fn warp_row_packed<S: WarpSource + ?Sized, C: Coords + ?Sized>(
             let mut scratch = Scratch::new();
             let simd = Simd::detect();
             let mut n = 0;
-            for (ci, oc) in out.chunks_mut(CHUNK).enumerate() {
-                let len = oc.len();
-                rb[..len].fill(0);
-                ga[..len].fill(0);
-                accumulate(
-                    simd,
-                    src,
-                    coords,
-                    map,
-                    y,
-                    ci * CHUNK,
-                    &mut rb[..len],
-                    &mut ga[..len],
-                    &mut scratch,
-                );
-                for (o, (&rb, &ga)) in oc.iter_mut().zip(rb.iter().zip(&ga)) {
-                    *o = rb | (ga << 8);
-                    n += (ga >> 16) as usize;
+            let end = y0 + rows;
+            let mut y = y0;
+            while y < end {
+                // A band of rows (one row when not banded), by segments.
+                let band_y0 = y / KNOT * KNOT;
+                let m = if banded {
+                    (band_y0 + KNOT).min(end) - y
+                } else {
+                    1
+                };
+                for sx0 in (0..w).step_by(BAND_SEGMENT) {
+                    let seg = (w - sx0).min(BAND_SEGMENT);
+                    coords.prepare_band(map, band_y0, sx0, &mut scratch);
+                    for r in 0..m {
+                        let at = (y + r - y0) * w + sx0;
+                        for (ci, oc) in out[at..at + seg].chunks_mut(CHUNK).enumerate() {
+                            let len = oc.len();
+                            rb[..len].fill(0);
+                            ga[..len].fill(0);
+                            accumulate(
+                                simd,
+                                src,
+                                coords,
+                                map,
+                                y + r,
+                                sx0 + ci * CHUNK,
+                                &mut rb[..len],
+                                &mut ga[..len],
+                                &mut scratch,
+                            );
+                            for (o, (&rb, &ga)) in oc.iter_mut().zip(rb.iter().zip(&ga)) {
+                                *o = rb | (ga << 8);
+                                n += (ga >> 16) as usize;
+                            }
+                        }
+                    }
                 }
+                y += m;
             }
             n
         },
@@ -714,22 +983,35 @@ mod tests {
     }
 
     /// Source positions of every output pixel through `c`, row-major; `None` where the
-    /// lens does not see the ray.
+    /// lens does not see the ray. With `banded`, as [`direct_bands`] sweeps them (the
+    /// knots of each row from the cubic through its band's four knot rows), else as the
+    /// single warps do (knots projected at every row).
     fn lens_positions<L: Project32>(
         c: &Projected<'_, L>,
         map: &PixelMap,
         (w, h): (usize, usize),
+        banded: bool,
     ) -> Vec<Option<(f32, f32)>> {
         let m = c.source.ray_matrix(&map.m);
         let mut out = vec![None; w * h];
+        let mut scratch = Scratch::new();
         for y in 0..h {
-            for x0 in (0..w).step_by(CHUNK) {
-                let len = (w - x0).min(CHUNK);
-                c.for_each_position(&m, y, x0, len, |k, u, v, seen| {
-                    if k < len {
-                        out[y * w + x0 + k] = seen.then_some((u, v));
+            for sx0 in (0..w).step_by(BAND_SEGMENT) {
+                if banded {
+                    c.fill_band(map, y / KNOT * KNOT, sx0, &mut scratch.band);
+                }
+                let band = banded.then_some(&scratch.band);
+                for x0 in (sx0..w.min(sx0 + BAND_SEGMENT)).step_by(CHUNK) {
+                    let len = (w - x0).min(CHUNK);
+                    if let Some(b) = band {
+                        assert!(b.column_of(y, x0).is_some(), "the band holds ({x0}, {y})");
                     }
-                });
+                    c.for_each_position(&m, band, y, x0, len, |k, u, v, seen| {
+                        if k < len {
+                            out[y * w + x0 + k] = seen.then_some((u, v));
+                        }
+                    });
+                }
             }
         }
         out
@@ -743,22 +1025,52 @@ mod tests {
         };
         let size = (240, 134);
         assert!(interpolates(&lens, &maps, size));
-        let mut worst = 0.0f32;
-        for map in &maps {
-            let exact = lens_positions(&Projected::new(&lens, kb, false), map, size);
-            let interp = lens_positions(&Projected::new(&lens, kb, true), map, size);
-            for (e, i) in exact.iter().zip(&interp) {
-                // Coverage is identical ...
-                assert_eq!(e.is_some(), i.is_some());
-                if let (Some(e), Some(i)) = (e, i) {
-                    worst = worst.max((e.0 - i.0).abs().max((e.1 - i.1).abs()));
+        for banded in [false, true] {
+            let mut worst = 0.0f32;
+            for map in &maps {
+                let exact = lens_positions(&Projected::new(&lens, kb, false), map, size, false);
+                let interp = lens_positions(&Projected::new(&lens, kb, true), map, size, banded);
+                for (e, i) in exact.iter().zip(&interp) {
+                    // Coverage is identical ...
+                    assert_eq!(e.is_some(), i.is_some());
+                    if let (Some(e), Some(i)) = (e, i) {
+                        worst = worst.max((e.0 - i.0).abs().max((e.1 - i.1).abs()));
+                    }
                 }
             }
+            eprintln!("interpolated lens (banded: {banded}): worst {worst:.2e} px");
+            // ... and the positions within the cubic's error (2e-4 px predicted for this
+            // lens at this focal length along a row, about as much again across the rows of a
+            // band) plus the f32 rounding of both.
+            assert!(worst < 5e-4, "banded {banded}: worst {worst} px");
         }
-        eprintln!("interpolated lens: worst {worst:.2e} px");
-        // ... and the positions within the cubic's error (2e-4 px predicted for this
-        // lens at this focal length) plus the f32 rounding of both.
-        assert!(worst < 5e-4, "worst {worst} px");
+    }
+
+    /// The banded sweep's first knot row is the row-by-row knots bit for bit (the weights
+    /// at the band's first row are 0, 1, 0, 0), and the rows between differ from them.
+    #[test]
+    fn a_band_reproduces_its_first_row_exactly() {
+        let (lens, maps) = benchmark_lens_and_maps();
+        let Lens32::KannalaBrandt(kb) = &lens.lens else {
+            panic!("a fisheye lens");
+        };
+        let c = Projected::new(&lens, kb, true);
+        let size = (240, 134);
+        let rows = lens_positions(&c, &maps[2], size, false);
+        let bands = lens_positions(&c, &maps[2], size, true);
+        let (w, h) = size;
+        let (mut same, mut differ) = (0, 0);
+        for y in 0..h {
+            let row = |p: &[Option<(f32, f32)>]| p[y * w..(y + 1) * w].to_vec();
+            if y % KNOT == 0 {
+                assert_eq!(row(&rows), row(&bands), "row {y}");
+                same += 1;
+            } else if row(&rows) != row(&bands) {
+                differ += 1;
+            }
+        }
+        assert_eq!(same, h.div_ceil(KNOT));
+        assert!(differ > h / 2, "{differ} rows differ");
     }
 
     #[test]
@@ -776,15 +1088,17 @@ mod tests {
         let r = Rotation3::from_scaled_axis(Vector3::new(0.1, 0.8, 0.0));
         let map = PixelMap::new(&source_from_output_matrix(lens.virtual_camera(), &r, &out));
         let size = (240, 134);
-        let exact = lens_positions(&Projected::new(&lens, kb, false), &map, size);
-        // Forced (the check would refuse this lens: its curvature near the edge).
-        let interp = lens_positions(&Projected::new(&lens, kb, true), &map, size);
+        let exact = lens_positions(&Projected::new(&lens, kb, false), &map, size, false);
         let unseen = exact.iter().filter(|p| p.is_none()).count();
         assert!(unseen > 1000 && unseen < exact.len() / 2, "{unseen} unseen");
-        for (k, (e, i)) in exact.iter().zip(&interp).enumerate() {
-            assert_eq!(e.is_some(), i.is_some(), "pixel {k}");
-            if let (Some(e), Some(i)) = (e, i) {
-                assert!(i.0.is_finite() && i.1.is_finite() && e.0.is_finite());
+        for banded in [false, true] {
+            // Forced (the check would refuse this lens: its curvature near the edge).
+            let interp = lens_positions(&Projected::new(&lens, kb, true), &map, size, banded);
+            for (k, (e, i)) in exact.iter().zip(&interp).enumerate() {
+                assert_eq!(e.is_some(), i.is_some(), "banded {banded}, pixel {k}");
+                if let (Some(e), Some(i)) = (e, i) {
+                    assert!(i.0.is_finite() && i.1.is_finite() && e.0.is_finite());
+                }
             }
         }
     }

@@ -103,6 +103,9 @@ pub enum LkWarmStart {
     },
 }
 
+/// [`StabilizerParams::lk_finest_row_step`]'s default.
+const ROW_STEP_DEFAULT: usize = 2;
+
 /// Parameters of [`Stabilizer`]; `Default` gives the dissertation's values.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StabilizerParams {
@@ -135,6 +138,16 @@ pub struct StabilizerParams {
     /// Template rectangle of the rotation solver: the processing frame without this
     /// fraction of its width and height on each side (default 0: the whole frame).
     pub lk_template_margin: f64,
+    /// Rotation solver at the finest pyramid level (the processing resolution): every
+    /// this many rows of the frame, all columns (`lk_tracker::PixelSelection::Rows`; with
+    /// `lk_selection: All` only; 1 = every pixel). Default 2: the finest level only
+    /// refines what the coarser levels found, and on the shaking flights it took 2.7
+    /// passes over 57,600 pixels per frame, a third of the stabilizer's time. With every
+    /// second row the benchmark's frame-to-frame errors stay within ±0.001° per sequence
+    /// (one moves 0.005° down), the absolute ones within 0.2°, the image metrics to 3
+    /// digits, and the pure-rotation flights' error goes 0.060° → 0.062°; the solve costs
+    /// 16 % less of the frame (`docs/amc-stabilize.md`).
+    pub lk_finest_row_step: usize,
     /// Rotation solver iteration cap per frame (default 30).
     pub lk_max_iterations: usize,
     /// Rotation solver stopping tolerance: stop when the next Gauss–Newton step moves no
@@ -200,6 +213,7 @@ impl Default for StabilizerParams {
             lk_selection: LkSelection::All,
             lk_pyramid_levels: 3,
             lk_template_margin: 0.0,
+            lk_finest_row_step: ROW_STEP_DEFAULT,
             lk_max_iterations: 30,
             lk_step_tol_px: 0.02,
             lk_coarse_step_tol_px: Some(0.05),
@@ -230,6 +244,8 @@ impl StabilizerParams {
             },
             pyramid_levels: self.lk_pyramid_levels,
             reset_every: Some(self.n_track),
+            finest_selection: (self.lk_finest_row_step > 1)
+                .then_some(PixelSelection::Rows(self.lk_finest_row_step)),
         }
     }
 
@@ -281,6 +297,21 @@ impl StabilizerParams {
         }
         if self.lk_pyramid_levels == 0 {
             return Err(Error::invalid("lk_pyramid_levels", "at least 1 (1 = none)"));
+        }
+        if self.lk_finest_row_step == 0 {
+            return Err(Error::invalid(
+                "lk_finest_row_step",
+                "at least 1 (1 = every row of the processing frame)",
+            ));
+        }
+        if self.lk_finest_row_step > 1 && self.lk_selection != LkSelection::All {
+            return Err(Error::invalid(
+                "lk_finest_row_step",
+                format!(
+                    "a row step of {} needs lk_selection: All (got {:?}); use 1 with a subsample",
+                    self.lk_finest_row_step, self.lk_selection
+                ),
+            ));
         }
         if !(self.lk_template_margin.is_finite() && (0.0..0.4).contains(&self.lk_template_margin)) {
             return Err(Error::invalid(

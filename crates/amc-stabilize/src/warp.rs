@@ -350,10 +350,12 @@ pub fn warp_rgb_into<S: WarpSource + ?Sized>(
 /// The source position, in a DISTORTED frame, of output pixel `(x, y)` rendered through
 /// `map` (output pixels to pixels of `lens`'s pinhole virtual camera) and `lens`: the
 /// virtual camera's ray of `map(x, y)` projected through the lens; `None` where the lens
-/// does not see the ray. Bit for bit the computation of the single-pass warps
+/// does not see the ray. The exact position that the single-pass warps
 /// [`crate::averaging::direct_into_distorted`] and
-/// [`crate::averaging::RecursiveAverage::push_distorted`] (before their coverage test
-/// against the source size).
+/// [`crate::averaging::RecursiveAverage::push_distorted`] compute (before their coverage
+/// test against the source size): bit for bit where they evaluate the lens exactly (a
+/// strongly distorted lens at a low resolution, the edge of the lens's field), else
+/// within `1e-3` px (their cubics between lens knots).
 pub fn distorted_source_position(
     map: &PixelMap,
     lens: &SourceLens,

@@ -114,10 +114,16 @@ fn single_pass_kernel_matches_scalar_sampling_at_the_composed_positions() {
             nvalid += usize::from(ok);
             let want = want.unwrap_or([0; 3]);
             let got = out[(x, y)];
+            // The kernel interpolates the lens between knots (within 1e-3 px of these
+            // exact positions, `kernel::MAX_INTERPOLATION_ERROR_PX`), and quantizes each
+            // weight to 1/256: an error below 1/512 px moves each of the two weights by at
+            // most one step where the position lies near a rounding boundary, and a step
+            // changes the value by less than one grey level, so two where both do (seen:
+            // (12, 37), fractions 223.49 / 256 and 183.48 / 256).
             for c in 0..3 {
                 assert!(
-                    (i32::from(got[c]) - i32::from(want[c])).abs() <= 1,
-                    "({x}, {y})"
+                    (i32::from(got[c]) - i32::from(want[c])).abs() <= 2,
+                    "({x}, {y}) got {got:?} want {want:?}"
                 );
             }
             equal += usize::from(got == want);

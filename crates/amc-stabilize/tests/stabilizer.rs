@@ -419,6 +419,20 @@ fn bad_input_is_an_error() {
                 ..p()
             },
         ),
+        (
+            "lk_finest_row_step",
+            StabilizerParams {
+                lk_finest_row_step: 0,
+                ..p()
+            },
+        ),
+        (
+            "lk_finest_row_step",
+            StabilizerParams {
+                lk_selection: amc_stabilize::LkSelection::Subsample(2000),
+                ..p()
+            },
+        ),
     ] {
         match Stabilizer::new(cam, 60.0, params) {
             Err(Error::InvalidParameter { name: got, .. }) => assert_eq!(got, name),
@@ -500,4 +514,43 @@ fn velocity_warm_start_tracks_a_steady_turn_with_fewer_iterations() {
     // Constant velocity predicts a steady turn exactly: each solve starts about 1.5 deg
     // (2.7 px) closer to the truth.
     assert!(it_vel < it_prev, "{it_vel} vs {it_prev} iterations");
+}
+
+/// The finest pyramid level takes every second row by default
+/// (`lk_finest_row_step = 2`), the coarser ones every pixel; with a step of 1 every level
+/// takes every pixel. Both track the pure-rotation shake to well below 0.2°.
+#[test]
+fn the_finest_level_uses_every_second_row_by_default() {
+    let world = World::new(11);
+    let cam = pinhole_camera();
+    let fps = 60.0;
+    let truth: Vec<_> = (0..20).map(|i| shake(i, fps)).collect();
+    let frames: Vec<_> = truth.iter().map(|r| world.render(&cam, r)).collect();
+    let mut errors = Vec::new();
+    for step in [2, 1] {
+        let params = StabilizerParams {
+            downsample: 2,
+            lk_finest_row_step: step,
+            ..StabilizerParams::default()
+        };
+        assert_eq!(
+            step == 2,
+            params
+                == StabilizerParams {
+                    downsample: 2,
+                    ..StabilizerParams::default()
+                }
+        );
+        let mut stab = Stabilizer::new(cam, fps, params).unwrap();
+        let est: Vec<_> = frames
+            .iter()
+            .map(|f| stab.push(f).unwrap().unwrap().orientation_wxyz)
+            .collect();
+        // 96 x 54 processing frame; levels 48 x 27 and 24 x 14 in full.
+        let pixels = stab.level_pixels();
+        assert_eq!(pixels, vec![96 * 54_usize.div_ceil(step), 48 * 27, 24 * 14]);
+        errors.push(orientation_error_rms_deg(&truth, &est));
+    }
+    eprintln!("orientation RMS error, every second row / every row: {errors:?} deg");
+    assert!(errors.iter().all(|&e| e < 0.2), "{errors:?}");
 }

@@ -334,6 +334,7 @@ fn solve_trial<W: Warp>(
                 solver: problem.params.clone(),
                 pyramid_levels: config.pyramid_levels,
                 reset_every: None,
+                finest_selection: None,
             },
         )?;
         tracker.track(&image)?

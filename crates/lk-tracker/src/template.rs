@@ -155,6 +155,13 @@ pub enum PixelSelection {
     /// The `n` pixels of largest gradient magnitude (all when `n >= area`), kept in raster
     /// order.
     LargestGradient(usize),
+    /// Every `step`-th row of the rectangle from its first, all columns (`Rows(1)` is
+    /// `All`). The pixels stay on the pixel lattice and in runs of whole rows, so the
+    /// solver's gathers keep their row locality (unlike a scattered subsample) and no
+    /// aliasing bias arises (the rows' sub-pixel positions under a warp are those of
+    /// `All`); `1 / step` of the cost per pass. `amc-stabilize` uses `Rows(2)` at the
+    /// finest pyramid level ([`crate::TrackerParams::finest_selection`]).
+    Rows(usize),
 }
 
 /// How template gradients are computed (border replicated).
@@ -329,9 +336,22 @@ impl TemplateData {
         self.scratch.clear();
         let mut all = false;
         match selection {
-            PixelSelection::All => all = true,
+            PixelSelection::All | PixelSelection::Rows(1) => all = true,
             PixelSelection::Subsample(n) | PixelSelection::LargestGradient(n) if n == 0 => {
                 return Err(Error::invalid("selection", "select at least one pixel"));
+            }
+            PixelSelection::Rows(0) => {
+                return Err(Error::invalid(
+                    "selection",
+                    "Rows(step) needs a step of at least 1 (1 = every row)",
+                ));
+            }
+            PixelSelection::Rows(step) => {
+                for y in (0..rect.height).step_by(step) {
+                    let row = y * rect.width;
+                    self.scratch
+                        .extend((row..row + rect.width).map(|i| (0.0, i as u32)));
+                }
             }
             PixelSelection::Subsample(n) if n >= area => all = true,
             PixelSelection::Subsample(n) => {

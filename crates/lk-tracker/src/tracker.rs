@@ -21,6 +21,11 @@ pub struct TrackerParams {
     /// Replace the template by the tracked image every this many frames (chapter 5:
     /// `N_track = 5`), when the solve was usable. `None`: only on request.
     pub reset_every: Option<usize>,
+    /// The pixel selection of level 0 (the finest) when it differs from
+    /// `solver.selection`, e.g. [`crate::PixelSelection::Rows`]`(2)`: the finest level only
+    /// refines what the coarse levels found, and costs as much as all coarser ones
+    /// together. `None` (default): `solver.selection` at every level.
+    pub finest_selection: Option<crate::PixelSelection>,
 }
 
 impl Default for TrackerParams {
@@ -29,6 +34,7 @@ impl Default for TrackerParams {
             solver: SolverParams::default(),
             pyramid_levels: 1,
             reset_every: None,
+            finest_selection: None,
         }
     }
 }
@@ -176,7 +182,11 @@ impl<W: Warp> Tracker<W> {
                 self.levels[l].set_template(img, r)?;
             } else {
                 let geom = id0.scaled(0.5f64.powi(l as i32))?.geometry().clone();
-                let mut solver = Solver::new(img, r, geom, self.params.solver.clone())?;
+                let mut params = self.params.solver.clone();
+                if let (0, Some(sel)) = (l, self.params.finest_selection) {
+                    params.selection = sel;
+                }
+                let mut solver = Solver::new(img, r, geom, params)?;
                 if let (true, Some(tol)) = (l > 0, self.coarse_step_tol_px) {
                     solver.set_step_tol_px(tol)?;
                 }

@@ -34,6 +34,7 @@ fn check<W: Warp>(p: &Problem<W>, truth: &W, start: &W) {
             solver: p.params.clone(),
             pyramid_levels: 2,
             reset_every: None,
+            finest_selection: None,
         },
     )
     .unwrap();
@@ -85,6 +86,7 @@ fn template_resets_allocate_nothing() {
             solver: p.params.clone(),
             pyramid_levels: 3,
             reset_every: Some(1),
+            finest_selection: None,
         },
     )
     .unwrap();

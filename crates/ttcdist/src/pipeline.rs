@@ -890,6 +890,7 @@ impl Pipeline {
             },
             pyramid_levels: params.pyramid_levels,
             reset_every: None,
+            finest_selection: None,
         };
         let tracker = Tracker::new(first_frame, patch, (), tracker_params)?;
         if let Some(s) = tracker.solver(0) {

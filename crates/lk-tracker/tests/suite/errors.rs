@@ -87,6 +87,14 @@ fn too_few_pixels_and_zero_selection() {
         solver_err(Rect::new(10, 10, 50, 50), p),
         Error::InvalidParameter { .. }
     ));
+    let p = SolverParams {
+        selection: PixelSelection::Rows(0),
+        ..SolverParams::default()
+    };
+    assert!(matches!(
+        solver_err(Rect::new(10, 10, 50, 50), p),
+        Error::InvalidParameter { .. }
+    ));
 }
 
 #[test]
@@ -187,6 +195,7 @@ fn tracker_parameters() {
                 solver: SolverParams::default(),
                 pyramid_levels: levels,
                 reset_every: reset,
+                finest_selection: None,
             },
         )
     };

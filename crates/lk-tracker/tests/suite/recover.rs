@@ -189,6 +189,7 @@ fn pyramid_recovers_a_shift_the_single_level_cannot() {
             solver: p.params.clone(),
             pyramid_levels: 3,
             reset_every: None,
+            finest_selection: None,
         },
     )
     .unwrap();
@@ -275,6 +276,7 @@ fn tracker_warm_starts_and_rebases() {
         solver: p.params.clone(),
         pyramid_levels: 1,
         reset_every: Some(3),
+        finest_selection: None,
     };
     let mut t = Tracker::<Translation>::new(p.template(), p.rect, (), params).unwrap();
     // Frames moving 1.5 px per frame: 12 px after 8 frames, beyond a cold start's basin.
@@ -309,6 +311,7 @@ fn coarse_levels_with_a_looser_tolerance_reach_the_same_rotation_in_fewer_iterat
             solver: p.params.clone(),
             pyramid_levels: 3,
             reset_every: None,
+            finest_selection: None,
         };
         let mut t = Tracker::<Rotation>::new(p.template(), p.rect, p.geometry, params).unwrap();
         if let Some(tol) = coarse_tol {
@@ -342,6 +345,7 @@ fn coarse_levels_with_a_looser_tolerance_reach_the_same_rotation_in_fewer_iterat
             solver: p.params.clone(),
             pyramid_levels: 2,
             reset_every: None,
+            finest_selection: None,
         },
     )
     .unwrap();

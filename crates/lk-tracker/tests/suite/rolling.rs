@@ -172,6 +172,7 @@ fn recovers_rotation_and_readout_velocity_where_the_rotation_warp_is_biased() {
             solver: SolverParams::default(),
             pyramid_levels: 3,
             reset_every: None,
+            finest_selection: None,
         };
         let mut rolling =
             Tracker::<RollingRotation>::new(&template, rect, geometry.clone(), params.clone())

@@ -21,6 +21,7 @@ fn automatic_reset_equals_explicit_rebase() {
         solver: p.params.clone(),
         pyramid_levels: 3,
         reset_every,
+        finest_selection: None,
     };
     let mut auto =
         Tracker::<Rotation>::new(p.template(), p.rect, p.geometry, params(Some(2))).unwrap();
