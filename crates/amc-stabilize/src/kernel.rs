@@ -10,8 +10,9 @@
 //! the previous scalar u64-SWAR kernel (the bench's `AMC_STAGE_PROFILE` mode compares
 //! them) and as [`crate::warp::sample_packed`] up to the rounding of weight ties.
 //!
-//! Per output row segment of [`SEGMENT`] pixels, each source frame is swept over the
-//! segment in chunks of [`CHUNK`] pixels: (1) the homography positions (exact division;
+//! The output is swept in bands of [`KNOT`] rows, each in segments of [`BAND_SEGMENT`]
+//! pixels (the sums of a band's segment stay in L1); per segment each source frame is
+//! swept over the band's rows in chunks of [`CHUNK`] pixels: (1) the homography positions (exact division;
 //! for a distorted source, the ray projected through the lens in closed form at knots
 //! every [`KNOT`] pixels and cubics between, [`Projected`]),
 //! weights, tap indices and coverage masks in a branch-free loop (vectorized), and a
@@ -21,10 +22,9 @@
 //! functions run inside a `pulp` dispatch, so the loops are compiled for AVX-512 or AVX2/FMA when
 //! the CPU has them (safe code; the binary still runs on any x86-64).
 //!
-//! A distorted source whose lens is interpolated ([`Coords::banded`]) is swept in bands of
-//! [`KNOT`] output rows instead, each in segments of [`BAND_SEGMENT`] pixels: per segment
-//! and source the exact projections at the band's four knot rows ([`Band`]), then the
-//! band's rows, whose knots are the cubic across those rows. The lens is evaluated at 4
+//! For a distorted source whose lens is interpolated, per segment and source the exact
+//! projections at the band's four knot rows ([`Band`], [`Coords::prepare_band`]), then
+//! the band's rows, whose knots are the cubic across those rows. The lens is evaluated at 4
 //! rows per 8 and in one long loop, instead of at every row in two vectors per chunk (the
 //! chains of the lens polynomials are latency-bound): −4.6 % for the benchmark's 6-frame
 //! fisheye average at 240 x 134, −7 % for the 720p fisheye output. The direct
@@ -68,35 +68,13 @@ fn lerp2(a: u32, b: u32, wa: u32, wb: u32) -> u32 {
     ((a * wa + b * wb + HALF) >> 8) & LANES
 }
 
-/// Output pixels per row segment: the sums of a segment stay in L1, and each source frame
-/// is swept over the whole segment in turn (long sequential streams for the hardware
-/// prefetcher instead of short interleaved ones).
-pub(crate) const SEGMENT: usize = 1024;
-
-/// Sums of warped samples over one row segment: `rb = sum R | sum B << 16`,
-/// `ga = sum G | count << 16` (16-bit lanes: at most 256 frames).
-pub(crate) struct Sums {
-    pub(crate) rb: [u32; SEGMENT],
-    pub(crate) ga: [u32; SEGMENT],
-}
-
-impl Sums {
-    #[inline(always)]
-    pub(crate) fn new() -> Self {
-        Self {
-            rb: [0; SEGMENT],
-            ga: [0; SEGMENT],
-        }
-    }
-}
-
 /// Per-chunk scratch of [`accumulate`] (reused across chunks: no zeroing per call).
 pub(crate) struct Scratch {
     pos: Positions,
     /// The four taps of each sample: top-left, top-right, bottom-left, bottom-right.
     taps: [[u32; CHUNK]; 4],
-    /// The lens knots of the current band ([`Coords::prepare_band`]; inactive outside
-    /// [`direct_rows`]' banded sweep).
+    /// The lens knots of the current band ([`Coords::prepare_band`]; inactive for a
+    /// pinhole source, a lens evaluated exactly, or a single warp outside the sweep).
     band: Band,
 }
 
@@ -135,12 +113,6 @@ impl Scratch {
 /// ([`Projected`], distorted sources sampled once). Selected once per call, so the
 /// pinhole loop carries no per-sample work for the distorted case.
 pub(crate) trait Coords: Sync {
-    /// Whether [`direct_rows`] should sweep the output in bands of [`KNOT`] rows and call
-    /// [`Coords::prepare_band`] per band, segment and source (an interpolated lens).
-    fn banded(&self) -> bool {
-        false
-    }
-
     /// Sets up `scratch`'s [`Band`] for `map` at the band of rows `y0 ..< y0 + KNOT`
     /// (`y0` a multiple of [`KNOT`]) and the segment of [`BAND_SEGMENT`] output pixels from
     /// `x0`.
@@ -326,7 +298,7 @@ impl<'a, L: Project32> Projected<'a, L> {
             for i in [0, last / 2, last] {
                 let x0 = (i * KNOT) as f32;
                 // Along the row, and across the rows of its band (the banded sweep,
-                // [`direct_bands`], interpolates the knots of a row between the band's
+                // [`direct_rows`], interpolates the knots of a row between the band's
                 // knot rows): to leading order the errors add.
                 let along = cubic_error((x0, y as f32), (k, 0.0));
                 let across = cubic_error((x0, (y / KNOT * KNOT) as f32), (0.0, k));
@@ -541,10 +513,6 @@ impl<L: Project32> Projected<'_, L> {
 }
 
 impl<L: Project32> Coords for Projected<'_, L> {
-    fn banded(&self) -> bool {
-        self.interpolate
-    }
-
     #[inline(always)]
     fn prepare_band(&self, map: &PixelMap, y0: usize, x0: usize, scratch: &mut Scratch) {
         if self.interpolate {
@@ -707,10 +675,10 @@ pub(crate) fn write_means(
         .min(ga.len())
         .min(out.len())
         .min(valid.len())
-        .min(SEGMENT);
+        .min(BAND_SEGMENT);
     // The means packed as `R | G << 8 | B << 16` in a vectorized pass, then stored as
     // bytes (the 3-byte stores do not vectorize).
-    let mut packed = [0u32; SEGMENT];
+    let mut packed = [0u32; BAND_SEGMENT];
     let mut nvalid = 0u32;
     for k in 0..len {
         let (rb, ga) = (rb[k], ga[k]);
@@ -739,8 +707,12 @@ pub(crate) fn dispatch<R>(f: impl FnOnce() -> R) -> R {
 
 /// Output rows `y0, y0 + 1, ...` of the direct average (5.14): `out`, `valid` hold whole
 /// rows of width `w` (`out.len() / w` rows); returns the number of valid pixels (covered
-/// by all `sources.len()` frames). The sums and scratch are set up once per call, not
-/// per row.
+/// by all `sources.len()` frames). Swept in bands of [`KNOT`] rows (aligned to multiples
+/// of [`KNOT`] in the whole output, so a task's first and last bands may be partial),
+/// each in segments of [`BAND_SEGMENT`] pixels: per segment and source the band's lens
+/// knots are prepared once ([`Coords::prepare_band`]; nothing for a pinhole source) and
+/// the band's rows accumulated, then the means written. The sums and scratch are set up
+/// once per call.
 pub(crate) fn direct_rows<S: WarpSource, C: Coords + ?Sized>(
     sources: &[S],
     coords: &C,
@@ -753,66 +725,6 @@ pub(crate) fn direct_rows<S: WarpSource, C: Coords + ?Sized>(
     if w == 0 {
         return 0;
     }
-    if coords.banded() {
-        return direct_bands(sources, coords, maps, (y0, w), out, valid);
-    }
-    dispatch(
-        #[inline(always)]
-        || {
-            let mut sums = Sums::new();
-            let mut scratch = Scratch::new();
-            let simd = Simd::detect();
-            let mut nvalid = 0;
-            for (r, (out, valid)) in out.chunks_mut(w).zip(valid.chunks_mut(w)).enumerate() {
-                let y = y0 + r;
-                for (si, (os, ms)) in out
-                    .chunks_mut(SEGMENT)
-                    .zip(valid.chunks_mut(SEGMENT))
-                    .enumerate()
-                {
-                    let len = os.len();
-                    let (rb, ga) = (&mut sums.rb[..len], &mut sums.ga[..len]);
-                    rb.fill(0);
-                    ga.fill(0);
-                    for (s, map) in sources.iter().zip(maps) {
-                        for (ci, (rb, ga)) in
-                            rb.chunks_mut(CHUNK).zip(ga.chunks_mut(CHUNK)).enumerate()
-                        {
-                            accumulate(
-                                simd,
-                                s,
-                                coords,
-                                map,
-                                y,
-                                si * SEGMENT + ci * CHUNK,
-                                rb,
-                                ga,
-                                &mut scratch,
-                            );
-                        }
-                    }
-                    nvalid += write_means(rb, ga, total, os, ms);
-                }
-            }
-            nvalid
-        },
-    )
-}
-
-/// [`direct_rows`] for [`Coords::banded`] coordinates: bands of [`KNOT`] rows (aligned
-/// to multiples of [`KNOT`] in the whole output, so a task's first and last bands may be
-/// partial), each in segments of [`BAND_SEGMENT`] pixels; per segment and source the
-/// band's lens knots are prepared once and the band's rows accumulated, then the means
-/// written.
-fn direct_bands<S: WarpSource, C: Coords + ?Sized>(
-    sources: &[S],
-    coords: &C,
-    maps: &[PixelMap],
-    (y0, w): (usize, usize),
-    out: &mut [[u8; 3]],
-    valid: &mut [u8],
-) -> usize {
-    let total = sources.len() as u32;
     let rows = out.len().min(valid.len()) / w;
     dispatch(
         #[inline(always)]
@@ -875,9 +787,8 @@ fn direct_bands<S: WarpSource, C: Coords + ?Sized>(
 
 /// Output rows `y0, y0 + 1, ...` of a single warp (5.13) into packed words `R | G << 8 |
 /// B << 16 | covered << 24` (0 where not covered), `out` holding whole rows of width `w`;
-/// returns the number of covered pixels. [`Coords::banded`] coordinates are swept in
-/// bands as [`direct_rows`] sweeps them, so the recursive average (5.15) samples exactly
-/// where the direct average (5.14) does.
+/// returns the number of covered pixels. Swept in the bands of [`direct_rows`], so the
+/// recursive average (5.15) samples exactly where the direct average (5.14) does.
 pub(crate) fn warp_rows_packed<S: WarpSource + ?Sized, C: Coords + ?Sized>(
     src: &S,
     coords: &C,
@@ -889,7 +800,6 @@ pub(crate) fn warp_rows_packed<S: WarpSource + ?Sized, C: Coords + ?Sized>(
         return 0;
     }
     let rows = out.len() / w;
-    let banded = coords.banded();
     dispatch(
         #[inline(always)]
         || {
@@ -901,13 +811,9 @@ pub(crate) fn warp_rows_packed<S: WarpSource + ?Sized, C: Coords + ?Sized>(
             let end = y0 + rows;
             let mut y = y0;
             while y < end {
-                // A band of rows (one row when not banded), by segments.
+                // A band of rows, by segments, as `direct_rows` sweeps them.
                 let band_y0 = y / KNOT * KNOT;
-                let m = if banded {
-                    (band_y0 + KNOT).min(end) - y
-                } else {
-                    1
-                };
+                let m = (band_y0 + KNOT).min(end) - y;
                 for sx0 in (0..w).step_by(BAND_SEGMENT) {
                     let seg = (w - sx0).min(BAND_SEGMENT);
                     coords.prepare_band(map, band_y0, sx0, &mut scratch);
@@ -983,7 +889,7 @@ mod tests {
     }
 
     /// Source positions of every output pixel through `c`, row-major; `None` where the
-    /// lens does not see the ray. With `banded`, as [`direct_bands`] sweeps them (the
+    /// lens does not see the ray. With `banded`, as [`direct_rows`] sweeps them (the
     /// knots of each row from the cubic through its band's four knot rows), else as the
     /// single warps do (knots projected at every row).
     fn lens_positions<L: Project32>(
