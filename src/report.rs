@@ -4,6 +4,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
+use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
 /// A plain text table, columns aligned: the first column(s) left-aligned, the rest right.
@@ -97,6 +98,42 @@ pub fn error_chain(error: &anyhow::Error) -> String {
     line
 }
 
+/// The mean of `values`, `None` when there are none.
+pub fn mean(values: impl IntoIterator<Item = f64>) -> Option<f64> {
+    let (s, n) = values
+        .into_iter()
+        .fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+    (n > 0).then(|| s / n as f64)
+}
+
+/// The progress bar every experiment draws on stderr: `msg [=====>   ] pos/len unit,
+/// rate, eta`; hidden when `show` is false. `len: None` (a stream of unknown length)
+/// gives a counter instead of a bar.
+pub fn progress(len: Option<u64>, msg: &str, unit: &str, show: bool) -> ProgressBar {
+    if !show {
+        return ProgressBar::hidden();
+    }
+    let (pb, template) = match len {
+        Some(n) => (
+            ProgressBar::new(n),
+            format!(
+                "{{msg}} [{{bar:30}}] {{pos}}/{{len}} {unit}, {{per_sec}}, {{elapsed}} eta {{eta}}"
+            ),
+        ),
+        None => (
+            ProgressBar::new_spinner(),
+            format!("{{msg}} {{spinner}} {{pos}} {unit}, {{per_sec}}, {{elapsed}}"),
+        ),
+    };
+    pb.set_style(
+        ProgressStyle::with_template(&template)
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    pb.set_message(msg.to_string());
+    pb
+}
+
 /// Writes `value` as pretty JSON to `path`, creating parent folders.
 pub fn write_json(path: &Path, value: &impl Serialize) -> anyhow::Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -148,6 +185,12 @@ mod tests {
         // A context without its cause in its text keeps the cause.
         let plain = anyhow::anyhow!("disk full").context("writing results.json");
         assert_eq!(error_chain(&plain), "writing results.json: disk full");
+    }
+
+    #[test]
+    fn mean_of_nothing_is_none() {
+        assert_eq!(mean(std::iter::empty()), None);
+        assert_eq!(mean([1.0, 2.0, 6.0]), Some(3.0));
     }
 
     #[test]

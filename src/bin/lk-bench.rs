@@ -10,8 +10,8 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use clap::Parser;
-use embodied::report::{Table, machine_description, write_json};
-use indicatif::{ProgressBar, ProgressStyle};
+use embodied::report::{Table, machine_description, progress, write_json};
+use indicatif::ProgressBar;
 use lk_tracker::basin::{self, BasinConfig, WarpKind};
 use lk_tracker::synth::{self, Problem, add_gaussian_noise, corner_rms_px};
 use lk_tracker::{Affine, Homography, Rotation, Solver, Status, Translation, Warp};
@@ -129,7 +129,12 @@ fn run() -> Result<()> {
     if cfg!(debug_assertions) {
         eprintln!("lk-bench: note: a debug build; run with --release for meaningful speed figures");
     }
-    let progress = bar(4 * args.pairs as u64, "speed and accuracy");
+    let progress = progress(
+        Some(4 * args.pairs as u64),
+        "speed and accuracy",
+        "solves",
+        true,
+    );
     let warps = vec![
         bench_warp(
             synth::translation_problem(args.seed)?,
@@ -299,16 +304,6 @@ fn format_reach(b: &BasinReport) -> String {
     if at_top { format!(">= {value}") } else { value }
 }
 
-fn bar(len: u64, msg: &'static str) -> ProgressBar {
-    let pb = ProgressBar::new(len);
-    pb.set_style(
-        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} {elapsed}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    pb.set_message(msg);
-    pb
-}
-
 fn median(values: &mut [f64]) -> f64 {
     if values.is_empty() {
         return f64::NAN;
@@ -414,7 +409,12 @@ fn measure_basins(args: &Args) -> Result<Vec<BasinReport>> {
                 .flat_map(move |&p| [1usize, 3].map(|levels| (k, p, levels)))
         })
         .collect();
-    let progress = bar(jobs.len() as u64, "basin of convergence");
+    let progress = progress(
+        Some(jobs.len() as u64),
+        "basin of convergence",
+        "solves",
+        true,
+    );
     let mut out = Vec::new();
     for (kind, perturbation, levels) in jobs {
         let config = BasinConfig {

@@ -42,14 +42,14 @@ use embodied_core::image::{Image, RgbImage};
 use embodied_core::so3;
 use embodied_sim::flight_benchmark::{BenchmarkConfig, FlightSequence, SEQUENCES, SequenceSpec};
 use hal::msg::FrameImage;
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressBar;
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 use serde::Serialize;
 
 use super::{Headline, Settings};
 use crate::plot::{Figure, Panel, Series};
-use crate::report::{Table, machine_description, write_json};
+use crate::report::{Table, machine_description, mean, progress, write_json};
 
 /// The dissertation's figures of one sequence (Tables 5.1, 5.2).
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -883,36 +883,6 @@ fn stabilizer_readout_s(opts: &BenchmarkOptions, config: &BenchmarkConfig) -> f6
     }
 }
 
-fn bar(len: u64, msg: &str, show: bool) -> ProgressBar {
-    if !show {
-        return ProgressBar::hidden();
-    }
-    let pb = ProgressBar::new(len);
-    pb.set_style(
-        ProgressStyle::with_template(
-            "{msg:>10} [{bar:30}] {pos}/{len} frames, {per_sec}, eta {eta}",
-        )
-        .unwrap_or_else(|_| ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
-    pb.set_message(msg.to_string());
-    pb
-}
-
-/// [`bar`] for a stream of unknown length: a spinner, the frames done and the rate.
-fn counter(msg: &str, show: bool) -> ProgressBar {
-    if !show {
-        return ProgressBar::hidden();
-    }
-    let pb = ProgressBar::new_spinner();
-    pb.set_style(
-        ProgressStyle::with_template("{msg:>10} {spinner} {pos} frames, {per_sec}, {elapsed}")
-            .unwrap_or_else(|_| ProgressStyle::default_spinner()),
-    );
-    pb.set_message(msg.to_string());
-    pb
-}
-
 fn sequences_to_run(opts: &BenchmarkOptions) -> Result<Vec<SequenceSpec>> {
     if opts.sequences.is_empty() {
         if opts.quick {
@@ -1270,11 +1240,6 @@ fn run_sequence(
         }
     }
     Ok((results, truth, plot_data, [runs[1].time, runs[2].time], n))
-}
-
-fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
-    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
-    (n > 0).then(|| s / n as f64)
 }
 
 fn dissertation_row(name: &str) -> Option<&'static DissertationRow> {
@@ -1787,7 +1752,7 @@ pub fn run_benchmark(opts: &BenchmarkOptions) -> Result<BenchmarkReport> {
         }
     });
     let total = (specs.len() * config.num_frames()) as u64;
-    let progress = bar(total, "benchmark", opts.progress);
+    let progress = progress(Some(total), "benchmark", "frames", opts.progress);
     let mut csv = csv_header() + "\n";
     let mut results = Vec::new();
     let mut truth = Vec::new();
@@ -1982,7 +1947,12 @@ pub fn compare_vidstab(
         .map(|_| SequenceMetrics::new(fps))
         .collect::<Result<_, _>>()?;
     let mut outs: Vec<StabilizedFrame> = ss.iter().map(Stabilizer::output_buffer).collect();
-    let progress = bar(seq.num_frames() as u64, "vidstab", opts.progress);
+    let progress = progress(
+        Some(seq.num_frames() as u64),
+        "vidstab",
+        "frames",
+        opts.progress,
+    );
     let mut snapshot: Option<[RgbImage; 3]> = None;
     let snap_at = seq.num_frames() / 2;
     for i in 0..seq.num_frames() {
@@ -2489,8 +2459,8 @@ pub fn stabilize_input(opts: &InputOptions) -> Result<InputReport> {
         .frame_count()
         .map(|n| opts.max_frames.map_or(n, |m| n.min(m)));
     let progress = match total {
-        Some(n) => bar(n as u64, "stabilize", opts.progress),
-        None => counter("stabilize", opts.progress),
+        Some(n) => progress(Some(n as u64), "stabilize", "frames", opts.progress),
+        None => progress(None, "stabilize", "frames", opts.progress),
     };
     let mut time = Duration::ZERO;
     let mut next = Some(first);

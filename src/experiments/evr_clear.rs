@@ -18,7 +18,6 @@ use anyhow::{Context, Result};
 use embodied_sim::evr_world::{EvrParams, EvrRobot, Look, opening_scene};
 use evr_core::TraceRow;
 use evr_core::clear::{self, ClearParams};
-use indicatif::{ProgressBar, ProgressStyle};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -27,7 +26,7 @@ use serde::Serialize;
 use super::evr_touch::{GAINS, Recorder, motion_for, robot_template, trial};
 use super::{Headline, Settings};
 use crate::plot::{Figure, Panel, Series};
-use crate::report::{Table, write_json};
+use crate::report::{Table, mean, progress, write_json};
 
 /// Openings of Table 3.2 (cm).
 pub const OPENINGS_CM: [f64; 3] = [12.5, 25.0, 37.5];
@@ -202,11 +201,6 @@ struct Results {
     headlines: Vec<Headline>,
 }
 
-fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
-    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
-    (n > 0).then(|| s / n as f64)
-}
-
 /// Runs the experiment with `trials` per Table 3.2 cell and a mount of
 /// `turning_radius_m`.
 ///
@@ -234,10 +228,11 @@ pub fn run(settings: &Settings, trials: usize, turning_radius_m: f64) -> Result<
         turning_radius_m,
         ..robot_template(settings.quick)
     };
-    let bar = ProgressBar::new((gains.len() * (1 + openings.len() * trials + sweep.len())) as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} runs")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    let bar = progress(
+        Some((gains.len() * (1 + openings.len() * trials + sweep.len())) as u64),
+        "evr_clear",
+        "runs",
+        true,
     );
     // 1. Body widths by touching (150 cm from a 15 cm target).
     let bodies: Vec<Result<Body>> = gains

@@ -18,7 +18,6 @@ use embodied_sim::evr_world::{EvrParams, EvrRobot, Look, touch_scene};
 use evr_core::touch::{self, Contact, TouchParams};
 use evr_core::{AxisMap, MotionParams, TraceRow};
 use hal::traits::{Actuator, Camera, Clock, Robot, TactileSensor};
-use indicatif::{ProgressBar, ProgressStyle};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -26,7 +25,7 @@ use serde::Serialize;
 
 use super::{Headline, Settings};
 use crate::plot::{Figure, Panel, Series};
-use crate::report::{Table, write_json};
+use crate::report::{Table, mean, progress, write_json};
 
 /// Table 3.1 of the dissertation: target width error (%) by start (cm) for b = 0.5, 1, 2
 /// (`None`: not run, the oscillation would hit the target).
@@ -390,11 +389,6 @@ struct PlatformDescription {
     approach_speed_embodied: f64,
 }
 
-fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
-    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
-    (n > 0).then(|| s / n as f64)
-}
-
 /// A planned cell: `(table, start_cm, target_cm, b, dissertation target, body)`.
 type Planned = (String, f64, f64, f64, Option<f64>, Option<f64>);
 
@@ -444,11 +438,7 @@ pub fn run(settings: &Settings, trials: usize) -> Result<Vec<Headline>> {
     let jobs: Vec<(usize, usize)> = (0..cells.len())
         .flat_map(|c| (0..trials).map(move |t| (c, t)))
         .collect();
-    let bar = ProgressBar::new(jobs.len() as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} trials {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = progress(Some(jobs.len() as u64), "evr_touch", "trials", true);
     let template = robot_template(settings.quick);
     let results: Vec<Result<((usize, usize), Trial)>> = jobs
         .par_iter()

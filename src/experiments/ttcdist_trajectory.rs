@@ -23,7 +23,7 @@ use embodied_core::image::GrayImage;
 use embodied_core::so3::quat_from_wxyz;
 use embodied_sim::ttc_sequences::{Event, SequenceConfig, SequenceSpec, TtcSequence, table_2_1};
 use hal::msg::Pose;
-use indicatif::{ProgressBar, ProgressStyle};
+use indicatif::ProgressBar;
 use lk_tracker::Rect;
 use nalgebra::{UnitQuaternion, Vector3};
 use rayon::prelude::*;
@@ -33,7 +33,7 @@ pub use ttcdist::{Constraint, EstimateMode, PhiSlant, PipelineParams};
 
 use super::{Headline, Settings};
 use crate::plot::{Figure, Panel, Series};
-use crate::report::{Table, machine_description, write_json};
+use crate::report::{Table, machine_description, progress, write_json};
 
 pub mod real;
 
@@ -484,16 +484,9 @@ fn load_average() -> Option<f64> {
 /// Frames rendered ahead in parallel (bounded memory: this many full frames).
 const RENDER_CHUNK: usize = 24;
 
-fn bar(len: u64, show: bool) -> ProgressBar {
-    if !show {
-        return ProgressBar::hidden();
-    }
-    let pb = ProgressBar::new(len);
-    pb.set_style(
-        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} frames {elapsed}<{eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    pb
+/// The frames progress bar of a run.
+pub(crate) fn bar(len: u64, show: bool) -> indicatif::ProgressBar {
+    progress(Some(len), "frames", "frames", show)
 }
 
 /// Runs the synthetic sequences.
