@@ -48,7 +48,7 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::render::{RenderParams, Renderer};
+use crate::render::{RenderParams, Renderer, Shutter};
 use crate::scene::{Plane, Scene, camera_looking_at};
 use crate::trajectory::{Sinusoid, Trajectory};
 use crate::{Error, Result};
@@ -1530,11 +1530,16 @@ impl FlightSequence {
             let pose_at = |v: usize, k: usize| {
                 traj.world_from_body(t0 + v as f64 * lt + exposure_offset(exposure, samples, v, k))
             };
+            let shutter = Shutter::Exposure {
+                pose_at: &pose_at,
+                samples,
+            };
             self.renderer
-                .render_rgb_exposure(&self.scene, &pose_at, samples, frame_seed)?
+                .render(&self.scene, shutter, None, frame_seed)?
         } else {
+            let shutter = Shutter::Rolling(&pose_at_row);
             self.renderer
-                .render_rgb_rolling(&self.scene, &pose_at_row, frame_seed)?
+                .render(&self.scene, shutter, None, frame_seed)?
         };
         Ok(FlightFrame {
             index,
@@ -1842,9 +1847,10 @@ mod tests {
         let t0 = seq.frame_time_s(4);
         let direct = seq
             .renderer
-            .render_rgb_rolling(
+            .render(
                 seq.scene(),
-                &|v| seq.trajectory().world_from_body(t0 + v as f64 * lt),
+                Shutter::Rolling(&|v| seq.trajectory().world_from_body(t0 + v as f64 * lt)),
+                None,
                 mix(mix(3 ^ name_hash("FF2")) ^ 4),
             )
             .unwrap();

@@ -33,7 +33,7 @@ pub mod ttc_sequences;
 
 pub use error::{Error, Result};
 pub use imu::{ImuNoise, ImuParams, SimImu};
-pub use render::{Region, RenderParams, Renderer};
+pub use render::{Pixel, Region, RenderParams, Renderer, Shutter};
 pub use rig::{PixelFormat, SimCameraParams, TrajectoryRig};
 pub use robot::{CommandMode, OmniBase, OmniBaseParams, PanTilt, TouchEvent, TouchPhase};
 pub use scene::{Material, Plane, Scene, Solid, camera_looking_at};

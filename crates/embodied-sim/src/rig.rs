@@ -13,7 +13,7 @@ use hal::msg::{FrameImage, ImageFrame, Pose};
 use hal::traits::{Camera, Clock, Imu, Robot};
 
 use crate::imu::{ImuParams, SimImu};
-use crate::render::{RenderParams, Renderer};
+use crate::render::{RenderParams, Renderer, Shutter};
 use crate::scene::Scene;
 use crate::trajectory::Trajectory;
 use crate::{Error, Result};
@@ -98,11 +98,10 @@ pub(crate) fn render_frame(
     let t0 = stamp_ns as f64 * 1e-9;
     let line = params.line_time_s;
     let row_pose = |v: usize| pose_at(t0 + v as f64 * line);
+    let shutter = Shutter::Rolling(&row_pose);
     let image = match params.format {
-        PixelFormat::Gray => {
-            FrameImage::Gray(renderer.render_gray_rolling(scene, &row_pose, seed)?)
-        }
-        PixelFormat::Rgb => FrameImage::Rgb(renderer.render_rgb_rolling(scene, &row_pose, seed)?),
+        PixelFormat::Gray => FrameImage::Gray(renderer.render(scene, shutter, None, seed)?),
+        PixelFormat::Rgb => FrameImage::Rgb(renderer.render(scene, shutter, None, seed)?),
     };
     Ok(ImageFrame {
         stamp_ns,

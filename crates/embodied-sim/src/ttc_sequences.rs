@@ -849,7 +849,9 @@ mod tests {
         )
         .unwrap();
         let pose = seq.world_from_camera(seq.frame_time_s(10));
-        let reference = renderer.render_gray(seq.scene(), &pose, 0).unwrap();
+        let reference: GrayImage = renderer
+            .render(seq.scene(), crate::render::Shutter::Global(&pose), None, 0)
+            .unwrap();
         let (x, y, w, h) = seq.patch_window_px(25).unwrap();
         let mut values = Vec::new();
         for yy in y..y + h {
