@@ -18,7 +18,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use embodied_core::camera::{Camera, KannalaBrandt, Pinhole};
 use embodied_core::image::{GrayImage, RgbImage};
 use embodied_core::texture::natural_texture;
-use embodied_sim::render::Region;
+use embodied_sim::render::{Region, Shutter};
 use embodied_sim::{Plane, RenderParams, Renderer, Scene, camera_looking_at};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
@@ -150,11 +150,21 @@ fn render(c: &mut Criterion) {
     for ss in [1usize, 2] {
         let r = Renderer::new(d435, params(ss)).unwrap();
         group.bench_function(format!("gray_848x480_pinhole_{ss}x{ss}_1thread"), |b| {
-            b.iter(|| one.install(|| r.render_gray_into(&room, &pose, 1, &mut gray).unwrap()))
+            b.iter(|| {
+                one.install(|| {
+                    r.render_into(&room, Shutter::Global(&pose), None, 1, &mut gray)
+                        .unwrap()
+                })
+            })
         });
         group.bench_function(
             format!("gray_848x480_pinhole_{ss}x{ss}_{all}threads"),
-            |b| b.iter(|| r.render_gray_into(&room, &pose, 1, &mut gray).unwrap()),
+            |b| {
+                b.iter(|| {
+                    r.render_into(&room, Shutter::Global(&pose), None, 1, &mut gray)
+                        .unwrap()
+                })
+            },
         );
     }
     let r = Renderer::new(d435, params(1)).unwrap();
@@ -162,10 +172,10 @@ fn render(c: &mut Criterion) {
     group.bench_function("gray_848x480_pinhole_1x1_region_100_rows_1thread", |b| {
         b.iter(|| {
             one.install(|| {
-                r.render_gray_region_into(
+                r.render_into(
                     &room,
-                    &|_| pose,
-                    Region::new(0, 190, 848, 100),
+                    Shutter::Rolling(&|_| pose),
+                    Some(Region::new(0, 190, 848, 100)),
                     1,
                     &mut rows,
                 )
@@ -177,7 +187,16 @@ fn render(c: &mut Criterion) {
         let r = Renderer::new(d435, params(ss)).unwrap();
         group.bench_function(
             format!("legacy_5_planes_gray_848x480_{ss}x{ss}_1thread"),
-            |b| b.iter(|| one.install(|| black_box(r.render_gray(&legacy, &pose, 1).unwrap()))),
+            |b| {
+                b.iter(|| {
+                    one.install(|| {
+                        black_box(
+                            r.render::<f32>(&legacy, Shutter::Global(&pose), None, 1)
+                                .unwrap(),
+                        )
+                    })
+                })
+            },
         );
     }
 
@@ -195,7 +214,7 @@ fn render(c: &mut Criterion) {
         format!("rgb_1280x720_fisheye_rolling_1x1_{all}threads"),
         |b| {
             b.iter(|| {
-                r.render_rgb_rolling_into(&room, &row_pose, 1, &mut rgb)
+                r.render_into(&room, Shutter::Rolling(&row_pose), None, 1, &mut rgb)
                     .unwrap()
             })
         },
@@ -203,7 +222,7 @@ fn render(c: &mut Criterion) {
     group.bench_function("rgb_1280x720_fisheye_rolling_1x1_1thread", |b| {
         b.iter(|| {
             one.install(|| {
-                r.render_rgb_rolling_into(&room, &row_pose, 1, &mut rgb)
+                r.render_into(&room, Shutter::Rolling(&row_pose), None, 1, &mut rgb)
                     .unwrap()
             })
         })
@@ -215,7 +234,12 @@ fn render(c: &mut Criterion) {
     let mut rgb = RgbImage::new(1536, 864, [0; 3]).unwrap();
     group.bench_function(
         format!("rgb_1536x864_pinhole_120deg_1x1_{all}threads"),
-        |b| b.iter(|| r.render_rgb_into(&room, &pose, 1, &mut rgb).unwrap()),
+        |b| {
+            b.iter(|| {
+                r.render_into(&room, Shutter::Global(&pose), None, 1, &mut rgb)
+                    .unwrap()
+            })
+        },
     );
     group.finish();
 }

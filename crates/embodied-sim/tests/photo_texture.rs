@@ -5,7 +5,7 @@
 
 use embodied_core::camera::{Camera, Pinhole};
 use embodied_core::image::{GrayImage, load_gray};
-use embodied_sim::{Plane, RenderParams, Renderer, Scene, camera_looking_at};
+use embodied_sim::{Plane, RenderParams, Renderer, Scene, Shutter, camera_looking_at};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 const GRAVEL: &str = concat!(
@@ -62,7 +62,9 @@ fn photograph_renders_at_the_analytic_texel_offset() {
     );
     let camera = Camera::new(160, 120, Pinhole::new(160.0, 160.0, 79.5, 59.5).unwrap()).unwrap();
     let renderer = Renderer::new(camera, RenderParams::default()).unwrap();
-    let render = renderer.render_gray(&scene, &world_from_camera, 1).unwrap();
+    let render = renderer
+        .render::<f32>(&scene, Shutter::Global(&world_from_camera), None, 1)
+        .unwrap();
     // Texel i sits at plane x = (i + 1/2) m - 256 m, so at pixel u = cx + (x / 2) fx = i - 176
     // (and v = j - 196): render(u, v) = photo(u + 176, v + 196).
     let expected = ncc(&render, &photo, 176.0, 196.0);

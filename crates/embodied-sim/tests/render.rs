@@ -3,7 +3,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use embodied_core::camera::{Camera, KannalaBrandt, Pinhole};
-use embodied_sim::{Plane, RenderParams, Renderer, Scene, camera_looking_at};
+use embodied_sim::{Plane, RenderParams, Renderer, Scene, Shutter, camera_looking_at};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector2, Vector3};
 
 const W: usize = 120;
@@ -118,7 +118,9 @@ fn check_corners(camera: Camera, quad: bool) -> f64 {
         ..RenderParams::default()
     };
     let renderer = Renderer::new(camera, params).unwrap();
-    let img = renderer.render_gray(&scene, &world_from_camera, 0).unwrap();
+    let img = renderer
+        .render::<f32>(&scene, Shutter::Global(&world_from_camera), None, 0)
+        .unwrap();
     let px: Vec<Vector2<f64>> = plane
         .corners_world()
         .iter()
@@ -170,9 +172,15 @@ fn noise_is_seeded_and_rgb_matches_gray() {
         corrupted_row_probability: 0.0,
     };
     let r = Renderer::new(camera, params).unwrap();
-    let a = r.render_gray(&scene, &pose, 7).unwrap();
-    let b = r.render_gray(&scene, &pose, 7).unwrap();
-    let c = r.render_gray(&scene, &pose, 8).unwrap();
+    let a = r
+        .render::<f32>(&scene, Shutter::Global(&pose), None, 7)
+        .unwrap();
+    let b = r
+        .render::<f32>(&scene, Shutter::Global(&pose), None, 7)
+        .unwrap();
+    let c = r
+        .render::<f32>(&scene, Shutter::Global(&pose), None, 8)
+        .unwrap();
     assert_eq!(a, b);
     assert_ne!(a, c);
     let clean = Renderer::new(
@@ -183,8 +191,12 @@ fn noise_is_seeded_and_rgb_matches_gray() {
         },
     )
     .unwrap();
-    let g = clean.render_gray(&scene, &pose, 0).unwrap();
-    let rgb = clean.render_rgb(&scene, &pose, 0).unwrap();
+    let g = clean
+        .render::<f32>(&scene, Shutter::Global(&pose), None, 0)
+        .unwrap();
+    let rgb = clean
+        .render::<[u8; 3]>(&scene, Shutter::Global(&pose), None, 0)
+        .unwrap();
     for (x, y) in g.as_slice().iter().zip(rgb.as_slice()) {
         assert!((x * 255.0 - f32::from(y[0])).abs() <= 0.5 + 1e-3);
     }
@@ -199,7 +211,9 @@ fn textured_plane_is_seen_and_rolling_shutter_shifts_rows() {
     scene.add_plane(Plane::textured_gray(plane_pose, tex, 0.03).unwrap());
     let camera = Camera::pinhole_with_hfov(64, 48, 1.0).unwrap();
     let r = Renderer::new(camera, RenderParams::default()).unwrap();
-    let global = r.render_gray(&scene, &pose, 0).unwrap();
+    let global = r
+        .render::<f32>(&scene, Shutter::Global(&pose), None, 0)
+        .unwrap();
     let var: f32 = {
         let m = global.as_slice().iter().sum::<f32>() / global.len() as f32;
         global
@@ -212,9 +226,10 @@ fn textured_plane_is_seen_and_rolling_shutter_shifts_rows() {
     assert!(var > 1e-3, "texture should be visible, variance {var}");
     // A pose per row: the first row as the global shutter, later rows shifted.
     let rolling = r
-        .render_gray_rolling(
+        .render::<f32>(
             &scene,
-            &|v| pose * Isometry3::translation(0.002 * v as f64, 0.0, 0.0),
+            Shutter::Rolling(&|v| pose * Isometry3::translation(0.002 * v as f64, 0.0, 0.0)),
+            None,
             0,
         )
         .unwrap();
@@ -240,11 +255,19 @@ fn corrupted_rows_are_seeded() {
         },
     )
     .unwrap();
-    let a = r.render_gray(&scene, &pose, 1).unwrap();
-    let ref_img = clean.render_gray(&scene, &pose, 1).unwrap();
+    let a = r
+        .render::<f32>(&scene, Shutter::Global(&pose), None, 1)
+        .unwrap();
+    let ref_img = clean
+        .render::<f32>(&scene, Shutter::Global(&pose), None, 1)
+        .unwrap();
     let bad = (0..48).filter(|&y| a.row(y) != ref_img.row(y)).count();
     assert!(bad > 2 && bad < 25, "{bad} corrupted rows of 48");
-    assert_eq!(a, r.render_gray(&scene, &pose, 1).unwrap());
+    assert_eq!(
+        a,
+        r.render::<f32>(&scene, Shutter::Global(&pose), None, 1)
+            .unwrap()
+    );
 }
 
 #[test]

@@ -1,0 +1,13 @@
+//! The dissertation's chapter worlds, built from the generic simulator (scene, render,
+//! trajectory, imu, rig, robot): each gives an experiment its scenes, motions and sensors
+//! with the chapter's parameters.
+//!
+//! | module | chapter | what |
+//! | --- | --- | --- |
+//! | [`ttc`] | 2 | ten Table 2.1-shaped hand-held sequences: a fixated textured patch, IMU, time-ordered events |
+//! | [`evr`] | 3 | the touching and clearing scenes and the simulated omnidirectional robot behind `hal::Robot` |
+//! | [`flight`] | 5 | fifteen shaking-flight sequences (fisheye, rolling shutter, exposure, corrupted rows) |
+
+pub mod evr;
+pub mod flight;
+pub mod ttc;
