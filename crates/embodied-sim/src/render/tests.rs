@@ -340,23 +340,26 @@ fn exposure_is_the_mean_of_the_reference_renders_of_its_samples() {
     );
 }
 
-#[test]
-fn exposure_renders_do_not_depend_on_the_thread_count_and_crop_exactly() {
-    let scene = room();
+/// A noisy fisheye renderer (noise and corrupted rows), and 1- and 3-thread pools.
+fn noisy_fisheye_and_pools() -> (Renderer, rayon::ThreadPool, rayon::ThreadPool) {
     let noisy = RenderParams {
         supersample: 1,
         noise_sigma: 0.02,
         corrupted_row_probability: 0.1,
     };
-    let r = Renderer::new(fisheye(), noisy).unwrap();
-    let one = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap();
-    let three = rayon::ThreadPoolBuilder::new()
-        .num_threads(3)
-        .build()
-        .unwrap();
+    let pool = |n| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap()
+    };
+    (Renderer::new(fisheye(), noisy).unwrap(), pool(1), pool(3))
+}
+
+#[test]
+fn exposure_renders_do_not_depend_on_the_thread_count_and_crop_exactly() {
+    let scene = room();
+    let (r, one, three) = noisy_fisheye_and_pools();
     let a = one.install(|| {
         r.render::<[u8; 3]>(
             &scene,
@@ -405,20 +408,7 @@ fn exposure_renders_do_not_depend_on_the_thread_count_and_crop_exactly() {
 #[test]
 fn images_do_not_depend_on_the_thread_count() {
     let scene = room();
-    let noisy = RenderParams {
-        supersample: 1,
-        noise_sigma: 0.02,
-        corrupted_row_probability: 0.1,
-    };
-    let r = Renderer::new(fisheye(), noisy).unwrap();
-    let one = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap();
-    let three = rayon::ThreadPoolBuilder::new()
-        .num_threads(3)
-        .build()
-        .unwrap();
+    let (r, one, three) = noisy_fisheye_and_pools();
     let a = one.install(|| {
         r.render::<f32>(&scene, Shutter::Rolling(&rolling), None, 9)
             .unwrap()

@@ -116,8 +116,9 @@ pub struct EvrParams {
 
 impl Default for EvrParams {
     /// The dissertation's platform (3.4.1): `b = 1`, 10 s leak, 25.4 cm wide body,
-    /// 3.15 cm turning radius, 1536x864, 120 degrees, 30 fps; 4-row ROI, 8 rays per
-    /// pixel, noise 0.01, looking left.
+    /// 3.15 cm turning radius, 1536x864, 120 degrees, 30 fps. Ours (rendering choices the
+    /// dissertation does not make): a 4-row ROI, 8 rays per pixel, noise 0.01, looking
+    /// left.
     fn default() -> Self {
         Self {
             gain_b: 1.0,

@@ -49,11 +49,12 @@ impl Default for BenchmarkConfig {
 }
 
 impl BenchmarkConfig {
-    /// The dissertation's camera: 1280 x 720 at 60 fps for 20 s, 1 ray per pixel (the
-    /// stabilizer works at 4x downsampling, whose box filter anti-aliases), noise
-    /// 1.5/255, 0.3 corrupted rows per frame on average, 8 ms rolling-shutter readout,
-    /// and an 8 ms exposure ([`DEFAULT_EXPOSURE_S`]) in [`DEFAULT_EXPOSURE_SAMPLES`]
-    /// temporal samples.
+    /// The dissertation's camera and sequence length: 1280 x 720 at 60 fps for 20 s.
+    /// Ours, as the dissertation gives no figure: 1 ray per pixel (the stabilizer works
+    /// at 4x downsampling, whose box filter anti-aliases), noise 1.5/255, 0.3 corrupted
+    /// rows per frame on average (the wireless link's dropouts), an 8 ms rolling-shutter
+    /// readout and an 8 ms exposure ([`DEFAULT_EXPOSURE_S`]) in
+    /// [`DEFAULT_EXPOSURE_SAMPLES`] temporal samples.
     pub fn full() -> Self {
         Self {
             width: 1280,

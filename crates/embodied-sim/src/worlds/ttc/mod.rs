@@ -126,10 +126,12 @@ pub struct SequenceConfig {
 }
 
 impl Default for SequenceConfig {
-    /// The D435i's left grey imager at 848x480, 90 fps (fx = fy = 427 px, about 90 degrees
-    /// horizontal field of view), 2x2 supersampling, noise 2/255, 8-bit, patch region
-    /// with a 24 px margin; gyro 400 Hz and accelerometer 250 Hz with consumer (BMI055)
-    /// noise and an accelerometer bias; motion at 0.3-1.1 Hz; patch slant up to 0.15 rad.
+    /// The dissertation's sensor (chapter 2's D435i): the left grey imager at 848x480,
+    /// 90 fps (fx = fy = 427 px, about 90 degrees horizontal field of view), 8-bit; gyro
+    /// 400 Hz and accelerometer 250 Hz with its BMI055's datasheet noise. Ours: 2x2
+    /// supersampling, noise 2/255, the patch region with a 24 px margin, an accelerometer
+    /// bias, motion at 0.3-1.1 Hz and a patch slant up to 0.15 rad (chosen so the
+    /// sequences match Table 2.1's durations and path lengths and excite the filter).
     fn default() -> Self {
         let mut imu = ImuParams::default();
         imu.noise.accel_bias_initial_mps2 = Vector3::new(0.05, -0.04, 0.03);
