@@ -5,7 +5,12 @@
 //! subject to  A_eq x  = b_eq
 //!             A_in x <= b_in
 //!             x_i >= 0   for i in the non-negative set
+//!             b_k - A_k x  in  SOC_k  for each second-order cone k
 //! ```
+//!
+//! where `SOC = {(s_0, s_1..) : s_0 >= |(s_1, ..)|}` (Lorentz cone). Second-order cones
+//! carry the exact Coulomb friction cones of chapter 4's contact solver (Pang & Tedrake's
+//! convex quasi-static time stepping); without cones the problem is a plain QP.
 //!
 //! Chapter 3 needs two of these: the identification of actuator dynamics on a non-negative
 //! basis (3.23) and the minimum-total-variation jump input (3.25). The dissertation solved
@@ -91,6 +96,9 @@ pub struct QpSolution {
     pub inequality_duals: Vec<f64>,
     /// Multipliers (>= 0) of the bounds `x_i >= 0`, one per variable (0 for free variables).
     pub nonnegativity_duals: Vec<f64>,
+    /// Multipliers of the second-order cones, in the order added; each lies in its cone
+    /// (the cone is self-dual), and stationarity gains `+ A_k' z_k`.
+    pub cone_duals: Vec<Vec<f64>>,
 }
 
 /// A sparse row: `(column, coefficient)` pairs; repeated columns add up.
@@ -108,6 +116,9 @@ pub struct Qp {
     in_rows: Vec<Vec<(usize, f64)>>,
     in_rhs: Vec<f64>,
     nonnegative: Vec<bool>,
+    /// Second-order cones: rows `A_k` and right-hand sides `b_k`, `b_k - A_k x in SOC`.
+    soc_rows: Vec<Vec<Vec<(usize, f64)>>>,
+    soc_rhs: Vec<Vec<f64>>,
 }
 
 impl Qp {
@@ -125,6 +136,8 @@ impl Qp {
             in_rows: Vec::new(),
             in_rhs: Vec::new(),
             nonnegative: vec![false; n],
+            soc_rows: Vec::new(),
+            soc_rhs: Vec::new(),
         })
     }
 
@@ -283,6 +296,40 @@ impl Qp {
             .collect())
     }
 
+    /// Adds the second-order cone constraint `(b_0 - a_0.x) >= |(b_1 - a_1.x, ..)|`, one
+    /// sparse row `a_j` and right-hand side `b_j` per cone coordinate (at least 2; the
+    /// first is the cone's axis).
+    pub fn add_second_order_cone(&mut self, rows: &[SparseRow<'_>], rhs: &[f64]) -> Result<()> {
+        if rows.len() != rhs.len() {
+            return Err(Error::DimensionMismatch {
+                what: "second-order cone right-hand sides (one per row)",
+                expected: rows.len(),
+                got: rhs.len(),
+            });
+        }
+        if rows.len() < 2 {
+            return Err(Error::invalid(
+                "rows",
+                format!(
+                    "a second-order cone needs at least 2 coordinates, got {}",
+                    rows.len()
+                ),
+            ));
+        }
+        let mut cone = Vec::with_capacity(rows.len());
+        for (row, &b) in rows.iter().zip(rhs) {
+            cone.push(self.validated_row(row, b)?);
+        }
+        self.soc_rows.push(cone);
+        self.soc_rhs.push(rhs.to_vec());
+        Ok(())
+    }
+
+    /// Number of second-order cones added.
+    pub fn num_second_order_cones(&self) -> usize {
+        self.soc_rows.len()
+    }
+
     /// Constrains `x[i] >= 0`.
     pub fn set_nonnegative(&mut self, i: usize) -> Result<()> {
         self.check_index("i", i)?;
@@ -342,7 +389,8 @@ impl Qp {
         // Zero(n_eq) x Nonnegative(n_in + n_nonneg): A x + s = b.
         let nonneg_vars: Vec<usize> = (0..n).filter(|&i| self.nonnegative[i]).collect();
         let (n_eq, n_in, n_nn) = (self.eq_rows.len(), self.in_rows.len(), nonneg_vars.len());
-        let m = n_eq + n_in + n_nn;
+        let n_soc: usize = self.soc_rhs.iter().map(Vec::len).sum();
+        let m = n_eq + n_in + n_nn + n_soc;
         let (mut a_i, mut a_j, mut a_v) = (Vec::new(), Vec::new(), Vec::new());
         let mut b = Vec::with_capacity(m);
         for (r, row) in self.eq_rows.iter().chain(&self.in_rows).enumerate() {
@@ -360,14 +408,31 @@ impl Qp {
             a_v.push(-1.0);
             b.push(0.0);
         }
+        let mut r = n_eq + n_in + n_nn;
+        for (cone, rhs) in self.soc_rows.iter().zip(&self.soc_rhs) {
+            for row in cone {
+                for &(col, coef) in row {
+                    a_i.push(r);
+                    a_j.push(col);
+                    a_v.push(coef);
+                }
+                r += 1;
+            }
+            b.extend_from_slice(rhs);
+        }
         let a = CscMatrix::new_from_triplets(m, n, a_i, a_j, a_v);
-        let mut cones = Vec::with_capacity(2);
+        let mut cones = Vec::with_capacity(2 + self.soc_rhs.len());
         if n_eq > 0 {
             cones.push(SupportedConeT::ZeroConeT(n_eq));
         }
         if n_in + n_nn > 0 {
             cones.push(SupportedConeT::NonnegativeConeT(n_in + n_nn));
         }
+        cones.extend(
+            self.soc_rhs
+                .iter()
+                .map(|rhs| SupportedConeT::SecondOrderConeT(rhs.len())),
+        );
         let settings = DefaultSettingsBuilder::default()
             .verbose(false)
             .max_iter(params.max_iterations)
@@ -407,6 +472,16 @@ impl Qp {
         for (k, &var) in nonneg_vars.iter().enumerate() {
             nonnegativity_duals[var] = sol.z[n_eq + n_in + k];
         }
+        let mut offset = n_eq + n_in + n_nn;
+        let cone_duals = self
+            .soc_rhs
+            .iter()
+            .map(|rhs| {
+                let z = sol.z[offset..offset + rhs.len()].to_vec();
+                offset += rhs.len();
+                z
+            })
+            .collect();
         Ok(QpSolution {
             objective: self.objective(&x)?,
             x,
@@ -415,6 +490,7 @@ impl Qp {
             equality_duals: sol.z[..n_eq].to_vec(),
             inequality_duals: sol.z[n_eq..n_eq + n_in].to_vec(),
             nonnegativity_duals,
+            cone_duals,
         })
     }
 }

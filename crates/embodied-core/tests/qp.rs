@@ -253,3 +253,69 @@ fn bad_input_is_an_error() {
     };
     assert!(matches!(qp.solve(&bad), Err(Error::InvalidArgument { .. })));
 }
+
+/// Euclidean projection of `v = (t, u)` onto the Lorentz cone `t >= |u|` (the closed form
+/// of Boyd & Vandenberghe, Exercise 8.3): `v` itself inside, 0 inside the polar cone,
+/// otherwise `(|u| + t)/2 * (1, u/|u|)`.
+fn lorentz_projection(v: &[f64]) -> Vec<f64> {
+    let t = v[0];
+    let norm_u = v[1..].iter().map(|x| x * x).sum::<f64>().sqrt();
+    if norm_u <= t {
+        return v.to_vec();
+    }
+    if norm_u <= -t {
+        return vec![0.0; v.len()];
+    }
+    let a = 0.5 * (norm_u + t);
+    std::iter::once(a)
+        .chain(v[1..].iter().map(|x| a * x / norm_u))
+        .collect()
+}
+
+#[test]
+fn projection_onto_a_second_order_cone_matches_the_closed_form() {
+    for v in [
+        [1.0, 3.0, -2.0],
+        [5.0, 1.0, 1.0],
+        [-4.0, 1.0, 0.5],
+        [0.3, -0.2, 2.0],
+    ] {
+        // min |x - v|^2  s.t.  x in SOC, written as b - A x = x (A = -I, b = 0).
+        let mut qp = projection_qp(&v);
+        let rows: Vec<Vec<(usize, f64)>> = (0..3).map(|i| vec![(i, -1.0)]).collect();
+        let rows: Vec<&[(usize, f64)]> = rows.iter().map(Vec::as_slice).collect();
+        qp.add_second_order_cone(&rows, &[0.0; 3]).unwrap();
+        let sol = solve(&qp);
+        let want = lorentz_projection(&v);
+        for (got, want) in sol.x.iter().zip(&want) {
+            assert!(
+                (got - want).abs() < 1e-5,
+                "v {v:?}: got {:?}, want {want:?}",
+                sol.x
+            );
+        }
+        // Stationarity (P = I, A = -I): (x - v) - z = 0 with z in the cone.
+        let z = &sol.cone_duals[0];
+        for i in 0..3 {
+            assert!(((sol.x[i] - v[i]) - z[i]).abs() < 1e-5, "z {z:?}");
+        }
+        assert!(z[0] + 1e-7 >= (z[1] * z[1] + z[2] * z[2]).sqrt(), "z {z:?}");
+    }
+}
+
+#[test]
+fn second_order_cone_input_is_checked() {
+    let mut qp = Qp::new(2).unwrap();
+    assert!(matches!(
+        qp.add_second_order_cone(&[&[(0, 1.0)]], &[0.0]),
+        Err(Error::InvalidArgument { .. })
+    ));
+    assert!(matches!(
+        qp.add_second_order_cone(&[&[(0, 1.0)], &[(1, 1.0)]], &[0.0]),
+        Err(Error::DimensionMismatch { .. })
+    ));
+    assert!(matches!(
+        qp.add_second_order_cone(&[&[(0, 1.0)], &[(3, 1.0)]], &[0.0, 0.0]),
+        Err(Error::InvalidArgument { .. })
+    ));
+}
