@@ -170,14 +170,14 @@ pub struct StabilizerParams {
     /// inverse-compositional steps converge linearly (see the docs).
     pub lk_accelerate: bool,
     /// Halve a rejected rotation step of at most 1 px in the line search
-    /// (`lk_tracker::SolverParams::halve_small_steps`; default false). Algorithm 1's line
+    /// (`lk_tracker::SolverParams::small_step`; default false). Algorithm 1's line
     /// search keeps the loss from increasing either way; without the halvings a rejected
     /// small step ends the solve. On the shaking flights 8 % of those halvings were
     /// accepted, the orientation errors and image metrics stayed the same to 4 digits,
     /// and the finest level's passes fell by an eighth (see the docs).
     pub lk_halve_small_steps: bool,
     /// After a rejected extrapolated step, try the plain Gauss–Newton step when that is
-    /// at most 1 px (`lk_tracker::SolverParams::retry_rejected_extrapolation`; default
+    /// at most 1 px (`lk_tracker::SolverParams::rejected_extrapolation`; default
     /// false: the solve ends where it is). The loss still never increases. On the shaking
     /// flights this saves an eighth of the finest level's passes (4.28 → 3.75 per solve)
     /// with the orientation errors and image metrics unchanged, also without translation
@@ -238,8 +238,16 @@ impl StabilizerParams {
                 max_iterations: self.lk_max_iterations,
                 step_tol_px: self.lk_step_tol_px,
                 accelerate: self.lk_accelerate,
-                halve_small_steps: self.lk_halve_small_steps,
-                retry_rejected_extrapolation: self.lk_retry_rejected_extrapolation,
+                small_step: if self.lk_halve_small_steps {
+                    lk_tracker::SmallStepPolicy::Halve
+                } else {
+                    lk_tracker::SmallStepPolicy::Stop
+                },
+                rejected_extrapolation: if self.lk_retry_rejected_extrapolation {
+                    lk_tracker::RejectedExtrapolation::TryPlainStep
+                } else {
+                    lk_tracker::RejectedExtrapolation::Stop
+                },
                 ..SolverParams::default()
             },
             pyramid_levels: self.lk_pyramid_levels,

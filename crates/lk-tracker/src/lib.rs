@@ -6,14 +6,29 @@
 //! 4 (homography strain) and 5 (rotation on SO(3)) of "Fundamentals of Embodied
 //! Representation".
 //!
-//! ```no_run
-//! use lk_tracker::{Affine, PixelSelection, Rect, Solver, SolverParams, Warp};
-//! # fn demo(template: &embodied_core::image::GrayImage, image: &embodied_core::image::GrayImage) -> lk_tracker::Result<()> {
-//! let params = SolverParams { selection: PixelSelection::Subsample(4000), ..Default::default() };
-//! let mut solver = Solver::<Affine>::new(template, Rect::new(50, 50, 100, 100), (), params)?;
-//! let (warp, info) = solver.solve(image, &Affine::identity(&()))?;
-//! println!("{:?} after {} iterations, rms {:.4}", info.status, info.iterations, info.rms);
-//! # let _ = warp; Ok(()) }
+//! A first example: a textured template, an image in which it moved by (2, -1) px,
+//! and the translation that aligns them (`cargo run -p lk-tracker --example quickstart`
+//! does the same with an affine warp and prints what the solve did).
+//!
+//! ```
+//! use embodied_core::image::GrayImage;
+//! use embodied_core::texture::natural_texture;
+//! use lk_tracker::{Rect, Solver, SolverParams, Status, Translation, Warp};
+//!
+//! # fn main() -> Result<(), Box<dyn std::error::Error>> {
+//! // A natural-image-like texture, smoothed by one pyramid reduction.
+//! let template = natural_texture(192, 192, 7)?.pyr_down();
+//! // The image sees template pixel x at x + (2, -1): I(W(x)) = T(x).
+//! let image = GrayImage::from_fn(96, 96, |x, y| {
+//!     template.sample_bilinear(x as f32 - 2.0, y as f32 + 1.0).unwrap_or(0.5)
+//! })?;
+//! let rect = Rect::new(24, 24, 48, 48);
+//! let mut solver = Solver::<Translation>::new(&template, rect, (), SolverParams::default())?;
+//! let (warp, info) = solver.solve(&image, &Translation::identity(&()))?;
+//! assert_eq!(info.status, Status::Converged);
+//! let [tx, ty] = warp.translation();
+//! assert!((tx - 2.0).abs() < 0.01 && (ty + 1.0).abs() < 0.01, "({tx}, {ty})");
+//! # Ok(()) }
 //! ```
 //!
 //! ## Equations and where they live
@@ -81,53 +96,14 @@
 //!   (`x0 = 2^l x_l`, as `embodied_core::image::GaussianPyramid`).
 //! - **No allocation per solve**: all buffers belong to the [`Solver`] (built per
 //!   template); per-iteration state lives on the stack in fixed-size arrays.
-//!
-//! ## Measured (2-core AMD EPYC VM, one thread, other jobs running)
-//!
-//! `cargo bench -p lk-tracker` (criterion medians; warm start 0.5 px from the truth, 3
-//! passes per solve; the problems of [`synth`]):
-//!
-//! | problem | solve | solves/s | goal | template build |
-//! | --- | --- | --- | --- | --- |
-//! | affine, 100x100 patch subsampled to 4000 px | 46 µs | 21,600 | 20,000 | 0.23 ms |
-//! | homography, 320x240 frame, 10% margins (49,152 px) | 0.72 ms | 1,390 | 1,000 | 3.9 ms |
-//! | rotation, full 320x180 frame (57,600 px) | 0.88 ms | 1,140 | 1,000 | 1.3 ms |
-//! | translation, 31x31 patch | 12.8 µs | 78,000 | | 20 µs |
-//!
-//! The limit is the per-pixel pass (callgrind: about 60 instructions per pixel and
-//! pass): the scalar four-tap gather of bilinear interpolation (~20, bounds-checked loads
-//! without `unsafe`) and the `SD^T r` dot products; warping, masks and interpolation
-//! arithmetic are vectorized (SSE2 baseline). A solve is 3 passes from 0.5 px: the second
-//! Gauss–Newton step is still 0.03–0.07 px, the third below `step_tol_px`.
-//!
-//! Accuracy ([`synth`] problems, `tests/suite/recover.rs`): noise-free corner RMS error
-//! 0.001–0.016 px; with Gaussian noise of 2/255, 0.002–0.05 px. The texture is
-//! `natural_texture` through a 1 px Gaussian PSF: `fractal_noise` has so little
-//! fine-scale contrast (RMS gradient 0.006 per px) that the Cramér–Rao bound of the
-//! affine problem at 2/255 noise is itself about 0.1 px
-//! ([`Solver::predicted_corner_rms_px`]).
-//!
-//! Basin of convergence ([`basin::measure`], 40 trials per magnitude, success = corner
-//! error < 0.1 px, largest magnitude up to which every tested one succeeds >= 95%):
-//!
-//! | warp | perturbation | single level | 3-level pyramid |
-//! | --- | --- | --- | --- |
-//! | translation 31x31 | shift | 6 px | 8 px |
-//! | affine 100x100 | shift | 12 px | 20 px |
-//! | affine | in-plane rotation | 20 deg | 20 deg |
-//! | affine | scale | 30% | 50% |
-//! | homography 256x192 | shift | 16 px | 32 px |
-//! | homography | in-plane rotation | 10 deg | 30 deg |
-//! | homography | scale | 20% | 50% |
-//! | homography | independent corner displacements | 12 px | 32 px |
-//! | rotation 320x180 | shift of the principal point | 12 px | 16 px |
-//! | rotation | 3D rotation, random axis | 4 deg | 6 deg |
 
+#[cfg(feature = "synth")]
 pub mod basin;
 mod error;
 mod linalg;
 mod rolling;
 mod solver;
+#[cfg(feature = "synth")]
 pub mod synth;
 mod template;
 mod tracker;
@@ -135,7 +111,10 @@ mod warp;
 
 pub use error::{Error, Result};
 pub use rolling::{ROW_TIME_DEGREE, RollingGeometry, RollingRotation, RowTime};
-pub use solver::{Info, Loss, Photometric, Solver, SolverParams, Status, StepRecord, TemplateInfo};
+pub use solver::{
+    Info, Loss, Photometric, RejectedExtrapolation, SmallStepPolicy, Solver, SolverParams, Status,
+    StepRecord, TemplateInfo,
+};
 pub use template::{GradientKind, PixelSelection, Rect};
 pub use tracker::{Tracker, TrackerParams};
 pub use warp::{

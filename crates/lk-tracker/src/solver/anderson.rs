@@ -18,9 +18,8 @@ fn h_dot(h: &Sym, n: usize, a: &[f64; MAX_COLS], b: &[f64; MAX_COLS]) -> f64 {
 
 /// Largest extrapolation [`anderson_step`] takes, in the `H` norm relative to the
 /// Gauss–Newton step: a sequence contracting by `rho` per step is summed by `1 / (1 -
-/// rho)`, so 10 covers `rho <= 0.9` (the shaking flights' finest pyramid level shows
-/// rates of 0.75–0.9 in some directions; a cap of 4 left 8 % more passes). Slower
-/// sequences are left to the plain steps.
+/// rho)`, so 10 covers `rho <= 0.9`, the slowest contraction chapter 5's blurred frames
+/// show. Slower sequences are left to the plain steps.
 const MAX_EXTRAPOLATION: f64 = 10.0;
 
 /// The Anderson-accelerated increment (memory 1, type II) of the fixed-point iteration

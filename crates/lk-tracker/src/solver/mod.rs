@@ -4,13 +4,15 @@
 
 mod anderson;
 mod info;
+mod line_search;
 mod params;
 mod pass;
 
 pub use info::{Info, Status, StepRecord, TemplateInfo};
-pub use params::{Loss, Photometric, SolverParams};
+pub use params::{Loss, Photometric, RejectedExtrapolation, SmallStepPolicy, SolverParams};
 
 use anderson::anderson_step;
+use line_search::{GaussNewtonStep, Iterate, LineSearch};
 use pass::{Eval, PixelModel, dispatch_pass, rho_at};
 
 use embodied_core::image::GrayImage;
@@ -225,7 +227,7 @@ impl<W: Warp> Solver<W> {
                 reason: "the initial warp's geometry is not the solver's".into(),
             });
         }
-        let (mut alpha, mut beta) = if self.params.photometric {
+        let (alpha, beta) = if self.params.photometric {
             photometric.to_normalization()?
         } else {
             (1.0, 0.0)
@@ -251,23 +253,17 @@ impl<W: Warp> Solver<W> {
         if !self.textured() {
             return Ok((initial.clone(), info));
         }
-        let (robust, huber_k) = match self.params.loss {
-            Loss::L2 => (false, f32::INFINITY),
-            Loss::Huber { k } => (true, k as f32),
-        };
-        let model_of = |alpha: f64, beta: f64| PixelModel {
-            alpha: alpha as f32,
-            beta: beta as f32,
-            huber_k,
-        };
         let nf = n as f64;
-
-        let mut warp = initial.clone();
+        let mut it = Iterate {
+            warp: initial.clone(),
+            alpha,
+            beta,
+        };
         dispatch_pass(
             &self.tpl,
-            &warp,
-            model_of(alpha, beta),
-            robust,
+            &it.warp,
+            self.pixel_model(alpha, beta),
+            self.robust(),
             image,
             &mut self.cur,
         );
@@ -290,7 +286,7 @@ impl<W: Warp> Solver<W> {
         // Anderson memory: the last accepted step's Gauss–Newton step and the increment
         // applied for it.
         let mut memory: Option<([f64; MAX_COLS], [f64; MAX_COLS])> = None;
-        let status = 'outer: loop {
+        let status = loop {
             if (self.cur.n_valid as f64) < self.params.min_valid_fraction * nf
                 || self.cur.n_valid < n_cols
             {
@@ -320,109 +316,27 @@ impl<W: Warp> Solver<W> {
             if step_px < self.params.step_tol_px && photometric_small {
                 break Status::Converged;
             }
-            // The extrapolated step first (with `accelerate`, from the second step on),
-            // then backtracking: full step, then halves, until the loss over the pixels
-            // valid before and after does not increase.
+            // The extrapolated step first (with `accelerate`, from the second step on).
             let extrapolated = match (self.params.accelerate, &memory) {
                 (true, Some((f_prev, dx_prev))) => {
                     anderson_step(&self.tpl.hessian, n_cols, &delta, f_prev, dx_prev)
                 }
                 _ => None,
             };
-            let first_trial = if extrapolated.is_some() { -1 } else { 0 };
-            let mut s = 1.0f64;
-            let mut scaled = [0.0f64; MAX_COLS];
-            // Whether the loss rejected the extrapolated step (trial -1).
-            let mut extrapolation_rejected = false;
-            for trial in first_trial..=self.params.max_halvings as i64 {
-                if trial == 0
-                    && extrapolation_rejected
-                    && !self.params.retry_rejected_extrapolation
-                    && step_px <= self.params.stall_step_px
-                {
-                    break 'outer Status::Converged;
-                }
-                if trial > 0 {
-                    if !self.params.halve_small_steps && step_px <= self.params.stall_step_px {
-                        break;
-                    }
-                    s *= 0.5;
-                    if s * step_px < self.params.step_tol_px && photometric_small {
-                        // A step below the tolerance would be "converged" anyway.
-                        break;
-                    }
-                    info.halvings += 1;
-                }
-                match (trial, &extrapolated) {
-                    (-1, Some(x)) => scaled = *x,
-                    _ => {
-                        for (o, d) in scaled.iter_mut().zip(&delta).take(n_cols) {
-                            *o = s * d;
-                        }
-                    }
-                }
-                let mut cand = warp.clone();
-                if cand.compose_inverse_increment(&scaled[..n_warp]).is_err() {
-                    continue;
-                }
-                let (ca, cb) = if self.params.photometric {
-                    let d = 1.0 + scaled[n_warp];
-                    if d.is_nan() || d <= 0.1 {
-                        continue;
-                    }
-                    (alpha / d, (beta - scaled[n_warp + 1]) / d)
-                } else {
-                    (alpha, beta)
-                };
-                dispatch_pass(
-                    &self.tpl,
-                    &cand,
-                    model_of(ca, cb),
-                    robust,
-                    image,
-                    &mut self.cand,
-                );
-                info.passes += 1;
-                let Some((before, after)) = self.common_losses(
-                    &warp,
-                    model_of(alpha, beta),
-                    &cand,
-                    model_of(ca, cb),
-                    image,
-                ) else {
-                    continue;
-                };
-                if after <= before {
-                    std::mem::swap(&mut self.cur, &mut self.cand);
-                    memory = Some((delta, scaled));
-                    warp = cand;
-                    alpha = ca;
-                    beta = cb;
-                    self.history.push(self.cur.mean_loss());
-                    if self.steps.len() < self.steps.capacity() {
-                        self.steps.push(StepRecord {
-                            common_loss_before: before,
-                            common_loss_after: after,
-                            loss: self.cur.mean_loss(),
-                            valid_fraction: self.cur.n_valid as f64 / nf,
-                            step_scale: s,
-                            step_px: s * step_px,
-                        });
-                    }
-                    let rel = (before - after) / before.max(f64::MIN_POSITIVE);
-                    if rel < self.params.loss_rel_tol {
-                        break 'outer Status::Converged;
-                    }
-                    continue 'outer;
-                }
-                extrapolation_rejected = trial == -1;
-            }
-            break if step_px <= self.params.stall_step_px {
-                Status::Converged
-            } else {
-                Status::Diverged
+            let step = GaussNewtonStep {
+                delta,
+                step_px,
+                photometric_small,
+                extrapolated,
             };
+            match self.line_search(image, &step, &mut it, &mut info) {
+                LineSearch::Accepted { applied } => memory = Some((delta, applied)),
+                LineSearch::Ended(status) => break status,
+            }
         };
+        let Iterate {
+            warp, alpha, beta, ..
+        } = it;
         let e = &self.cur;
         info.status = status;
         info.loss = e.mean_loss();
@@ -481,6 +395,23 @@ impl<W: Warp> Solver<W> {
         }
         let c = common as f64;
         Some((before.max(0.0) / c, after.max(0.0) / c))
+    }
+
+    /// Whether the loss is robust (its weighted Hessian is accumulated in each pass).
+    fn robust(&self) -> bool {
+        matches!(self.params.loss, Loss::Huber { .. })
+    }
+
+    /// The photometric normalization `alpha I + beta` and the loss of one pass.
+    fn pixel_model(&self, alpha: f64, beta: f64) -> PixelModel {
+        PixelModel {
+            alpha: alpha as f32,
+            beta: beta as f32,
+            huber_k: match self.params.loss {
+                Loss::L2 => f32::INFINITY,
+                Loss::Huber { k } => k as f32,
+            },
+        }
     }
 
     /// The Gauss–Newton step `H^-1 sum SD^T r` for the sums of `e`, with `H` the template

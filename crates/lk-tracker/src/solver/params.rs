@@ -53,7 +53,42 @@ impl Photometric {
     }
 }
 
-/// Parameters of [`Solver`]; `Default` gives the values the benchmarks and tests use.
+/// What the line search does with a rejected Gauss–Newton step no larger than
+/// [`SolverParams::stall_step_px`]. Larger rejected steps are always halved: that is what
+/// keeps a solve from diverging.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SmallStepPolicy {
+    /// Halve it, up to [`SolverParams::max_halvings`] times (Baker & Matthews' backtracking).
+    #[default]
+    Halve,
+    /// End the solve at once as [`Status::Converged`](super::Status::Converged), which is
+    /// what the halvings end in when none is accepted. On blurred, rolling-shutter or
+    /// parallax-laden images the loss rejects small steps at the estimate's noise floor,
+    /// and halving them rarely helps while each halving costs a pass over the template.
+    Stop,
+}
+
+/// What follows an extrapolated step ([`SolverParams::accelerate`]) that the loss rejects
+/// when the plain Gauss–Newton step is no larger than [`SolverParams::stall_step_px`]. A
+/// larger plain step is always tried.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum RejectedExtrapolation {
+    /// Try the plain Gauss–Newton step, then its halvings.
+    #[default]
+    TryPlainStep,
+    /// End the solve at once as [`Status::Converged`](super::Status::Converged): at the
+    /// noise floor the steps no longer converge, so the extrapolation is rejected and the
+    /// plain step after it is itself usually rejected or negligible.
+    Stop,
+}
+
+/// Parameters of [`Solver`].
+///
+/// The dissertation gives no solver settings, so `Default` is ours: Baker & Matthews'
+/// inverse-compositional Gauss–Newton as they describe it (all pixels, L2, backtracking
+/// on every rejected step, no acceleration), stopped at a 0.002 px step or 50 steps, which
+/// the benchmarks and tests use. Chapter 5's stabilizer changes the selection, the
+/// acceleration and the line-search policies for its blurred frames.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SolverParams {
     /// Which template pixels to use.
@@ -90,23 +125,11 @@ pub struct SolverParams {
     /// is at the minimum to that resolution: [`Status::Converged`]; above it,
     /// [`Status::Diverged`].
     pub stall_step_px: f64,
-    /// Whether the line search halves a rejected step of at most `stall_step_px` (default
-    /// true). False ends such a solve at once, as [`Status::Converged`] (what the halvings
-    /// end in when none is accepted): on blurred, rolling-shutter or parallax-laden
-    /// images the loss rejects small steps at the estimate's noise floor, and halving
-    /// them rarely helps (8 % of the halvings on the shaking flights of chapter 5 were
-    /// accepted, and each costs a pass over the template). Larger steps are still halved,
-    /// which is what keeps a solve from diverging.
-    pub halve_small_steps: bool,
-    /// Whether a rejected extrapolated step ([`SolverParams::accelerate`]) is followed by
-    /// the plain Gauss–Newton step when that is at most `stall_step_px` (default true).
-    /// False ends such a solve at once, as [`Status::Converged`], where it is: at the
-    /// noise floor the loss rejects the extrapolation of a small step because the steps no
-    /// longer converge, and the plain step after it is itself usually rejected or
-    /// negligible (on the shaking flights of chapter 5 this saves 0.53 of 4.28 passes per
-    /// finest-level solve with the orientation errors unchanged). A larger plain step is
-    /// always tried.
-    pub retry_rejected_extrapolation: bool,
+    /// What the line search does with a rejected step of at most `stall_step_px`.
+    pub small_step: SmallStepPolicy,
+    /// What follows a rejected extrapolated step ([`SolverParams::accelerate`]) whose
+    /// plain Gauss–Newton step is at most `stall_step_px`.
+    pub rejected_extrapolation: RejectedExtrapolation,
     /// [`Status::LeftImage`] when fewer than this fraction of the template pixels warp
     /// inside the image.
     pub min_valid_fraction: f64,
@@ -132,8 +155,8 @@ impl Default for SolverParams {
             loss_rel_tol: 1e-9,
             max_halvings: 5,
             stall_step_px: 1.0,
-            halve_small_steps: true,
-            retry_rejected_extrapolation: true,
+            small_step: SmallStepPolicy::Halve,
+            rejected_extrapolation: RejectedExtrapolation::TryPlainStep,
             min_valid_fraction: 0.5,
             min_hessian_ratio: 1e-6,
             min_gradient_rms: 1e-3,

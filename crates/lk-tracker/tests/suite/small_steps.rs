@@ -1,14 +1,16 @@
-//! The line search without small-step halvings (`SolverParams::halve_small_steps =
-//! false`): a rejected step of at most `stall_step_px` ends the solve as converged
+//! The line search without small-step halvings (`SolverParams::small_step =
+//! SmallStepPolicy::Stop`): a rejected step of at most `stall_step_px` ends the solve as converged
 //! instead of being halved. At an image's noise floor (noise and blur, as in a shaking
 //! camera's frames) that saves the passes the halvings cost and leaves the estimate where
 //! it was; steps above `stall_step_px` are still halved. The same for the plain step
-//! after a rejected extrapolation (`SolverParams::retry_rejected_extrapolation = false`).
+//! after a rejected extrapolation (`SolverParams::rejected_extrapolation = RejectedExtrapolation::Stop`).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use embodied_core::image::GrayImage;
 use lk_tracker::synth::{self, Problem};
-use lk_tracker::{Info, Rotation, Solver, SolverParams, Status, Warp};
+use lk_tracker::{
+    Info, RejectedExtrapolation, Rotation, SmallStepPolicy, Solver, SolverParams, Status, Warp,
+};
 
 /// Solves `image` from the identity with the problem's parameters as `set` changes
 /// them, at a tolerance far below the noise floor (so the solve ends in the line search,
@@ -47,7 +49,11 @@ fn solve_both(
     let (truth, image) = noisy_view(p, seed);
     let halvings = |halve_small_steps| {
         move |s: &mut SolverParams| {
-            s.halve_small_steps = halve_small_steps;
+            s.small_step = if halve_small_steps {
+                SmallStepPolicy::Halve
+            } else {
+                SmallStepPolicy::Stop
+            };
             s.stall_step_px = stall_step_px;
         }
     };
@@ -131,8 +137,12 @@ fn solve_accelerated(
 ) -> (Rotation, Info) {
     solve(p, image, |s| {
         s.accelerate = true;
-        s.halve_small_steps = false;
-        s.retry_rejected_extrapolation = retry_rejected_extrapolation;
+        s.small_step = SmallStepPolicy::Stop;
+        s.rejected_extrapolation = if retry_rejected_extrapolation {
+            RejectedExtrapolation::TryPlainStep
+        } else {
+            RejectedExtrapolation::Stop
+        };
         s.stall_step_px = stall_step_px;
     })
 }
