@@ -14,6 +14,7 @@
 //! | [`ttc_sequences`] | chapter 2's ten Table 2.1-shaped hand-held sequences (fixated patch, IMU, streamed events) |
 //! | [`evr_world`] | chapter 3's touching and clearing worlds and the simulated robot behind `hal::Robot` |
 //! | [`flight_benchmark`] | chapter 5's fifteen shaking-flight sequences (fisheye, rolling shutter, corrupted rows) |
+//! | [`worlds::insertion`] | chapter 4's insertion world: quasi-static contact with Coulomb friction, compliant grasp, peg-in-hole assemblies |
 //!
 //! Conventions (DESIGN.md): world z up; camera frame x right, y down, z forward; SI units
 //! in names; `f64` geometry, `f32` pixels. Every random thing takes a seed and the same
@@ -30,6 +31,7 @@ pub mod robot;
 pub mod scene;
 pub mod trajectory;
 pub mod ttc_sequences;
+pub mod worlds;
 
 pub use error::{Error, Result};
 pub use imu::{ImuNoise, ImuParams, SimImu};

@@ -1,0 +1,264 @@
+//! One quasi-static tick as a convex program: Pang & Tedrake's convex quasi-static
+//! time stepping (ICRA 2021) with Anitescu's relaxation of the friction cone.
+//!
+//! The held object's pose increment `dq = (dx_mm, dtheta_rad)` minimizes the quadratic
+//! model `1/2 dq' P dq + g' dq` of its potential (grasp spring, gravity, ...) subject to
+//! one exact second-order cone per contact point,
+//!
+//! ```text
+//! (phi_i - n_i . v_i(dq),  mu t1_i . v_i(dq),  mu t2_i . v_i(dq))  in  SOC,
+//! ```
+//!
+//! `v_i = dx + dtheta x r_i` the motion of the contact point. The cone's dual variable is
+//! the contact impulse `(lambda_n, lambda_t / mu)`, so the impulses lie exactly in the
+//! Coulomb cone `|lambda_t| <= mu lambda_n` (exact cones, not a polyhedral approximation:
+//! clarabel handles them natively, and a polyhedral cone would make friction anisotropic,
+//! which matters when a peg wedges). The relaxation lets a sliding contact separate by
+//! `mu |v_t|` per solve; the tick re-linearizes at the new pose with the same potential
+//! until the penetration is below the tolerance and the increment has died out, which
+//! also removes that separation geometrically (by a factor of about `mu^2` per pass).
+//! Each solve is held to a trust region of half the contact prediction distance, so no
+//! contact outside the program can be crossed; a tick that runs out of solves before it
+//! settles simply continues next tick (only penetration flags it).
+
+use nalgebra::{Isometry3, Matrix6, Vector3, Vector6};
+use parry3d::shape::Compound;
+
+use embodied_core::qp::{Qp, QpParams};
+
+use super::contact::{Contact, ContactFinder, apply_increment, jacobian_row};
+use super::{Error, Result};
+
+/// A potential whose quadratic model at a pose drives the held object.
+pub trait Potential {
+    /// Hessian `P` (positive definite) and gradient `g` of the potential with respect to the
+    /// increment `dq = (dx_mm, dtheta_rad)` at `world_from_object` (N/mm, N, N mm units).
+    fn quadratic_at(&self, world_from_object: &Isometry3<f64>) -> (Matrix6<f64>, Vector6<f64>);
+}
+
+/// Parameters of a tick (faer-style, with `Default`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverParams {
+    /// Coulomb friction coefficient between object and fixture. Default 0.3.
+    pub friction: f64,
+    /// Contact prediction distance (mm). Default 0.3.
+    pub prediction_mm: f64,
+    /// Largest admissible penetration after a tick (mm). Default 0.005 (5 µm).
+    pub penetration_tolerance_mm: f64,
+    /// The increment (translation in mm, rotation times 10 mm) below which re-linearizing
+    /// stops. Default 1e-4 mm.
+    pub increment_tolerance_mm: f64,
+    /// Most convex solves per tick. Default 8.
+    pub max_solves: usize,
+    /// Interior-point settings.
+    pub qp: QpParams,
+}
+
+impl Default for SolverParams {
+    fn default() -> Self {
+        Self {
+            friction: 0.3,
+            prediction_mm: 0.3,
+            penetration_tolerance_mm: 0.005,
+            increment_tolerance_mm: 1e-4,
+            max_solves: 8,
+            qp: QpParams::default(),
+        }
+    }
+}
+
+/// What a tick did.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TickInfo {
+    /// Convex programs solved.
+    pub solves: usize,
+    /// Contact points in the last program.
+    pub contacts: usize,
+    /// Deepest penetration after the tick (mm, >= 0).
+    pub penetration_mm: f64,
+    /// Whether the penetration is above the tolerance after every allowed solve; such a
+    /// tick is kept and counted, never hidden.
+    pub flagged: bool,
+    /// Total contact force on the object (world frame, N), from the last program's duals.
+    pub contact_force_n: Vector3<f64>,
+    /// Total contact torque on the object about its origin (world frame, N mm).
+    pub contact_torque_nmm: Vector3<f64>,
+}
+
+/// The quasi-static contact solver; holds scratch buffers between ticks.
+#[derive(Debug)]
+pub struct QuasiStaticSolver {
+    params: SolverParams,
+    finder: ContactFinder,
+    contacts: Vec<Contact>,
+}
+
+/// Rotation increments count as `ROTATION_LENGTH_MM * |dtheta|` in the increment test.
+const ROTATION_LENGTH_MM: f64 = 10.0;
+
+impl QuasiStaticSolver {
+    /// A solver with `params` (validated).
+    pub fn new(params: SolverParams) -> Result<Self> {
+        if !(params.friction.is_finite() && params.friction >= 0.0) {
+            return Err(Error::invalid(
+                "friction",
+                format!("must be a finite coefficient >= 0, got {}", params.friction),
+            ));
+        }
+        if !(params.penetration_tolerance_mm > 0.0 && params.increment_tolerance_mm > 0.0) {
+            return Err(Error::invalid(
+                "penetration_tolerance_mm",
+                "the penetration and increment tolerances must be > 0 mm",
+            ));
+        }
+        if params.max_solves == 0 {
+            return Err(Error::invalid(
+                "max_solves",
+                "a tick needs at least one solve",
+            ));
+        }
+        Ok(Self {
+            finder: ContactFinder::new(params.prediction_mm)?,
+            params,
+            contacts: Vec::new(),
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &SolverParams {
+        &self.params
+    }
+
+    /// The contacts found at the pose the last tick ended in.
+    pub fn contacts(&self) -> &[Contact] {
+        &self.contacts
+    }
+
+    /// Moves `object` from `world_from_object` to the quasi-static equilibrium of
+    /// `potential` against `fixture` (fixed at `world_from_fixture`); returns the new pose.
+    pub fn tick(
+        &mut self,
+        object: &Compound,
+        world_from_object: &Isometry3<f64>,
+        fixture: &Compound,
+        world_from_fixture: &Isometry3<f64>,
+        potential: &dyn Potential,
+    ) -> Result<(Isometry3<f64>, TickInfo)> {
+        let mut pose = *world_from_object;
+        self.finder.find(
+            object,
+            &pose,
+            fixture,
+            world_from_fixture,
+            &mut self.contacts,
+        )?;
+        let mut info = TickInfo {
+            solves: 0,
+            contacts: 0,
+            penetration_mm: penetration(&self.contacts),
+            flagged: false,
+            contact_force_n: Vector3::zeros(),
+            contact_torque_nmm: Vector3::zeros(),
+        };
+        for _ in 0..self.params.max_solves {
+            let (p, g) = potential.quadratic_at(&pose);
+            let (dq, force, torque) = self.solve_once(&pose, &p, &g)?;
+            pose = apply_increment(&pose, &dq);
+            info.solves += 1;
+            info.contacts = self.contacts.len();
+            info.contact_force_n = force;
+            info.contact_torque_nmm = torque;
+            self.finder.find(
+                object,
+                &pose,
+                fixture,
+                world_from_fixture,
+                &mut self.contacts,
+            )?;
+            info.penetration_mm = penetration(&self.contacts);
+            let step = Vector3::new(dq[0], dq[1], dq[2]).norm()
+                + ROTATION_LENGTH_MM * Vector3::new(dq[3], dq[4], dq[5]).norm();
+            if info.penetration_mm <= self.params.penetration_tolerance_mm
+                && step <= self.params.increment_tolerance_mm
+            {
+                break;
+            }
+        }
+        info.flagged = info.penetration_mm > self.params.penetration_tolerance_mm;
+        Ok((pose, info))
+    }
+
+    /// One convex program at `pose`; returns the increment and the contact wrench.
+    fn solve_once(
+        &self,
+        pose: &Isometry3<f64>,
+        p: &Matrix6<f64>,
+        g: &Vector6<f64>,
+    ) -> Result<([f64; 6], Vector3<f64>, Vector3<f64>)> {
+        let mu = self.params.friction;
+        let origin = pose.translation.vector.into();
+        let mut qp = Qp::new(6)?;
+        for i in 0..6 {
+            for j in i..6 {
+                let v = 0.5 * (p[(i, j)] + p[(j, i)]);
+                if v != 0.0 {
+                    qp.add_quadratic(i, j, v)?;
+                }
+            }
+            qp.add_linear(i, g[i])?;
+        }
+        let mut rows = Vec::with_capacity(self.contacts.len());
+        for c in &self.contacts {
+            let (t1, t2) = tangents(&c.normal);
+            let jn = jacobian_row(&c.point_mm, &origin, &c.normal);
+            let j1 = jacobian_row(&c.point_mm, &origin, &t1);
+            let j2 = jacobian_row(&c.point_mm, &origin, &t2);
+            let row_n: Vec<(usize, f64)> = jn.iter().copied().enumerate().collect();
+            let row_1: Vec<(usize, f64)> = j1.iter().map(|v| -mu * v).enumerate().collect();
+            let row_2: Vec<(usize, f64)> = j2.iter().map(|v| -mu * v).enumerate().collect();
+            qp.add_second_order_cone(&[&row_n, &row_1, &row_2], &[c.gap_mm, 0.0, 0.0])?;
+            rows.push([jn, j1, j2]);
+        }
+        // Trust region |(dx, L dtheta)| <= prediction / 2: every contact that could close
+        // within one solve is already in the program (no tunnelling), and a sliding
+        // contact's relaxed separation mu |v_t| stays inside the prediction distance.
+        let radius = 0.5 * self.params.prediction_mm;
+        let trust: Vec<[(usize, f64); 1]> = (0..6)
+            .map(|i| [(i, if i < 3 { -1.0 } else { -ROTATION_LENGTH_MM })])
+            .collect();
+        let mut trust_rows: Vec<&[(usize, f64)]> = vec![&[]];
+        trust_rows.extend(trust.iter().map(|r| r.as_slice()));
+        qp.add_second_order_cone(&trust_rows, &[radius, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])?;
+        let sol = qp.solve(&self.params.qp).map_err(Error::Solver)?;
+        let mut wrench = Vector6::zeros();
+        // Contact generalized force = -sum_k A_k' z_k (stationarity of the program).
+        for (r, z) in rows.iter().zip(&sol.cone_duals) {
+            for k in 0..6 {
+                wrench[k] -= r[0][k] * z[0] - mu * (r[1][k] * z[1] + r[2][k] * z[2]);
+            }
+        }
+        let dq = [sol.x[0], sol.x[1], sol.x[2], sol.x[3], sol.x[4], sol.x[5]];
+        Ok((
+            dq,
+            Vector3::new(wrench[0], wrench[1], wrench[2]),
+            Vector3::new(wrench[3], wrench[4], wrench[5]),
+        ))
+    }
+}
+
+/// Deepest penetration among `contacts` (mm, 0 when none penetrates).
+fn penetration(contacts: &[Contact]) -> f64 {
+    contacts.iter().fold(0.0_f64, |m, c| m.max(-c.gap_mm))
+}
+
+/// Two unit tangents completing `n` to an orthonormal frame.
+fn tangents(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let helper = if n.x.abs() < 0.6 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let t1 = n.cross(&helper).normalize();
+    let t2 = n.cross(&t1);
+    (t1, t2)
+}

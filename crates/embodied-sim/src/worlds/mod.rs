@@ -1,0 +1,3 @@
+//! The chapters' simulated worlds, one module family each.
+
+pub mod insertion;

@@ -1,0 +1,8 @@
+//! Tests of chapter 4's insertion world against physics and geometry: Coulomb friction,
+//! non-penetration and force balance, grasp slip, step-size independence, Whitney's
+//! wedging, chamfers.
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+mod contact_physics;
+
