@@ -6,3 +6,4 @@
 mod common;
 mod contact_physics;
 
+mod peg_in_hole;

@@ -42,7 +42,8 @@ pub struct GraspParams {
     /// The pad centre in the object's frame (mm). Default `(0, 30, 0)`: the key head,
     /// 30 mm behind the tip.
     pub pad_center_in_object_mm: Vector3<f64>,
-    /// Mass of the held object (kg), pulled along world `-z` by gravity. Default 0.01.
+    /// Mass of the held object (kg), pulled along world `-z` by gravity at the pad centre.
+    /// Default 0.01.
     pub object_mass_kg: f64,
 }
 
@@ -239,8 +240,14 @@ impl Potential for Grasp {
         dev.fixed_rows_mut::<3>(0).copy_from(&e);
         dev.fixed_rows_mut::<3>(3).copy_from(&r);
         let mut g = j.transpose() * k * dev;
-        // Gravity at the object's origin: potential -f . x, gradient -[f; 0].
-        g[2] += self.params.object_mass_kg * GRAVITY_MPS2;
+        // Gravity at the centre of mass, taken at the pad centre (the key's head or the
+        // peg's grasped end carries the mass): potential -f . x_com, gradient -J' f.
+        let f = Vector3::new(0.0, 0.0, -self.params.object_mass_kg * GRAVITY_MPS2);
+        let moment = rho.cross(&f);
+        for i in 0..3 {
+            g[i] -= f[i];
+            g[i + 3] -= moment[i];
+        }
         (p, g)
     }
 }

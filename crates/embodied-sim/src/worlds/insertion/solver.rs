@@ -76,9 +76,11 @@ pub struct TickInfo {
     pub contacts: usize,
     /// Deepest penetration after the tick (mm, >= 0).
     pub penetration_mm: f64,
-    /// Whether the penetration is above the tolerance after every allowed solve; such a
-    /// tick is kept and counted, never hidden.
+    /// Whether the penetration is above the tolerance after every allowed solve, or the
+    /// convex program failed; such a tick is kept and counted, never hidden.
     pub flagged: bool,
+    /// Whether a convex program failed (the object then keeps its last pose).
+    pub solver_failed: bool,
     /// Total contact force on the object (world frame, N), from the last program's duals.
     pub contact_force_n: Vector3<f64>,
     /// Total contact torque on the object about its origin (world frame, N mm).
@@ -157,12 +159,20 @@ impl QuasiStaticSolver {
             contacts: 0,
             penetration_mm: penetration(&self.contacts),
             flagged: false,
+            solver_failed: false,
             contact_force_n: Vector3::zeros(),
             contact_torque_nmm: Vector3::zeros(),
         };
         for _ in 0..self.params.max_solves {
             let (p, g) = potential.quadratic_at(&pose);
-            let (dq, force, torque) = self.solve_once(&pose, &p, &g)?;
+            let (dq, force, torque) = match self.solve_once(&pose, &p, &g) {
+                Ok(answer) => answer,
+                Err(Error::Solver(_)) => {
+                    info.solver_failed = true;
+                    break;
+                }
+                Err(other) => return Err(other),
+            };
             pose = apply_increment(&pose, &dq);
             info.solves += 1;
             info.contacts = self.contacts.len();
@@ -184,7 +194,8 @@ impl QuasiStaticSolver {
                 break;
             }
         }
-        info.flagged = info.penetration_mm > self.params.penetration_tolerance_mm;
+        info.flagged =
+            info.solver_failed || info.penetration_mm > self.params.penetration_tolerance_mm;
         Ok((pose, info))
     }
 

@@ -61,6 +61,8 @@ pub struct Truth {
     pub max_penetration_mm: f64,
     /// Substeps whose penetration stayed above the tolerance.
     pub flagged_substeps: usize,
+    /// Substeps in which a convex program failed (counted among the flagged ones).
+    pub failed_substeps: usize,
     /// Substeps solved.
     pub substeps: usize,
 }
@@ -156,6 +158,7 @@ impl InsertionWorld {
                 slip_mm: Vector3::zeros(),
                 max_penetration_mm: 0.0,
                 flagged_substeps: 0,
+                failed_substeps: 0,
                 substeps: 0,
             },
         })
@@ -220,6 +223,7 @@ impl InsertionWorld {
         t.slip_mm = self.grasp.slip_mm();
         t.max_penetration_mm = t.max_penetration_mm.max(info.penetration_mm);
         t.flagged_substeps += usize::from(info.flagged);
+        t.failed_substeps += usize::from(info.solver_failed);
         t.substeps += 1;
         Ok(info)
     }
