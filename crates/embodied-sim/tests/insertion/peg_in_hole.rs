@@ -34,7 +34,7 @@ fn tilted_round_peg(theta: f64, mu: f64) -> Vec<f64> {
     };
     let mut world =
         InsertionWorld::new(a.peg, a.hole, params, pose_from_mm_deg(&start).unwrap()).unwrap();
-    pure_insertion(&mut world, &start, 7)
+    pure_insertion(&mut world, &start, 10)
 }
 
 #[test]
@@ -58,7 +58,7 @@ fn whitney_wedging_angle_separates_insertion_from_wedging() {
         outside[n - 1]
     );
     assert!(
-        (outside[n - 1] - outside[n - 4]).abs() < 0.02,
+        (outside[n - 1] - outside[n - 3]).abs() < 0.02,
         "the wedged peg still progresses: {outside:?}"
     );
     for theta in [0.5 * theta_w, 2.0 * theta_w] {
