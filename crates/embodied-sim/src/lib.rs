@@ -47,6 +47,7 @@
 //! | --- | --- |
 //! | [`worlds::ttc`] | chapter 2's ten Table 2.1-shaped hand-held sequences (fixated patch, IMU, streamed events) |
 //! | [`worlds::evr`] | chapter 3's touching and clearing worlds and the simulated robot behind `hal::Robot` |
+//! | [`worlds::insertion`] | chapter 4's insertion world: quasi-static contact with Coulomb friction, compliant grasp, peg-in-hole assemblies |
 //! | [`worlds::flight`] | chapter 5's fifteen shaking-flight sequences (fisheye, rolling shutter, exposure, corrupted rows) |
 //!
 //! Conventions (DESIGN.md): world z up; camera frame x right, y down, z forward; SI units

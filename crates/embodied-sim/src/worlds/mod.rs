@@ -6,8 +6,10 @@
 //! | --- | --- | --- |
 //! | [`ttc`] | 2 | ten Table 2.1-shaped hand-held sequences: a fixated textured patch, IMU, time-ordered events |
 //! | [`evr`] | 3 | the touching and clearing scenes and the simulated omnidirectional robot behind `hal::Robot` |
+//! | [`insertion`] | 4 | quasi-static contact with Coulomb friction (one convex program per tick), gel grasp, peg-in-hole assemblies |
 //! | [`flight`] | 5 | fifteen shaking-flight sequences (fisheye, rolling shutter, exposure, corrupted rows) |
 
 pub mod evr;
 pub mod flight;
+pub mod insertion;
 pub mod ttc;
