@@ -205,7 +205,7 @@ fn run() -> Result<()> {
             let f = |v: Option<f64>, d: usize| v.map(|x| format!("{x:.d$}")).unwrap_or("-".into());
             for r in &report.sequences {
                 t.row([
-                    r.mode.clone(),
+                    r.mode.to_string(),
                     f(r.nf_rms, 3),
                     f(r.di_rms, 4),
                     f(r.sharpness, 4),
@@ -283,7 +283,7 @@ fn run() -> Result<()> {
                     |v: Option<f64>, d: usize| v.map(|x| format!("{x:.d$}")).unwrap_or("-".into());
                 for r in &v.rows {
                     t.row([
-                        r.mode.clone(),
+                        r.mode.to_string(),
                         f(r.nf_rms, 3),
                         f(r.di_rms, 4),
                         f(r.sharpness, 4),

@@ -12,7 +12,9 @@ use amc_stabilize::synth::{RotationWorld, shaking_frames};
 use amc_stabilize::warp::{
     PackedFrame, PixelMap, downsample_box_rgb_into, source_from_output_matrix,
 };
-use amc_stabilize::{LkSelection, Mode, OutputSize, Stabilizer, StabilizerParams};
+use amc_stabilize::{
+    LkSelection, Mode, OutputSize, Parallelism, RotationParams, Stabilizer, StabilizerParams,
+};
 use criterion::{Criterion, criterion_group};
 use embodied_core::camera::{Camera, KannalaBrandt, Pinhole};
 use embodied_core::image::{Image, RgbImage};
@@ -27,7 +29,7 @@ fn stages(
     frames: &[RgbImage],
     out_cam: &Pinhole,
     out_size: (usize, usize),
-    parallel: bool,
+    parallel: Parallelism,
 ) {
     let Some(src_cam) = cam.model().as_pinhole() else {
         return;
@@ -103,13 +105,21 @@ fn bench(c: &mut Criterion) {
     };
     let small = StabilizerParams {
         downsample: 1,
-        parallel: false,
+        parallel: Parallelism::Serial,
         ..StabilizerParams::default()
     };
     if let Ok(out_cam) = Pinhole::new(185.0, 185.0, 119.5, 66.5) {
-        stages(c, "320x180", &cam, &frames, &out_cam, (240, 134), false);
+        stages(
+            c,
+            "320x180",
+            &cam,
+            &frames,
+            &out_cam,
+            (240, 134),
+            Parallelism::Serial,
+        );
     }
-    // `parallel: false` (and an output below PARALLEL_MIN_PIXELS): one thread.
+    // `Parallelism::Serial` (and an output below PARALLEL_MIN_PIXELS): one thread.
     {
         run(c, "smooth_320x180", cam, &frames, small.clone());
         run(
@@ -128,8 +138,11 @@ fn bench(c: &mut Criterion) {
             cam,
             &frames,
             StabilizerParams {
-                lk_selection: LkSelection::Subsample(16_000),
-                lk_finest_row_step: 1,
+                rotation: RotationParams {
+                    selection: LkSelection::Subsample(16_000),
+                    finest_row_step: 1,
+                    ..RotationParams::default()
+                },
                 ..small.clone()
             },
         );
@@ -161,7 +174,7 @@ fn bench(c: &mut Criterion) {
             cam,
             &frames,
             StabilizerParams {
-                parallel: false,
+                parallel: Parallelism::Serial,
                 ..StabilizerParams::default()
             },
         );
@@ -181,7 +194,15 @@ fn bench(c: &mut Criterion) {
     // OutputSize::Full: the 960 x 540 crop zoomed by 4/3 about the centre.
     let z = 320.0 / 240.0;
     if let Ok(out_cam) = Pinhole::new(740.0 * z, 740.0 * z, 639.5, 359.5) {
-        stages(c, "1280x720", &cam, &frames, &out_cam, (1280, 720), true);
+        stages(
+            c,
+            "1280x720",
+            &cam,
+            &frames,
+            &out_cam,
+            (1280, 720),
+            Parallelism::Rows,
+        );
     }
     let full = StabilizerParams {
         output: OutputSize::Full,
@@ -418,15 +439,21 @@ fn stage_profile() {
         let mut rp = reference::pack(&frames[0]);
         for _ in 0..4 {
             let t_ref_pack = time_min(&mut || rp = reference::pack(&frames[1]));
-            let t_pack = time_min(&mut || p.pack_from(&frames[1], false));
+            let t_pack = time_min(&mut || p.pack_from(&frames[1], Parallelism::Serial));
             let t_ref = time_min(&mut || {
                 reference::direct(&ref_src, &ref_maps, &mut out_a, &mut valid_a);
             });
             let t_new = time_min(&mut || {
-                let _ = direct_into(&packed, &maps, &mut out_b, &mut valid_b, false);
+                let _ = direct_into(
+                    &packed,
+                    &maps,
+                    &mut out_b,
+                    &mut valid_b,
+                    Parallelism::Serial,
+                );
             });
             let t_new_par = time_min(&mut || {
-                let _ = direct_into(&packed, &maps, &mut out_b, &mut valid_b, true);
+                let _ = direct_into(&packed, &maps, &mut out_b, &mut valid_b, Parallelism::Rows);
             });
             if w >= 1280 {
                 let mut small = RgbImage::new(1, 1, [0; 3]).unwrap_or_else(|_| frames[0].clone());
@@ -434,7 +461,7 @@ fn stage_profile() {
                     let _ = frames[1].downsample_box_into(4, &mut small);
                 });
                 let t_box = time_min(&mut || {
-                    let _ = downsample_box_rgb_into(&frames[1], 4, &mut small, false);
+                    let _ = downsample_box_rgb_into(&frames[1], 4, &mut small, Parallelism::Serial);
                 });
                 println!(
                     "  box 4x4 downsampling, 1 thread: embodied_core {:.3} ms, warp::downsample_box_rgb_into {:.3} ms",
@@ -523,7 +550,7 @@ fn push_profile() {
     };
     let small = StabilizerParams {
         downsample: 1,
-        parallel: false,
+        parallel: Parallelism::Serial,
         ..StabilizerParams::default()
     };
     if let (Ok(world), Ok(model)) = (
@@ -551,7 +578,7 @@ fn push_profile() {
         && let Ok(frames) = shaking_frames(&world, &cam, 60.0, 1.5, 30)
     {
         let p = StabilizerParams {
-            parallel: false,
+            parallel: Parallelism::Serial,
             ..StabilizerParams::default()
         };
         profile(
@@ -602,7 +629,7 @@ fn push_profile() {
             .filter_map(|i| seq.render(i).ok().map(|f| f.image))
             .collect();
         let p = StabilizerParams {
-            parallel: false,
+            parallel: Parallelism::Serial,
             ..StabilizerParams::default()
         };
         if frames.len() == frames_n {
@@ -678,10 +705,17 @@ fn lens_profile() {
     };
     for _ in 0..5 {
         let t_pin = time_min(&mut || {
-            let _ = direct_into(&packed, &maps, &mut out, &mut valid, false);
+            let _ = direct_into(&packed, &maps, &mut out, &mut valid, Parallelism::Serial);
         });
         let t_lens = time_min(&mut || {
-            let _ = direct_into_distorted(&packed, &maps, &lens, &mut out, &mut valid, false);
+            let _ = direct_into_distorted(
+                &packed,
+                &maps,
+                &lens,
+                &mut out,
+                &mut valid,
+                Parallelism::Serial,
+            );
         });
         println!(
             "direct6 320x180 -> 240x134, 1 thread: pinhole {:.3} ms, fisheye lens {:.3} ms ({:.2}x)",

@@ -29,7 +29,9 @@ use std::collections::BTreeMap;
 use std::time::Instant;
 
 use amc_stabilize::synth::{RotationWorld, periodic_shake};
-use amc_stabilize::{LkSelection, LkWarmStart, Mode, OutputSize, Stabilizer, StabilizerParams};
+use amc_stabilize::{
+    LkSelection, LkWarmStart, Mode, OutputSize, RotationParams, Stabilizer, StabilizerParams,
+};
 use embodied_core::camera::{Camera, Pinhole};
 use embodied_core::image::{GrayImage, RgbImage};
 use embodied_core::so3;
@@ -55,13 +57,20 @@ fn main() {
     let amp: f64 = arg(6, "1.5").parse().unwrap();
     let sub: usize = arg(7, "0").parse().unwrap();
     let d = StabilizerParams::default();
-    let tol: f64 = arg(8, &d.lk_step_tol_px.to_string()).parse().unwrap();
-    let levels: usize = arg(9, &d.lk_pyramid_levels.to_string()).parse().unwrap();
-    let tm: f64 = arg(10, &d.lk_template_margin.to_string()).parse().unwrap();
-    let coarse_tol: f64 = arg(11, &d.lk_coarse_step_tol_px.unwrap_or(0.0).to_string())
+    let tol: f64 = arg(8, &d.rotation.step_tol_px.to_string()).parse().unwrap();
+    let levels: usize = arg(9, &d.rotation.pyramid_levels.to_string())
         .parse()
         .unwrap();
-    let (dg, dfr) = match d.lk_warm_start {
+    let tm: f64 = arg(10, &d.rotation.template_margin.to_string())
+        .parse()
+        .unwrap();
+    let coarse_tol: f64 = arg(
+        11,
+        &d.rotation.coarse_step_tol_px.unwrap_or(0.0).to_string(),
+    )
+    .parse()
+    .unwrap();
+    let (dg, dfr) = match d.rotation.warm_start {
         LkWarmStart::Previous => (0.0, 1.0),
         LkWarmStart::Velocity { gain, frames } => (gain, frames),
     };
@@ -81,22 +90,25 @@ fn main() {
         mode,
         output,
         downsample: ds,
-        lk_selection: if sub > 0 {
-            LkSelection::Subsample(sub)
-        } else {
-            LkSelection::All
-        },
-        lk_step_tol_px: tol,
-        lk_pyramid_levels: levels,
-        lk_template_margin: tm,
-        lk_coarse_step_tol_px: (coarse_tol > 0.0).then_some(coarse_tol),
-        lk_warm_start: if warm_gain > 0.0 {
-            LkWarmStart::Velocity {
-                gain: warm_gain,
-                frames: warm_frames,
-            }
-        } else {
-            LkWarmStart::Previous
+        rotation: RotationParams {
+            selection: if sub > 0 {
+                LkSelection::Subsample(sub)
+            } else {
+                LkSelection::All
+            },
+            step_tol_px: tol,
+            pyramid_levels: levels,
+            template_margin: tm,
+            coarse_step_tol_px: (coarse_tol > 0.0).then_some(coarse_tol),
+            warm_start: if warm_gain > 0.0 {
+                LkWarmStart::Velocity {
+                    gain: warm_gain,
+                    frames: warm_frames,
+                }
+            } else {
+                LkWarmStart::Previous
+            },
+            ..RotationParams::default()
         },
         ..StabilizerParams::default()
     };
@@ -231,7 +243,7 @@ fn robust_timing(
             tracker_params.clone(),
         )
         .unwrap();
-        if let Some(tol) = params.lk_coarse_step_tol_px {
+        if let Some(tol) = params.rotation.coarse_step_tol_px {
             t.set_coarse_step_tol_px(tol).unwrap();
         }
         let mut times = vec![0.0];

@@ -19,7 +19,7 @@ use rayon::prelude::*;
 
 use crate::kernel::{self, CHUNK};
 use crate::lens::SourceLens;
-use crate::warp::{PixelMap, WarpSource, ensure_size, use_parallel};
+use crate::warp::{Parallelism, PixelMap, WarpSource, ensure_size, use_parallel};
 use crate::{Error, Result};
 
 /// At most this many frames are averaged (sums of 16-bit lanes).
@@ -37,7 +37,7 @@ pub fn direct_into<S: WarpSource>(
     maps: &[PixelMap],
     out: &mut RgbImage,
     valid: &mut Image<u8>,
-    parallel: bool,
+    parallel: Parallelism,
 ) -> Result<usize> {
     direct_into_with(sources, maps, None, out, valid, parallel)
 }
@@ -57,7 +57,7 @@ pub fn direct_into_distorted<S: WarpSource>(
     lens: &SourceLens,
     out: &mut RgbImage,
     valid: &mut Image<u8>,
-    parallel: bool,
+    parallel: Parallelism,
 ) -> Result<usize> {
     for s in sources {
         Error::check_size("distorted source frame", lens.source_dimensions(), s.size())?;
@@ -71,7 +71,7 @@ fn direct_into_with<S: WarpSource>(
     lens: Option<&SourceLens>,
     out: &mut RgbImage,
     valid: &mut Image<u8>,
-    parallel: bool,
+    parallel: Parallelism,
 ) -> Result<usize> {
     if sources.len() != maps.len() {
         return Err(Error::invalid(
@@ -207,7 +207,7 @@ impl RecursiveAverage {
         &mut self,
         source: &S,
         map: &PixelMap,
-        parallel: bool,
+        parallel: Parallelism,
     ) -> Result<()> {
         self.push_with(source, map, None, parallel)
     }
@@ -223,7 +223,7 @@ impl RecursiveAverage {
         source: &S,
         map: &PixelMap,
         lens: &SourceLens,
-        parallel: bool,
+        parallel: Parallelism,
     ) -> Result<()> {
         Error::check_size(
             "distorted source frame",
@@ -238,7 +238,7 @@ impl RecursiveAverage {
         source: &S,
         map: &PixelMap,
         lens: Option<&SourceLens>,
-        parallel: bool,
+        parallel: Parallelism,
     ) -> Result<()> {
         let slot = self.next;
         let full = self.len == self.capacity;

@@ -12,12 +12,9 @@
 //!   two frames' velocities distorts one against the other, so the solver's velocity is
 //!   relative to the template's: `w_solver = w_j - R_jk w_k`.
 //!
-//!   Re-rendering each new template as a global-shutter frame with its estimated velocity
-//!   (`RollingGeometry::global_shutter_into`) would make the velocities absolute, and was
-//!   tried: on the synthetic benchmark (quick, all 15 sequences) the frame-to-frame
-//!   rotation error rose from 0.228° (Algorithm 1) to 0.283°, because the velocity
-//!   estimate also absorbs translation parallax, and the template carried that error to the
-//!   next five frames. Kept as they are, the templates give 0.195°.
+//!   The templates are not re-rendered as global-shutter frames: the velocity estimate
+//!   also absorbs translation parallax, and a re-rendered template would carry that error
+//!   to the next `N_track` frames (the measurement is in `docs/results/amc-stabilize/`).
 //!
 //!   The reported velocity is `w_j = w_solver + R_jk c`, `c` the estimate of the
 //!   template's own velocity: at a template replacement `c <- w_j` of the new template's

@@ -20,340 +20,19 @@
 use embodied_core::camera::{Camera, CameraModel, Pinhole, UndistortMap};
 use embodied_core::image::{GrayImage, Image, RgbImage};
 use embodied_core::so3;
-use lk_tracker::{
-    PixelSelection, Rect, RollingGeometry, RowTime, SolverParams, Status, TrackerParams,
-};
+use lk_tracker::{Rect, RollingGeometry, RowTime, Status, TrackerParams};
 use nalgebra::Rotation3;
-use serde::{Deserialize, Serialize};
 
 use crate::averaging::{RecursiveAverage, direct_into, direct_into_distorted};
 use crate::lens::SourceLens;
+use crate::params::{LkWarmStart, Mode, OutputSize, StabilizerParams};
 use crate::rotation_tracker::RotationTracker;
 use crate::view_filter::ViewFilter;
 use crate::warp::{
-    PackedFrame, PixelMap, downsample_box_rgb_into, ensure_size, source_from_output_matrix,
+    PackedFrame, Parallelism, PixelMap, downsample_box_rgb_into, ensure_size,
+    source_from_output_matrix,
 };
 use crate::{Error, Result};
-
-/// How the stable view is chosen.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Mode {
-    /// The view follows the orientation through the SO(3) low-pass filter (5.11): a video
-    /// that looks as if the camera rotated smoothly (for people).
-    Smooth,
-    /// The view is held fixed and jumps to the current orientation when the output's valid
-    /// pixels fall below `recenter_valid_fraction` (5.15): least image motion (for robots).
-    Saccade,
-}
-
-/// The size and field of view of the output.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum OutputSize {
-    /// The processing resolution with the margins cropped, e.g. 240 x 134 for 320 x 180
-    /// with 12.5% margins (the dissertation reports 240 x 152; see the crate docs).
-    Processing,
-    /// The input resolution, showing the same (margin-cropped) field of view as
-    /// `Processing`: the crop is zoomed by `1 / (1 - 2 margin)` about the image centre and
-    /// rendered from the full-resolution frames with the low-resolution rotation estimates.
-    Full,
-    /// The margin crop at full resolution, no zoom (e.g. 960 x 540 for 1280 x 720).
-    FullCrop,
-}
-
-/// Which template pixels the rotation solver uses (serializable mirror of
-/// [`lk_tracker::PixelSelection`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum LkSelection {
-    /// Every pixel of the processing frame.
-    All,
-    /// `n` pixels spread evenly (R2 sequence).
-    Subsample(usize),
-    /// The `n` pixels of largest gradient.
-    LargestGradient(usize),
-}
-
-impl From<LkSelection> for PixelSelection {
-    fn from(s: LkSelection) -> Self {
-        match s {
-            LkSelection::All => PixelSelection::All,
-            LkSelection::Subsample(n) => PixelSelection::Subsample(n),
-            LkSelection::LargestGradient(n) => PixelSelection::LargestGradient(n),
-        }
-    }
-}
-
-/// Where each rotation solve starts.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub enum LkWarmStart {
-    /// Algorithm 1: the previous frame's `R_kj`.
-    Previous,
-    /// A motion prior (not in the dissertation): the previous `R_kj` rotated on by
-    /// `exp(gain * v)`, where `v` is an exponential moving average, with a time constant
-    /// of `frames` frames, of the last usable inter-frame rotations
-    /// `log(R_j0 R_{j-1,0}^T)` (camera frame). `frames = 1, gain = 1` is a
-    /// constant-angular-velocity prediction; averaging over about one wing-beat period
-    /// (3–5 frames at 12–20 Hz, 60 fps) keeps the steady turn and drops most of the
-    /// oscillation, which a constant-velocity prediction over-predicts. When a solve from
-    /// the prediction is not usable, it is repeated from the previous `R_kj`.
-    Velocity {
-        /// Fraction of the averaged inter-frame rotation to extrapolate (0 = `Previous`).
-        gain: f64,
-        /// Time constant of the average (frames, >= 1).
-        frames: f64,
-    },
-}
-
-/// [`StabilizerParams::lk_finest_row_step`]'s default.
-const ROW_STEP_DEFAULT: usize = 2;
-
-/// Parameters of [`Stabilizer`]; `Default` gives the dissertation's values.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct StabilizerParams {
-    /// Smooth view or saccades (default [`Mode::Smooth`]).
-    pub mode: Mode,
-    /// Replace the template every this many frames (`N_track`, default 5).
-    pub n_track: usize,
-    /// Average this many frames (`N_avg`, default 6): frames `j - N_avg + 1 ..= j`.
-    pub n_avg: usize,
-    /// `a = alpha_a_per_dt dt` of `alpha(|w|) = a + b |w|` (5.11), default 2.
-    pub alpha_a_per_dt: f64,
-    /// `b = alpha_b_per_dt dt` (per radian), default 40.
-    pub alpha_b_per_dt: f64,
-    /// Processing resolution = input resolution / `downsample` (box filter), default 4.
-    pub downsample: usize,
-    /// Margin cropped on each side, as a fraction of the processing width and height
-    /// (default 0.125).
-    pub margin: f64,
-    /// Saccade mode: re-centre the view when fewer than this fraction of output pixels are
-    /// covered by every averaged frame (default 0.9).
-    pub recenter_valid_fraction: f64,
-    /// Output size (default [`OutputSize::Processing`]).
-    pub output: OutputSize,
-    /// Rotation solver pixel selection (default `All`, as the dissertation).
-    pub lk_selection: LkSelection,
-    /// Rotation solver pyramid levels (1 = none; default 3: Algorithm 1 does not say; one
-    /// level loses track on high-resolution texture at 4°/frame, and a third level moves
-    /// most Gauss–Newton iterations to 1/16 of the pixels, see the docs).
-    pub lk_pyramid_levels: usize,
-    /// Template rectangle of the rotation solver: the processing frame without this
-    /// fraction of its width and height on each side (default 0: the whole frame).
-    pub lk_template_margin: f64,
-    /// Rotation solver at the finest pyramid level (the processing resolution): every
-    /// this many rows of the frame, all columns (`lk_tracker::PixelSelection::Rows`; with
-    /// `lk_selection: All` only; 1 = every pixel). Default 2: the finest level only
-    /// refines what the coarser levels found, and on the shaking flights it took 2.7
-    /// passes over 57,600 pixels per frame, a third of the stabilizer's time. With every
-    /// second row the benchmark's frame-to-frame errors stay within ±0.001° per sequence
-    /// (one moves 0.005° down), the absolute ones within 0.2°, the image metrics to 3
-    /// digits, and the pure-rotation flights' error goes 0.060° → 0.062°; the solve costs
-    /// 16 % less of the frame (`docs/amc-stabilize.md`).
-    pub lk_finest_row_step: usize,
-    /// Rotation solver iteration cap per frame (default 30).
-    pub lk_max_iterations: usize,
-    /// Rotation solver stopping tolerance: stop when the next Gauss–Newton step moves no
-    /// frame corner by more than this (processing pixels; default 0.02, about 0.006° at
-    /// 320 x 180 and 80° field of view: a tenth of the error that blur, parallax and the
-    /// rolling shutter leave on the benchmark's flights, whose frame-to-frame errors and
-    /// image metrics are the same as with 0.005 to 3 digits, with a fifth fewer passes at
-    /// the finest level; see `docs/amc-stabilize.md`).
-    pub lk_step_tol_px: f64,
-    /// Stopping tolerance of the coarse pyramid levels, in pixels of each level (default
-    /// 0.05; `None`: `lk_step_tol_px`, every level alike). A coarse level only
-    /// initializes the next finer one, so it need not converge to the final tolerance.
-    pub lk_coarse_step_tol_px: Option<f64>,
-    /// Where each rotation solve starts (default [`LkWarmStart::Previous`], Algorithm 1).
-    pub lk_warm_start: LkWarmStart,
-    /// Extrapolate the rotation solver's Gauss–Newton steps by Anderson acceleration
-    /// (`lk_tracker::SolverParams::accelerate`; default true). The solution is the same
-    /// fixed point; on the shaking flights the finest level needs about a third fewer
-    /// passes, because motion blur, parallax and the rolling shutter make the
-    /// inverse-compositional steps converge linearly (see the docs).
-    pub lk_accelerate: bool,
-    /// Halve a rejected rotation step of at most 1 px in the line search
-    /// (`lk_tracker::SolverParams::halve_small_steps`; default false). Algorithm 1's line
-    /// search keeps the loss from increasing either way; without the halvings a rejected
-    /// small step ends the solve. On the shaking flights 8 % of those halvings were
-    /// accepted, the orientation errors and image metrics stayed the same to 4 digits,
-    /// and the finest level's passes fell by an eighth (see the docs).
-    pub lk_halve_small_steps: bool,
-    /// After a rejected extrapolated step, try the plain Gauss–Newton step when that is
-    /// at most 1 px (`lk_tracker::SolverParams::retry_rejected_extrapolation`; default
-    /// false: the solve ends where it is). The loss still never increases. On the shaking
-    /// flights this saves an eighth of the finest level's passes (4.28 → 3.75 per solve)
-    /// with the orientation errors and image metrics unchanged, also without translation
-    /// (see the docs).
-    pub lk_retry_rejected_extrapolation: bool,
-    /// Render outputs of at least [`crate::warp::PARALLEL_MIN_PIXELS`] pixels with rows in
-    /// parallel on the current rayon pool (default true). The processing-resolution path
-    /// (rotation estimation, 240 x 134 output) is always single-threaded.
-    pub parallel: bool,
-    /// Rolling-shutter readout time of the input camera, first row to last (s). 0
-    /// (default): Algorithm 1's rotation-only warp, every frame one orientation. Positive
-    /// (not in the dissertation): the rotation solver also estimates the angular velocity
-    /// during each frame's readout (`lk_tracker::RollingRotation`; the velocity is
-    /// reported in [`StabilizedFrame::readout_angular_velocity_rps`]) and the orientations
-    /// are those of the frames' middle rows. Rows are read from top to bottom of the input
-    /// (of the distorted image for a fisheye). See `docs/amc-stabilize.md`, "Rolling
-    /// shutter".
-    pub rolling_shutter_readout_s: f64,
-}
-
-impl Default for StabilizerParams {
-    fn default() -> Self {
-        Self {
-            mode: Mode::Smooth,
-            n_track: 5,
-            n_avg: 6,
-            alpha_a_per_dt: 2.0,
-            alpha_b_per_dt: 40.0,
-            downsample: 4,
-            margin: 0.125,
-            recenter_valid_fraction: 0.9,
-            output: OutputSize::Processing,
-            lk_selection: LkSelection::All,
-            lk_pyramid_levels: 3,
-            lk_template_margin: 0.0,
-            lk_finest_row_step: ROW_STEP_DEFAULT,
-            lk_max_iterations: 30,
-            lk_step_tol_px: 0.02,
-            lk_coarse_step_tol_px: Some(0.05),
-            lk_warm_start: LkWarmStart::Previous,
-            lk_accelerate: true,
-            lk_halve_small_steps: false,
-            lk_retry_rejected_extrapolation: false,
-            parallel: true,
-            rolling_shutter_readout_s: 0.0,
-        }
-    }
-}
-
-impl StabilizerParams {
-    /// The rotation tracker's parameters these settings give (Algorithm 1: template reset
-    /// every `n_track` frames; the coarse-level tolerance is set on the tracker itself,
-    /// `lk_tracker::Tracker::set_coarse_step_tol_px`).
-    pub fn tracker_params(&self) -> TrackerParams {
-        TrackerParams {
-            solver: SolverParams {
-                selection: self.lk_selection.into(),
-                max_iterations: self.lk_max_iterations,
-                step_tol_px: self.lk_step_tol_px,
-                accelerate: self.lk_accelerate,
-                halve_small_steps: self.lk_halve_small_steps,
-                retry_rejected_extrapolation: self.lk_retry_rejected_extrapolation,
-                ..SolverParams::default()
-            },
-            pyramid_levels: self.lk_pyramid_levels,
-            reset_every: Some(self.n_track),
-            finest_selection: (self.lk_finest_row_step > 1)
-                .then_some(PixelSelection::Rows(self.lk_finest_row_step)),
-        }
-    }
-
-    fn check(&self) -> Result<()> {
-        if self.n_track == 0 {
-            return Err(Error::invalid("n_track", "at least 1 frame"));
-        }
-        if self.n_avg == 0 || self.n_avg > crate::averaging::MAX_FRAMES {
-            return Err(Error::invalid(
-                "n_avg",
-                format!(
-                    "1 to {} frames, got {}",
-                    crate::averaging::MAX_FRAMES,
-                    self.n_avg
-                ),
-            ));
-        }
-        if self.downsample == 0 {
-            return Err(Error::invalid(
-                "downsample",
-                "at least 1 (1 = no downsampling)",
-            ));
-        }
-        for (name, v) in [
-            ("alpha_a_per_dt", self.alpha_a_per_dt),
-            ("alpha_b_per_dt", self.alpha_b_per_dt),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::invalid(
-                    name,
-                    format!("must be finite and >= 0, got {v}"),
-                ));
-            }
-        }
-        if !(self.margin.is_finite() && (0.0..0.5).contains(&self.margin)) {
-            return Err(Error::invalid(
-                "margin",
-                format!(
-                    "a fraction in [0, 0.5) of the width per side, got {}",
-                    self.margin
-                ),
-            ));
-        }
-        if !(0.0..=1.0).contains(&self.recenter_valid_fraction) {
-            return Err(Error::invalid(
-                "recenter_valid_fraction",
-                format!("must be in [0, 1], got {}", self.recenter_valid_fraction),
-            ));
-        }
-        if self.lk_pyramid_levels == 0 {
-            return Err(Error::invalid("lk_pyramid_levels", "at least 1 (1 = none)"));
-        }
-        if self.lk_finest_row_step == 0 {
-            return Err(Error::invalid(
-                "lk_finest_row_step",
-                "at least 1 (1 = every row of the processing frame)",
-            ));
-        }
-        if self.lk_finest_row_step > 1 && self.lk_selection != LkSelection::All {
-            return Err(Error::invalid(
-                "lk_finest_row_step",
-                format!(
-                    "a row step of {} needs lk_selection: All (got {:?}); use 1 with a subsample",
-                    self.lk_finest_row_step, self.lk_selection
-                ),
-            ));
-        }
-        if !(self.lk_template_margin.is_finite() && (0.0..0.4).contains(&self.lk_template_margin)) {
-            return Err(Error::invalid(
-                "lk_template_margin",
-                format!("a fraction in [0, 0.4), got {}", self.lk_template_margin),
-            ));
-        }
-        if !(self.lk_step_tol_px.is_finite() && self.lk_step_tol_px > 0.0) {
-            return Err(Error::invalid(
-                "lk_step_tol_px",
-                format!("must be positive, got {}", self.lk_step_tol_px),
-            ));
-        }
-        if let Some(t) = self.lk_coarse_step_tol_px {
-            if !(t.is_finite() && t > 0.0) {
-                return Err(Error::invalid(
-                    "lk_coarse_step_tol_px",
-                    format!("must be positive, got {t}"),
-                ));
-            }
-        }
-        if let LkWarmStart::Velocity { gain, frames } = self.lk_warm_start {
-            if !(gain.is_finite() && gain >= 0.0 && frames.is_finite() && frames >= 1.0) {
-                return Err(Error::invalid(
-                    "lk_warm_start",
-                    format!("Velocity needs gain >= 0 and frames >= 1, got {gain}, {frames}"),
-                ));
-            }
-        }
-        if self.lk_max_iterations == 0 {
-            return Err(Error::invalid("lk_max_iterations", "at least 1"));
-        }
-        let t = self.rolling_shutter_readout_s;
-        if !(t.is_finite() && t >= 0.0) {
-            return Err(Error::invalid(
-                "rolling_shutter_readout_s",
-                format!("a readout time in seconds, >= 0 (0 = global shutter), got {t}"),
-            ));
-        }
-        Ok(())
-    }
-}
 
 /// One stabilized output frame.
 #[derive(Debug, Clone, PartialEq)]
@@ -753,34 +432,24 @@ impl Stabilizer {
     }
 
     /// Pushes the next input frame (8-bit RGB, full input resolution) and returns its
-    /// stabilized frame (never `None`: the latency is zero frames).
+    /// stabilized frame: the output of frame `j` uses frames up to `j` only (zero
+    /// latency), so every push gives a frame and nothing is left at the end of a stream.
     ///
     /// # Errors
     /// [`Error::FrameSize`] when the frame is not the camera's size; solver errors on
     /// non-finite data.
-    pub fn push(&mut self, frame: &RgbImage) -> Result<Option<StabilizedFrame>> {
+    pub fn push(&mut self, frame: &RgbImage) -> Result<StabilizedFrame> {
         let mut out = self.output_buffer();
-        if self.push_into(frame, &mut out)? {
-            Ok(Some(out))
-        } else {
-            Ok(None)
-        }
-    }
-
-    /// Frames still buffered at the end of a stream: none (zero latency).
-    ///
-    /// # Errors
-    /// None; the signature leaves room for a delayed (non-causal) view.
-    pub fn finish(&mut self) -> Result<Vec<StabilizedFrame>> {
-        Ok(Vec::new())
+        self.push_into(frame, &mut out)?;
+        Ok(out)
     }
 
     /// [`Stabilizer::push`] into a reused output (resized if needed): after warm-up,
-    /// allocates nothing. Returns whether `out` holds a new frame (always `true`).
+    /// allocates nothing.
     ///
     /// # Errors
     /// As [`Stabilizer::push`].
-    pub fn push_into(&mut self, frame: &RgbImage, out: &mut StabilizedFrame) -> Result<bool> {
+    pub fn push_into(&mut self, frame: &RgbImage, out: &mut StabilizedFrame) -> Result<()> {
         Error::check_size("input frame", self.input_size, frame.dimensions())?;
         let j = self.index;
         let slot = self.ring_next;
@@ -833,7 +502,7 @@ impl Stabilizer {
         let (track, track_rms, track_iterations, omega) = match &mut self.tracker {
             None => {
                 let (pw, ph) = self.processing_size;
-                let m = self.params.lk_template_margin;
+                let m = self.params.rotation.template_margin;
                 let (mx, my) = (margin_px(pw, m), margin_px(ph, m));
                 let mut t = RotationTracker::new(
                     lk_gray,
@@ -844,7 +513,7 @@ impl Stabilizer {
                         .clone()
                         .map(|g| (g, self.params.rolling_shutter_readout_s * self.fps)),
                 )?;
-                if let Some(tol) = self.params.lk_coarse_step_tol_px {
+                if let Some(tol) = self.params.rotation.coarse_step_tol_px {
                     t.set_coarse_step_tol_px(tol)?;
                 }
                 self.tracker = Some(t);
@@ -855,7 +524,7 @@ impl Stabilizer {
             }
             Some(t) => {
                 let (previous, previous_omega) = t.estimate();
-                let predicted = match self.params.lk_warm_start {
+                let predicted = match self.params.rotation.warm_start {
                     LkWarmStart::Velocity { gain, .. } if self.velocity_ready && gain > 0.0 => {
                         // R_jk ~ exp(gain v) R_{j-1,k}: D = R_j0 R_{j-1,0}^T maps frame j-1
                         // rays to frame j, so R_j0 = D R_{j-1,0} and R_jk = D R_{j-1,k}.
@@ -877,7 +546,7 @@ impl Stabilizer {
                 let (r_jk, _) = t.estimate();
                 let omega = t.readout_velocity();
                 let r_j0 = r_jk * t.template_from_first();
-                if let LkWarmStart::Velocity { frames, .. } = self.params.lk_warm_start {
+                if let LkWarmStart::Velocity { frames, .. } = self.params.rotation.warm_start {
                     if info.status.is_usable() {
                         // Inter-frame rotation D = R_j0 R_{j-1,0}^T, R_{j-1,0} = orientation^T.
                         let v = so3::log(&(r_j0 * self.orientation));
@@ -976,7 +645,7 @@ impl Stabilizer {
         };
         out.n_averaged = self.ring_len;
         self.index += 1;
-        Ok(true)
+        Ok(())
     }
 
     fn map_for(&self, r_0i: &Rotation3<f64>) -> PixelMap {
@@ -990,7 +659,7 @@ fn push_frame(
     frame: &PackedFrame,
     map: &PixelMap,
     lens: Option<&SourceLens>,
-    parallel: bool,
+    parallel: Parallelism,
 ) -> Result<()> {
     match lens {
         None => rec.push(frame, map, parallel),

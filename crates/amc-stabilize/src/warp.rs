@@ -17,6 +17,7 @@ use embodied_core::camera::{Pinhole, UndistortMap};
 use embodied_core::image::{Image, RgbImage};
 use nalgebra::{Matrix3, Rotation3};
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 use crate::kernel::{self, pack_px};
 use crate::lens::SourceLens;
@@ -193,7 +194,7 @@ impl PackedFrame {
     /// Repacks `img` into this frame (reallocating only when the size grows); rows in
     /// parallel on the current rayon pool for images of at least [`PARALLEL_MIN_PIXELS`]
     /// pixels when `parallel`.
-    pub fn pack_from(&mut self, img: &RgbImage, parallel: bool) {
+    pub fn pack_from(&mut self, img: &RgbImage, parallel: Parallelism) {
         let (w, h) = img.dimensions();
         if self.data.len() != w * h {
             self.data.clear();
@@ -300,8 +301,39 @@ pub(crate) fn ensure_size<T: Copy>(img: &mut Image<T>, width: usize, height: usi
 }
 
 /// Whether to use rayon for an output of `pixels` pixels.
-pub(crate) fn use_parallel(parallel: bool, pixels: usize) -> bool {
-    parallel && pixels >= PARALLEL_MIN_PIXELS && rayon::current_num_threads() > 1
+/// Whether a renderer may split its rows over the current rayon pool.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(from = "bool", into = "bool")]
+pub enum Parallelism {
+    /// Rows in parallel for outputs of at least [`PARALLEL_MIN_PIXELS`] pixels (smaller
+    /// ones gain nothing from the threads' start-up).
+    #[default]
+    Rows,
+    /// On the calling thread only (for timing one core, or inside an outer parallel loop).
+    Serial,
+}
+
+/// Results files write [`Parallelism`] as the flag it replaced: `true` for `Rows`.
+impl From<Parallelism> for bool {
+    fn from(p: Parallelism) -> bool {
+        p == Parallelism::Rows
+    }
+}
+
+impl From<bool> for Parallelism {
+    fn from(parallel: bool) -> Self {
+        if parallel {
+            Parallelism::Rows
+        } else {
+            Parallelism::Serial
+        }
+    }
+}
+
+pub(crate) fn use_parallel(parallel: Parallelism, pixels: usize) -> bool {
+    parallel == Parallelism::Rows
+        && pixels >= PARALLEL_MIN_PIXELS
+        && rayon::current_num_threads() > 1
 }
 
 /// Warps `src` through `map` into `out` (5.13): `out(p) = src(map(p))`, black where the
@@ -315,7 +347,7 @@ pub fn warp_rgb_into<S: WarpSource + ?Sized>(
     map: &PixelMap,
     out: &mut RgbImage,
     valid: &mut Image<u8>,
-    parallel: bool,
+    parallel: Parallelism,
 ) -> Result<usize> {
     Error::check_size("valid mask", out.dimensions(), valid.dimensions())?;
     let w = out.width();
@@ -376,7 +408,7 @@ pub fn remap_rgb_into(
     src: &RgbImage,
     map: &UndistortMap,
     out: &mut RgbImage,
-    parallel: bool,
+    parallel: Parallelism,
 ) -> Result<()> {
     Error::check_size(
         "source of the undistortion",
@@ -422,7 +454,7 @@ pub fn downsample_box_rgb_into(
     src: &RgbImage,
     factor: usize,
     out: &mut RgbImage,
-    parallel: bool,
+    parallel: Parallelism,
 ) -> Result<()> {
     let (w, h) = src.dimensions();
     if !matches!(factor, 2 | 3 | 4 | 8) || w < factor || h < factor {

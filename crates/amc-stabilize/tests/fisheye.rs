@@ -12,7 +12,7 @@ use amc_stabilize::warp::{
     PixelMap, distorted_source_position, remap_rgb_into, sample_rgb_u8, source_from_output_matrix,
     warp_rgb_into,
 };
-use amc_stabilize::{Mode, Stabilizer, StabilizerParams};
+use amc_stabilize::{Mode, Parallelism, Stabilizer, StabilizerParams};
 use embodied_core::camera::{Camera, KannalaBrandt, Pinhole, UndistortMap};
 use embodied_core::image::{GrayImage, Image, RgbImage};
 use embodied_core::so3;
@@ -103,7 +103,15 @@ fn single_pass_kernel_matches_scalar_sampling_at_the_composed_positions() {
     let (ow, oh) = (W - 64, H - 36);
     let mut out = RgbImage::new(ow, oh, [0; 3]).unwrap();
     let mut valid = Image::new(ow, oh, 0u8).unwrap();
-    let n = direct_into_distorted(&[&src], &[map], &lens, &mut out, &mut valid, false).unwrap();
+    let n = direct_into_distorted(
+        &[&src],
+        &[map],
+        &lens,
+        &mut out,
+        &mut valid,
+        Parallelism::Serial,
+    )
+    .unwrap();
     let (mut equal, mut nvalid) = (0usize, 0usize);
     for y in 0..oh {
         for x in 0..ow {
@@ -134,7 +142,8 @@ fn single_pass_kernel_matches_scalar_sampling_at_the_composed_positions() {
     assert!(equal * 100 >= nvalid * 99, "{equal} of {nvalid} equal");
     // The recursive average's warp uses the same sampler.
     let mut rec = RecursiveAverage::new(ow, oh, 2).unwrap();
-    rec.push_distorted(&src, &map, &lens, false).unwrap();
+    rec.push_distorted(&src, &map, &lens, Parallelism::Serial)
+        .unwrap();
     let mut out2 = RgbImage::new(ow, oh, [0; 3]).unwrap();
     let mut valid2 = Image::new(ow, oh, 0u8).unwrap();
     assert_eq!(rec.render_into(&mut out2, &mut valid2), n);
@@ -142,8 +151,21 @@ fn single_pass_kernel_matches_scalar_sampling_at_the_composed_positions() {
     assert_eq!(valid2, valid);
     // A source of the wrong size is an error, not a panic.
     let small = RgbImage::new(W / 2, H / 2, [0; 3]).unwrap();
-    assert!(direct_into_distorted(&[&small], &[map], &lens, &mut out, &mut valid, false).is_err());
-    assert!(rec.push_distorted(&small, &map, &lens, false).is_err());
+    assert!(
+        direct_into_distorted(
+            &[&small],
+            &[map],
+            &lens,
+            &mut out,
+            &mut valid,
+            Parallelism::Serial
+        )
+        .is_err()
+    );
+    assert!(
+        rec.push_distorted(&small, &map, &lens, Parallelism::Serial)
+            .is_err()
+    );
 }
 
 /// The scene: a smooth texture (magnified, so that bilinear interpolation is accurate)
@@ -197,7 +219,7 @@ fn fisheye_output_is_sampled_once_and_matches_the_ideal_pinhole_view() {
         let ideal = render(&tex, &Camera::new(ow, oh, out_cam).unwrap(), &view);
         // The previous two-pass rendering: undistort, then warp (5.13).
         let mut undist = RgbImage::new(W, H, [0; 3]).unwrap();
-        remap_rgb_into(&frame, &lut, &mut undist, false).unwrap();
+        remap_rgb_into(&frame, &lut, &mut undist, Parallelism::Serial).unwrap();
         let map = PixelMap::new(&source_from_output_matrix(
             &src_cam,
             &(r.inverse() * view),
@@ -205,7 +227,7 @@ fn fisheye_output_is_sampled_once_and_matches_the_ideal_pinhole_view() {
         ));
         let mut two = RgbImage::new(ow, oh, [0; 3]).unwrap();
         let mut two_valid = Image::new(ow, oh, 0u8).unwrap();
-        warp_rgb_into(&undist, &map, &mut two, &mut two_valid, false).unwrap();
+        warp_rgb_into(&undist, &map, &mut two, &mut two_valid, Parallelism::Serial).unwrap();
         assert!(out.valid_fraction > 0.95, "valid {}", out.valid_fraction);
         // RMS in grey levels.
         let rms = |a: &RgbImage, b: &RgbImage| {

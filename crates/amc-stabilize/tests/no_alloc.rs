@@ -6,7 +6,9 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use amc_stabilize::synth::{RotationWorld, periodic_shake};
-use amc_stabilize::{LkWarmStart, Mode, OutputSize, Stabilizer, StabilizerParams};
+use amc_stabilize::{
+    LkWarmStart, Mode, OutputSize, Parallelism, RotationParams, Stabilizer, StabilizerParams,
+};
 use embodied_core::camera::{Camera, KannalaBrandt, Pinhole};
 
 #[test]
@@ -46,9 +48,12 @@ fn push_into_allocates_nothing_after_warm_up() {
             mode,
             output,
             downsample: 2,
-            parallel: false,
-            lk_pyramid_levels: levels,
-            lk_warm_start: warm,
+            parallel: Parallelism::Serial,
+            rotation: RotationParams {
+                pyramid_levels: levels,
+                warm_start: warm,
+                ..RotationParams::default()
+            },
             ..StabilizerParams::default()
         };
         assert_no_allocation_after_warm_up(cam, &frames, params, &format!("{levels} levels"));
@@ -56,7 +61,7 @@ fn push_into_allocates_nothing_after_warm_up() {
     // The rolling-shutter warp, its re-rendered templates and the velocity offset.
     let params = StabilizerParams {
         downsample: 2,
-        parallel: false,
+        parallel: Parallelism::Serial,
         rolling_shutter_readout_s: 0.008,
         ..StabilizerParams::default()
     };
@@ -108,17 +113,23 @@ fn fisheye_push_into_allocates_nothing_after_warm_up() {
             mode,
             output,
             downsample: 2,
-            parallel: false,
-            lk_pyramid_levels: 2,
+            parallel: Parallelism::Serial,
+            rotation: RotationParams {
+                pyramid_levels: 2,
+                ..RotationParams::default()
+            },
             ..StabilizerParams::default()
         };
         assert_no_allocation_after_warm_up(cam, &frames, params, "fisheye");
     }
     let params = StabilizerParams {
         downsample: 2,
-        parallel: false,
-        lk_pyramid_levels: 2,
+        parallel: Parallelism::Serial,
         rolling_shutter_readout_s: 0.008,
+        rotation: RotationParams {
+            pyramid_levels: 2,
+            ..RotationParams::default()
+        },
         ..StabilizerParams::default()
     };
     assert_no_allocation_after_warm_up(cam, &frames, params, "fisheye rolling shutter");

@@ -6,7 +6,7 @@
 use amc_stabilize::averaging::{RecursiveAverage, direct_into};
 use amc_stabilize::metrics::{self, FrameMetrics, Scratch, SequenceMetrics};
 use amc_stabilize::warp::{PixelMap, source_from_output_matrix, warp_rgb_into};
-use amc_stabilize::{Error, ViewFilter};
+use amc_stabilize::{Error, Parallelism, ViewFilter};
 use embodied_core::camera::Pinhole;
 use embodied_core::image::{GrayImage, Image, RgbImage};
 use embodied_core::so3;
@@ -109,11 +109,18 @@ fn recursive_average_equals_the_direct_average_frame_for_frame() {
             rng.random_range(-0.2..0.2),
         );
         let map = PixelMap::new(&source_from_output_matrix(&cam, &so3::exp(&w), &out_cam));
-        rec.push(&frame, &map, false).unwrap();
+        rec.push(&frame, &map, Parallelism::Serial).unwrap();
         frames.push(frame);
         maps.push(map);
         let lo = frames.len().saturating_sub(n_avg);
-        let nd = direct_into(&frames[lo..], &maps[lo..], &mut out_d, &mut val_d, false).unwrap();
+        let nd = direct_into(
+            &frames[lo..],
+            &maps[lo..],
+            &mut out_d,
+            &mut val_d,
+            Parallelism::Serial,
+        )
+        .unwrap();
         let nr = rec.render_into(&mut out_r, &mut val_r);
         assert_eq!(rec.len(), frames.len() - lo);
         assert_eq!(nd, nr, "frame {j}: valid counts differ");
@@ -137,10 +144,24 @@ fn direct_average_of_identical_frames_is_the_frame_and_validity_is_coverage() {
     ));
     let mut out = RgbImage::new(20, 10, [0; 3]).unwrap();
     let mut valid = Image::new(20, 10, 0u8).unwrap();
-    let n = direct_into(&[&f, &f], &[id, id], &mut out, &mut valid, false).unwrap();
+    let n = direct_into(
+        &[&f, &f],
+        &[id, id],
+        &mut out,
+        &mut valid,
+        Parallelism::Serial,
+    )
+    .unwrap();
     assert_eq!(n, 200);
     assert_eq!(out, f);
-    let n = direct_into(&[&f, &f], &[id, shift], &mut out, &mut valid, false).unwrap();
+    let n = direct_into(
+        &[&f, &f],
+        &[id, shift],
+        &mut out,
+        &mut valid,
+        Parallelism::Serial,
+    )
+    .unwrap();
     // Columns 15..19 map to source x 20..24 in the shifted frame: not covered.
     assert_eq!(n, 15 * 10);
     for y in 0..10 {
@@ -153,10 +174,10 @@ fn direct_average_of_identical_frames_is_the_frame_and_validity_is_coverage() {
         }
     }
     // Mismatched inputs are errors, not panics.
-    assert!(direct_into(&[&f], &[id, id], &mut out, &mut valid, false).is_err());
+    assert!(direct_into(&[&f], &[id, id], &mut out, &mut valid, Parallelism::Serial).is_err());
     let mut small = Image::new(3, 3, 0u8).unwrap();
     assert!(matches!(
-        warp_rgb_into(&f, &id, &mut out, &mut small, false),
+        warp_rgb_into(&f, &id, &mut out, &mut small, Parallelism::Serial),
         Err(Error::FrameSize { .. })
     ));
 }
@@ -172,7 +193,7 @@ fn warp_by_a_known_rotation_moves_a_point_where_the_projection_says() {
     let map = PixelMap::new(&source_from_output_matrix(&cam, &r, &cam));
     let mut out = src.clone();
     let mut valid = Image::new(64, 48, 0u8).unwrap();
-    warp_rgb_into(&src, &map, &mut out, &mut valid, false).unwrap();
+    warp_rgb_into(&src, &map, &mut out, &mut valid, Parallelism::Serial).unwrap();
     let ray = r.inverse() * cam.unproject(&nalgebra::Vector2::new(30.0, 20.0)).unwrap();
     let p = cam.project(&ray).unwrap();
     // Intensity-weighted centroid of the warped dot.
@@ -322,7 +343,7 @@ fn subpixel_warp_of_a_ramp_interpolates_linearly_up_to_the_borders() {
         ));
         let mut out = img.clone();
         let mut valid = Image::new(12, 5, 0u8).unwrap();
-        warp_rgb_into(&img, &map, &mut out, &mut valid, false).unwrap();
+        warp_rgb_into(&img, &map, &mut out, &mut valid, Parallelism::Serial).unwrap();
         for y in 0..5 {
             for x in 0..12 {
                 let u = x as f64 + dx;

@@ -61,7 +61,7 @@ fn run(readout_model_s: f64, n: usize) -> Run {
             |v| periodic_shake_at(t0 + v as f64 * READOUT_S / h as f64, AMPLITUDE_DEG),
             &mut frame,
         );
-        let out = stab.push(&frame).unwrap().expect("zero latency");
+        let out = stab.push(&frame).unwrap();
         assert!(out.track.is_usable(), "frame {i}: {:?}", out.track);
         let q = so3::quat_from_wxyz(out.orientation_wxyz).unwrap();
         est.push(so3::quat_to_rotation(&q));

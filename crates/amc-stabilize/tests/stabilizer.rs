@@ -7,7 +7,9 @@ use amc_stabilize::averaging::direct_into;
 use amc_stabilize::metrics;
 use amc_stabilize::synth::RotationWorld;
 use amc_stabilize::warp::{PixelMap, source_from_output_matrix};
-use amc_stabilize::{Error, LkWarmStart, Mode, OutputSize, Stabilizer, StabilizerParams};
+use amc_stabilize::{
+    Error, LkWarmStart, Mode, OutputSize, Parallelism, RotationParams, Stabilizer, StabilizerParams,
+};
 use embodied_core::camera::{Camera, KannalaBrandt, Pinhole};
 use embodied_core::image::{Image, RgbImage};
 use embodied_core::so3;
@@ -82,7 +84,7 @@ fn pure_rotation_shake_is_estimated_to_below_0_2_deg_rms() {
     let mut outputs = Vec::new();
     for r in &truth {
         let frame = world.render(&cam, r);
-        let out = stab.push(&frame).unwrap().expect("zero latency");
+        let out = stab.push(&frame).unwrap();
         assert!(
             out.track.is_usable(),
             "frame {}: {:?}",
@@ -135,7 +137,7 @@ fn saccade_mode_holds_the_view_and_removes_image_motion() {
     for i in 0..30 {
         let r = shake(i, fps);
         let frame = world.render(&cam, &r);
-        let out = stab.push(&frame).unwrap().unwrap();
+        let out = stab.push(&frame).unwrap();
         saccades += usize::from(out.saccade);
         if !out.saccade {
             // The view is fixed between saccades.
@@ -193,7 +195,6 @@ fn saccades_recentre_the_view_when_valid_pixels_fall_below_the_threshold() {
         let pan = so3::exp(&Vector3::new(0.0, 60f64.to_radians() * i as f64 / fps, 0.0));
         let out = stab
             .push(&world.render(&cam, &(pan * shake(i, fps))))
-            .unwrap()
             .unwrap();
         if out.saccade {
             saccades += 1;
@@ -240,7 +241,7 @@ fn saccade_output_equals_the_direct_average_while_the_view_is_fixed() {
     let mut dvalid = Image::new(ow, oh, 0u8).unwrap();
     for i in 0..12 {
         let frame = world.render(&cam, &shake(i, 60.0));
-        let out = stab.push(&frame).unwrap().unwrap();
+        let out = stab.push(&frame).unwrap();
         assert!(!out.saccade);
         assert_eq!(out.view_wxyz, [1.0, 0.0, 0.0, 0.0]);
         frames.push(frame.downsample_box(2).unwrap());
@@ -250,7 +251,14 @@ fn saccade_output_equals_the_direct_average_while_the_view_is_fixed() {
             .iter()
             .map(|r| PixelMap::new(&source_from_output_matrix(&src_cam, &r.inverse(), &out_cam)))
             .collect();
-        let n = direct_into(&frames[lo..], &maps, &mut direct, &mut dvalid, false).unwrap();
+        let n = direct_into(
+            &frames[lo..],
+            &maps,
+            &mut direct,
+            &mut dvalid,
+            Parallelism::Serial,
+        )
+        .unwrap();
         // The reported orientation went through a quaternion: allow a rare 1-level rounding
         // flip, nothing more.
         let mut differing = 0;
@@ -295,7 +303,7 @@ fn full_resolution_output_follows_the_low_resolution_estimate() {
     );
     // With a static camera the output is the zoomed centre of the input.
     let frame = world.render(&cam, &Rotation3::identity());
-    let out = stab.push(&frame).unwrap().unwrap();
+    let out = stab.push(&frame).unwrap();
     assert_eq!(out.valid_fraction, 1.0);
     let oc = *stab.output_camera();
     // The output pixel (x, y) sees the same ray as the input pixel K K_out^-1 (x, y).
@@ -329,7 +337,7 @@ fn fisheye_input_is_undistorted_and_tracked() {
     let truth: Vec<_> = (0..n).map(|i| shake(i, fps)).collect();
     let mut est = Vec::new();
     for r in &truth {
-        let out = stab.push(&world.render(&cam, r)).unwrap().unwrap();
+        let out = stab.push(&world.render(&cam, r)).unwrap();
         est.push(out.orientation_wxyz);
     }
     let err = orientation_error_rms_deg(&truth, &est);
@@ -395,16 +403,9 @@ fn bad_input_is_an_error() {
         (
             "lk_coarse_step_tol_px",
             StabilizerParams {
-                lk_coarse_step_tol_px: Some(0.0),
-                ..p()
-            },
-        ),
-        (
-            "lk_warm_start",
-            StabilizerParams {
-                lk_warm_start: LkWarmStart::Velocity {
-                    gain: 1.0,
-                    frames: 0.5,
+                rotation: RotationParams {
+                    coarse_step_tol_px: Some(0.0),
+                    ..RotationParams::default()
                 },
                 ..p()
             },
@@ -412,9 +413,25 @@ fn bad_input_is_an_error() {
         (
             "lk_warm_start",
             StabilizerParams {
-                lk_warm_start: LkWarmStart::Velocity {
-                    gain: f64::NAN,
-                    frames: 2.0,
+                rotation: RotationParams {
+                    warm_start: LkWarmStart::Velocity {
+                        gain: 1.0,
+                        frames: 0.5,
+                    },
+                    ..RotationParams::default()
+                },
+                ..p()
+            },
+        ),
+        (
+            "lk_warm_start",
+            StabilizerParams {
+                rotation: RotationParams {
+                    warm_start: LkWarmStart::Velocity {
+                        gain: f64::NAN,
+                        frames: 2.0,
+                    },
+                    ..RotationParams::default()
                 },
                 ..p()
             },
@@ -422,14 +439,20 @@ fn bad_input_is_an_error() {
         (
             "lk_finest_row_step",
             StabilizerParams {
-                lk_finest_row_step: 0,
+                rotation: RotationParams {
+                    finest_row_step: 0,
+                    ..RotationParams::default()
+                },
                 ..p()
             },
         ),
         (
             "lk_finest_row_step",
             StabilizerParams {
-                lk_selection: amc_stabilize::LkSelection::Subsample(2000),
+                rotation: RotationParams {
+                    selection: amc_stabilize::LkSelection::Subsample(2000),
+                    ..RotationParams::default()
+                },
                 ..p()
             },
         ),
@@ -444,7 +467,6 @@ fn bad_input_is_an_error() {
     assert!(matches!(stab.push(&wrong), Err(Error::FrameSize { .. })));
     assert_eq!(stab.frames_pushed(), 0);
     assert_eq!(stab.latency_frames(), 0);
-    assert!(stab.finish().unwrap().is_empty());
 }
 
 #[test]
@@ -460,8 +482,8 @@ fn push_into_reuses_the_output_and_matches_push() {
     let mut out = b.output_buffer();
     for i in 0..8 {
         let frame = world.render(&cam, &shake(i, 60.0));
-        let pa = a.push(&frame).unwrap().unwrap();
-        assert!(b.push_into(&frame, &mut out).unwrap());
+        let pa = a.push(&frame).unwrap();
+        b.push_into(&frame, &mut out).unwrap();
         assert_eq!(pa, out);
     }
 }
@@ -483,13 +505,16 @@ fn velocity_warm_start_tracks_a_steady_turn_with_fewer_iterations() {
     let run = |warm: LkWarmStart| {
         let params = StabilizerParams {
             downsample: 2,
-            lk_warm_start: warm,
+            rotation: RotationParams {
+                warm_start: warm,
+                ..RotationParams::default()
+            },
             ..StabilizerParams::default()
         };
         let mut stab = Stabilizer::new(cam, fps, params).unwrap();
         let (mut est, mut iters) = (Vec::new(), 0usize);
         for f in &frames {
-            let out = stab.push(f).unwrap().unwrap();
+            let out = stab.push(f).unwrap();
             assert!(
                 out.track.is_usable(),
                 "{warm:?} frame {}: {:?}",
@@ -530,7 +555,10 @@ fn the_finest_level_uses_every_second_row_by_default() {
     for step in [2, 1] {
         let params = StabilizerParams {
             downsample: 2,
-            lk_finest_row_step: step,
+            rotation: RotationParams {
+                finest_row_step: step,
+                ..RotationParams::default()
+            },
             ..StabilizerParams::default()
         };
         assert_eq!(
@@ -544,7 +572,7 @@ fn the_finest_level_uses_every_second_row_by_default() {
         let mut stab = Stabilizer::new(cam, fps, params).unwrap();
         let est: Vec<_> = frames
             .iter()
-            .map(|f| stab.push(f).unwrap().unwrap().orientation_wxyz)
+            .map(|f| stab.push(f).unwrap().orientation_wxyz)
             .collect();
         // 96 x 54 processing frame; levels 48 x 27 and 24 x 14 in full.
         let pixels = stab.level_pixels();

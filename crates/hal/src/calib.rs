@@ -13,8 +13,8 @@
 
 use std::path::Path;
 
-use embodied_core::camera::{Camera, KannalaBrandt, Pinhole, RadTan};
-use nalgebra::Matrix4;
+use embodied_core::camera::{Camera, CameraModel, KannalaBrandt, Pinhole, RadTan, UndistortMap};
+use nalgebra::{Matrix3, Matrix4, Rotation3};
 use yaml_rust2::{Yaml, YamlLoader};
 
 use crate::{Error, Result};
@@ -404,9 +404,107 @@ pub fn read_euroc_sensor_yaml(path: impl AsRef<Path>) -> Result<Calibration> {
     })
 }
 
+impl Calibration {
+    /// The pinhole of this calibration's focal lengths and principal point, and the map
+    /// that undistorts its images onto it (`None` when the camera is a pinhole already):
+    /// what a pipeline that works on undistorted pixels needs.
+    ///
+    /// # Errors
+    /// As [`Calibration::camera`], and the core's errors when the undistortion map cannot
+    /// be built.
+    pub fn undistorted_pinhole(&self) -> Result<(Pinhole, Option<UndistortMap>)> {
+        let source = self.camera()?;
+        let pinhole = Pinhole::new(self.fx, self.fy, self.cx, self.cy)?;
+        match source.model() {
+            CameraModel::Pinhole(_) => Ok((pinhole, None)),
+            _ => {
+                let target = Camera::new(self.width, self.height, pinhole)?;
+                let map = UndistortMap::new(&source, &target, None)?;
+                Ok((pinhole, Some(map)))
+            }
+        }
+    }
+
+    /// The rotation taking body-frame (IMU) vectors to camera-frame vectors: the inverse
+    /// of the rotation of `body_from_camera` (the identity when the file gives none).
+    pub fn camera_from_body(&self) -> Rotation3<f64> {
+        self.body_from_camera.map_or_else(Rotation3::identity, |t| {
+            let r: Matrix3<f64> = t.fixed_view::<3, 3>(0, 0).into_owned();
+            Rotation3::from_matrix(&r).inverse()
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn calibration(distortion: Distortion) -> Calibration {
+        Calibration {
+            width: 64,
+            height: 48,
+            fx: 50.0,
+            fy: 52.0,
+            cx: 31.5,
+            cy: 23.5,
+            distortion,
+            name: None,
+            body_from_camera: None,
+        }
+    }
+
+    #[test]
+    fn a_pinhole_needs_no_undistortion() {
+        let (p, map) = calibration(Distortion::None).undistorted_pinhole().unwrap();
+        assert_eq!((p.fx(), p.fy(), p.cx(), p.cy()), (50.0, 52.0, 31.5, 23.5));
+        assert!(map.is_none());
+    }
+
+    #[test]
+    fn the_undistortion_map_follows_the_radial_model() {
+        // k1 only: a target pixel's normalized point (x, y) is seen at
+        // (fx x (1 + k1 r^2) + cx, fy y (1 + k1 r^2) + cy) in the distorted image.
+        let k1 = -0.1;
+        let c = calibration(Distortion::PlumbBob(vec![k1, 0.0, 0.0, 0.0]));
+        let (p, map) = c.undistorted_pinhole().unwrap();
+        let map = map.unwrap();
+        assert_eq!((map.width(), map.height()), (64, 48));
+        assert_eq!(p.fx(), 50.0);
+        for (u, v) in [(31usize, 23usize), (5, 7), (60, 40)] {
+            let x = (u as f64 - c.cx) / c.fx;
+            let y = (v as f64 - c.cy) / c.fy;
+            let s = 1.0 + k1 * (x * x + y * y);
+            let got = map.get(u, v).unwrap();
+            assert!(
+                (f64::from(got[0]) - (c.fx * x * s + c.cx)).abs() < 1e-3,
+                "{got:?}"
+            );
+            assert!(
+                (f64::from(got[1]) - (c.fy * y * s + c.cy)).abs() < 1e-3,
+                "{got:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn camera_from_body_inverts_the_mounting_rotation() {
+        let mut c = calibration(Distortion::None);
+        assert_eq!(c.camera_from_body(), Rotation3::identity());
+        // The camera turned 90 degrees about the body's z axis: the body's x axis is the
+        // camera's -y axis.
+        let mut t = Matrix4::identity();
+        t.fixed_view_mut::<3, 3>(0, 0).copy_from(
+            Rotation3::from_axis_angle(&nalgebra::Vector3::z_axis(), std::f64::consts::FRAC_PI_2)
+                .matrix(),
+        );
+        t[(0, 3)] = 0.5;
+        c.body_from_camera = Some(t);
+        let v = c.camera_from_body() * nalgebra::Vector3::x();
+        assert!(
+            (v - nalgebra::Vector3::new(0.0, -1.0, 0.0)).norm() < 1e-12,
+            "{v}"
+        );
+    }
 
     fn write(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
         let p = dir.join(name);

@@ -5,6 +5,27 @@
 //! traits and runs unchanged on the simulator (`embodied-sim`), on a replayed log, or on
 //! a real robot.
 //!
+//! A recording made and read back in memory: every message returns as it was written.
+//!
+//! ```
+//! use hal::mcap_log::{McapReader, McapRecorder, ReaderOptions, RecorderOptions, collect};
+//! use hal::{ImuSample, Message};
+//! use nalgebra::Vector3;
+//!
+//! # fn main() -> hal::Result<()> {
+//! let mut recorder = McapRecorder::new(std::io::Cursor::new(Vec::new()), RecorderOptions::default())?;
+//! for i in 0..5 {
+//!     let gyro_rps = Vector3::new(0.0, 0.1 * i as f64, 0.0);
+//!     let sample = ImuSample::si(i * 5_000_000, gyro_rps, Vector3::new(0.0, 0.0, 9.81));
+//!     recorder.write("/imu", &Message::Imu(sample))?;
+//! }
+//! let bytes = recorder.finish()?.into_inner();
+//! let recording = collect(McapReader::new(bytes.as_slice(), ReaderOptions::default()))?;
+//! let stamps: Vec<i64> = recording.topic("/imu").map(Message::stamp_ns).collect();
+//! assert_eq!(stamps, [0, 5_000_000, 10_000_000, 15_000_000, 20_000_000]);
+//! # Ok(()) }
+//! ```
+//!
 //! | module | what |
 //! | --- | --- |
 //! | [`msg`] | message types with `i64` nanosecond stamps: [`ImageFrame`], [`ImuSample`], [`Control`], [`Pose`], [`TactileFrame`] |
@@ -12,9 +33,10 @@
 //! | [`ros2`] | ROS 2 CDR encodings and `ros2msg` schemas of the four message types |
 //! | [`mcap_log`] | MCAP recording ([`McapRecorder`]) and replay ([`McapReader`]), damage-tolerant |
 //! | [`euroc`] | EuRoC / ASL dataset folders |
-//! | [`calib`] | camera intrinsics from ROS `camera_info` YAML and OpenCV FileStorage YAML |
-//! | [`tum`] | TUM trajectory files (read and write) |
-//! | [`video`] | PNG/JPEG frame folders, and video files through the `ffmpeg` program |
+//! | [`calib`] | camera intrinsics from ROS `camera_info` YAML and OpenCV FileStorage YAML; the undistorted pinhole and `camera_from_body` of a calibration |
+//! | [`tum`] | TUM trajectory files (read and write; orientation sequences) |
+//! | [`gcsv`] | Gyroflow `.gcsv` gyro logs from estimated orientations |
+//! | [`video`] | PNG/JPEG frame folders, video files through the `ffmpeg` program, and [`video::FrameSource`] over both and MCAP image topics |
 //! | [`info`] | topic statistics of a log or dataset (what `log-info` prints) |
 //! | [`replay`] | a recording behind the [`Robot`] trait ([`replay::Replay`]) |
 //!
@@ -25,6 +47,7 @@
 pub mod calib;
 mod error;
 pub mod euroc;
+pub mod gcsv;
 pub mod info;
 pub mod mcap_log;
 pub mod msg;

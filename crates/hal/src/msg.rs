@@ -45,6 +45,18 @@ impl FrameImage {
             FrameImage::Rgb(i) => i.to_gray(),
         }
     }
+
+    /// The frame as 8-bit RGB: an RGB frame as it is, grey levels clamped to `[0, 1]`
+    /// and quantized to `round(255 v)` in all three channels.
+    pub fn into_rgb(self) -> RgbImage {
+        match self {
+            FrameImage::Rgb(c) => c,
+            FrameImage::Gray(g) => g.map(|v| {
+                let b = (v.clamp(0.0, 1.0) * 255.0).round() as u8;
+                [b, b, b]
+            }),
+        }
+    }
 }
 
 /// One camera image with its stamp and the id of the camera that took it.

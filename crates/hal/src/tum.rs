@@ -145,6 +145,47 @@ pub fn write_tum(path: impl AsRef<Path>, poses: &[Pose]) -> Result<()> {
     std::fs::write(path, format_tum(poses)).map_err(|e| Error::io(path, e))
 }
 
+/// Orientations `R_0j` (quaternions `[w, x, y, z]`) as poses at the origin, frame `j`
+/// stamped `round(j * 1e9 / fps_hz)` ns, with `frame_id`.
+///
+/// # Errors
+/// [`Error::InvalidArgument`] for a rate that is not positive and finite, or an
+/// orientation that is not a finite non-zero quaternion (naming its index).
+pub fn orientation_poses(
+    orientations: &[[f64; 4]],
+    fps_hz: f64,
+    frame_id: &str,
+) -> Result<Vec<Pose>> {
+    crate::video::check_fps(fps_hz)?;
+    orientations
+        .iter()
+        .enumerate()
+        .map(|(j, q)| {
+            let orientation = embodied_core::so3::quat_from_wxyz(*q)
+                .map_err(|e| Error::invalid("orientations", format!("orientation {j}: {e}")))?;
+            Ok(Pose {
+                stamp_ns: (j as f64 * 1e9 / fps_hz).round() as i64,
+                frame_id: frame_id.to_string(),
+                position: Vector3::zeros(),
+                orientation,
+            })
+        })
+        .collect()
+}
+
+/// Writes orientations `R_0j` (`[w, x, y, z]`, frame `j` at `j / fps_hz`, position 0) as
+/// a TUM trajectory, the form `evo` compares orientation estimates in.
+///
+/// # Errors
+/// As [`orientation_poses`], and [`Error::Io`] when the file cannot be written.
+pub fn write_orientations_tum(
+    path: impl AsRef<Path>,
+    orientations: &[[f64; 4]],
+    fps_hz: f64,
+) -> Result<()> {
+    write_tum(path, &orientation_poses(orientations, fps_hz, "camera0")?)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -188,6 +229,38 @@ mod tests {
             assert_eq!(a.position, b.position);
             assert!(a.orientation.angle_to(&b.orientation) < 1e-15);
         }
+    }
+
+    #[test]
+    fn orientations_read_back_at_their_frame_times() {
+        let fps = 30.0;
+        let truth: Vec<UnitQuaternion<f64>> = (0..4)
+            .map(|j| UnitQuaternion::from_euler_angles(0.0, 0.05 * j as f64, 0.0))
+            .collect();
+        let wxyz: Vec<[f64; 4]> = truth.iter().map(embodied_core::so3::quat_to_wxyz).collect();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("o.txt");
+        write_orientations_tum(&path, &wxyz, fps).unwrap();
+        let back = read_tum(&path).unwrap();
+        assert_eq!(back.len(), 4);
+        for (j, (p, q)) in back.iter().zip(&truth).enumerate() {
+            // Frame j at j / fps: 0, 33 333 333, 66 666 667, 100 000 000 ns.
+            assert_eq!(p.stamp_ns, (j as f64 * 1e9 / fps).round() as i64);
+            assert_eq!(p.position, Vector3::zeros());
+            assert!(p.orientation.angle_to(q) < 1e-12);
+        }
+        assert_eq!(back[2].stamp_ns, 66_666_667);
+    }
+
+    #[test]
+    fn bad_orientations_and_rates_are_named() {
+        let e = orientation_poses(&[[1.0, 0.0, 0.0, 0.0], [0.0; 4]], 30.0, "c").unwrap_err();
+        assert!(e.to_string().contains("orientation 1"), "{e}");
+        let e = orientation_poses(&[[1.0, 0.0, 0.0, 0.0]], 0.0, "c").unwrap_err();
+        assert!(
+            matches!(e, Error::InvalidArgument { name: "fps_hz", .. }),
+            "{e}"
+        );
     }
 
     #[test]

@@ -196,3 +196,85 @@ fn playable_h264_is_4_2_0_and_even_sized_when_installed() {
     writer.finish().unwrap();
     assert_eq!(probe(&path), "h264,32,20,yuv444p");
 }
+
+#[test]
+fn frame_source_reads_a_folder_as_rgb_at_the_given_rate() {
+    use hal::video::FrameSource;
+    let dir = tempfile::tempdir().unwrap();
+    for i in 0..3 {
+        write_png_frame(dir.path(), i, &gray(i, 5, 3)).unwrap();
+    }
+    let mut source = FrameSource::open(dir.path(), None, 24.0).unwrap();
+    assert_eq!(source.fps_hz(), 24.0);
+    assert_eq!(source.frame_count(), Some(3));
+    for i in 0..3 {
+        let frame = source.next_frame().unwrap().unwrap();
+        // Grey frames come back in all three channels at the 8-bit level written.
+        let FrameImage::Gray(g) = gray(i, 5, 3) else {
+            unreachable!()
+        };
+        for (px, v) in frame.as_slice().iter().zip(g.as_slice()) {
+            let b = (v * 255.0).round() as u8;
+            assert_eq!(*px, [b, b, b]);
+        }
+    }
+    assert!(source.next_frame().unwrap().is_none());
+}
+
+#[test]
+fn frame_source_takes_an_mcap_topics_images_and_rate() {
+    use hal::mcap_log::{McapRecorder, RecorderOptions};
+    use hal::msg::{ImageFrame, Message};
+    use hal::video::FrameSource;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("cam.mcap");
+    let mut rec = McapRecorder::create(&path, RecorderOptions::default()).unwrap();
+    let rgb = |i: usize| {
+        FrameImage::Rgb(Image::from_fn(4, 2, |x, y| [(x + 10 * i) as u8, y as u8, 7]).unwrap())
+    };
+    // Frames at 20 Hz on /cam, and a distractor on /other.
+    for i in 0..4 {
+        let frame = ImageFrame {
+            stamp_ns: i as i64 * 50_000_000,
+            camera_id: "cam0".into(),
+            image: rgb(i),
+        };
+        rec.write("/cam", &Message::Image(frame.clone())).unwrap();
+        let other = ImageFrame {
+            image: gray(i, 3, 3),
+            ..frame
+        };
+        rec.write("/other", &Message::Image(other)).unwrap();
+    }
+    rec.finish().unwrap();
+    let mut source = FrameSource::open(&path, Some("/cam"), 99.0).unwrap();
+    assert!((source.fps_hz() - 20.0).abs() < 1e-9, "{}", source.fps_hz());
+    assert_eq!(source.frame_count(), Some(4));
+    for i in 0..4 {
+        let FrameImage::Rgb(want) = rgb(i) else {
+            unreachable!()
+        };
+        assert_eq!(source.next_frame().unwrap().unwrap(), want);
+    }
+    assert!(source.next_frame().unwrap().is_none());
+    let e = FrameSource::open(&path, Some("/nope"), 30.0).unwrap_err();
+    assert!(e.to_string().contains("no topic `/nope`"), "{e}");
+}
+
+#[test]
+fn frame_source_names_missing_and_empty_inputs() {
+    use hal::video::FrameSource;
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("no_such_video.mp4");
+    let e = FrameSource::open(&missing, None, 30.0).unwrap_err();
+    assert!(
+        e.to_string().contains("no_such_video.mp4 does not exist"),
+        "{e}"
+    );
+    assert!(matches!(e, Error::InvalidArgument { name: "input", .. }));
+    let e = FrameSource::open(dir.path(), None, 30.0).unwrap_err();
+    assert!(
+        e.to_string().contains("holds no .png, .jpg or .jpeg files"),
+        "{e}"
+    );
+}
