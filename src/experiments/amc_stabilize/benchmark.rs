@@ -107,10 +107,13 @@ impl BenchmarkOptions {
     }
 }
 
+/// `[w, x, y, z]` of `q`.
 fn wxyz(q: &UnitQuaternion<f64>) -> [f64; 4] {
     so3::quat_to_wxyz(q)
 }
 
+/// The angle between the orientations `a` (`[w, x, y, z]`) and `b` (deg; NaN when `a`
+/// is not a quaternion).
 fn angle_between_deg(a: [f64; 4], b: &UnitQuaternion<f64>) -> f64 {
     match so3::quat_from_wxyz(a) {
         Ok(qa) => (qa.inverse() * b).angle().to_degrees(),

@@ -22,6 +22,7 @@ pub struct DissertationRow {
     pub w_view: [f64; 2],
 }
 
+/// A row of the tables (the reference stream's valid pixels are 100 %).
 const fn row(
     name: &'static str,
     nf: [f64; 3],

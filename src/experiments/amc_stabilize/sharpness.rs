@@ -3,12 +3,13 @@
 //! loss of the output into resampling, averaging and estimation ([`SHARPNESS_NOTE`]).
 
 use amc_stabilize::metrics::{FrameMetrics, SequenceMetrics};
-use amc_stabilize::warp::{PixelMap, source_from_output_matrix, warp_rgb_into};
+use amc_stabilize::warp::{PixelMap, source_from_output_matrix};
 use amc_stabilize::{Parallelism, Stabilizer};
-use anyhow::{Result, bail};
+use anyhow::Result;
 use embodied_core::camera::Camera;
 use embodied_core::image::{Image, RgbImage};
-use nalgebra::{Rotation3, UnitQuaternion};
+use embodied_core::so3;
+use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 
 use super::results::{SequenceResult, Stream};
 use super::tables::fmt;
@@ -262,7 +263,7 @@ impl Oracle {
                 Some(so3::quat_to_wxyz(&so3::rotation_to_quat(&q_view))),
             )?);
         }
-        let q = Some(wxyz(q_true));
+        let q = Some(so3::quat_to_wxyz(q_true));
         let v = Some(so3::quat_to_wxyz(&so3::rotation_to_quat(&view)));
         Ok([
             self.metrics[0].push(&self.one, Some(&self.one_valid), q, v)?,

@@ -220,6 +220,7 @@ pub fn headlines(
     ]
 }
 
+/// `v` with `digits` decimals, `-` when there is none.
 pub(super) fn fmt(v: Option<f64>, digits: usize) -> String {
     v.map(|x| format!("{x:.digits$}"))
         .unwrap_or_else(|| "-".into())
@@ -339,6 +340,7 @@ pub fn tables_text(results: &[SequenceResult], truth: &[SequenceTruth]) -> Strin
     text
 }
 
+/// Renders the headline rows as a table.
 pub fn headlines_text(h: &[Headline]) -> String {
     let mut t = Table::new(["figure", "ours", "dissertation", "goal", "met"]);
     for x in h {

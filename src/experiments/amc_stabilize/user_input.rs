@@ -82,15 +82,8 @@ pub struct InputReport {
     pub stopped_early: Option<String>,
 }
 
-/// The `.gcsv` orientation string for rates written in our camera frame (x right, y down,
-/// z forward).
-///
-/// Gyroflow's reference frame, with the lens pointing forward, has x up, y left and z
-/// backwards (docs.gyroflow.xyz, "IMU orientation"), and letter `i` of the string names
-/// the written axis that becomes Gyroflow's axis `i`, lower case negated
-/// (telemetry-parser's `Vector3::orient`; its CAMM reader, whose rates are in the same
-/// x-right/y-down/z-forward camera frame, uses this string too). So up = -y, left = -x,
-
+/// File name endings that `-o` (an output folder) is refused with: a user who writes
+/// `-o stable.mp4` means a video file and would otherwise get a folder of that name.
 const FILE_LIKE_OUTPUT_ENDINGS: [&str; 12] = [
     "mp4", "mkv", "mov", "avi", "webm", "m4v", "mcap", "png", "jpg", "jpeg", "csv", "json",
 ];

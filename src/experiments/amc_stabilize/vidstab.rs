@@ -1,12 +1,10 @@
 //! ffmpeg's vidstab against our stabilizer on one benchmark sequence, measured with the
 //! same metrics on the same frames.
 
-use std::path::Path;
-
 use amc_stabilize::metrics::SequenceMetrics;
-use amc_stabilize::{Mode, Stabilizer};
+use amc_stabilize::{Mode, StabilizedFrame, Stabilizer};
 use anyhow::{Context, Result, bail};
-use embodied_core::image::RgbImage;
+use embodied_core::image::{Image, RgbImage};
 use embodied_sim::flight_benchmark::{BenchmarkConfig, FlightSequence, SequenceSpec};
 
 use hal::msg::FrameImage;
@@ -14,6 +12,7 @@ use hal::msg::FrameImage;
 use super::benchmark::{BenchmarkOptions, params_for, stabilizer_readout_s};
 use super::reference::Reference;
 use super::results::{SequenceResult, Stream, VidstabComparison};
+use crate::report::progress;
 
 /// Runs `cmd`, failing with its stderr.
 fn run_cmd(cmd: &mut std::process::Command) -> Result<()> {
@@ -29,6 +28,7 @@ fn run_cmd(cmd: &mut std::process::Command) -> Result<()> {
     Ok(())
 }
 
+/// `cmd` as a shell line, for `results.json`.
 fn cmd_string(cmd: &std::process::Command) -> String {
     std::iter::once(cmd.get_program().to_string_lossy().into_owned())
         .chain(cmd.get_args().map(|a| a.to_string_lossy().into_owned()))
