@@ -39,12 +39,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         info.path, info.format, info.message_count
     );
     for t in &info.topics {
+        let rate = t
+            .rate_hz()
+            .map_or_else(|| "-".into(), |r| format!("{r:.1}"));
         println!(
-            "  {:<18} {:<26} {:>4} messages, {:?} Hz",
-            t.name,
-            t.type_name,
-            t.count,
-            t.rate_hz()
+            "  {:<18} {:<26} {:>4} messages, {rate} Hz",
+            t.name, t.type_name, t.count
         );
     }
     let mut source = FrameSource::open(&path, Some("/cam0/image_raw"), 30.0)?;
