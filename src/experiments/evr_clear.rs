@@ -23,7 +23,8 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::evr_touch::{GAINS, Recorder, motion_for, robot_template, trial};
+use super::evr_touch::recorder::{Recorder, configured, motion_for};
+use super::evr_touch::{GAINS, robot_template, trial};
 use super::{Headline, Settings};
 use crate::plot::{Figure, Panel, Series};
 use crate::report::{Table, mean, progress, write_json};
@@ -89,11 +90,7 @@ pub fn attempt(
 ) -> Result<Attempt> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let lateral_m = rng.random_range(-0.03..0.03);
-    let params = EvrParams {
-        gain_b: b,
-        look: Look::Forward,
-        ..template.clone()
-    };
+    let (params, plane_m) = configured(template, b, Look::Forward, START_CM / 100.0);
     let body_true_m = 2.0 * params.half_extents_m.y;
     let half_len = params.half_extents_m.x;
     let scene = opening_scene(
@@ -103,8 +100,6 @@ pub fn attempt(
         lateral_m,
         seed,
     )?;
-    let cam0 = params.camera_start_world();
-    let plane_m = cam0.x + START_CM / 100.0;
     let mut robot = EvrRobot::new(Arc::new(scene), params, seed ^ 0x7f4a)?;
     let cp = ClearParams {
         motion: motion_for(Look::Forward),

@@ -4,8 +4,8 @@
 //!
 //! A robot carrying a camera drives to unit distance from a square visual target. It is a
 //! double integrator along the camera's optical axis behind an actuator with a transport
-//! delay and a first-order lag (the command pipeline of a real base: latency and the
-//! chassis' smoothing), and an unknown gain `b`:
+//! delay, a first-order lag and an unknown gain `b`
+//! ([`embodied_sim::worlds::invariance`]):
 //!
 //! `u_applied = lag_tau(u(t - T))`, `c'' = b u_applied`.
 //!
@@ -30,31 +30,53 @@
 use std::path::Path;
 
 use anyhow::{Context, Result, anyhow};
-use embodied_core::camera::Pinhole;
+use embodied_sim::worlds::invariance::{InvarianceWorld, InvarianceWorldParams};
 use lk_tracker::Status;
-use nalgebra::{Matrix3, Vector3};
-use rand::{Rng, SeedableRng};
-use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
+use ttcdist::affine_fit::affine_least_squares;
 use ttcdist::control::PdController;
-use ttcdist::homography::{Affine2, normalize_affine};
+use ttcdist::homography::normalize_affine;
 use ttcdist::{Estimator, Feedback, PipelineParams};
 
 use super::{Headline, Settings};
 use crate::plot::{Figure, Panel, Series};
 use crate::report::{Table, write_json};
 
-/// Parameters of the experiment (all in `results.json`).
+/// Parameters of the experiment (all in `results.json`, flat as they have always been).
 #[derive(Debug, Clone, Serialize)]
 pub struct InvarianceParams {
     /// Actuator gains `b` tried with each feedback.
     pub gains: Vec<f64>,
+    /// The PD law on the estimate.
+    #[serde(flatten)]
+    pub controller: ControllerParams,
+    /// The probing motion and the closed loop after it.
+    #[serde(flatten)]
+    pub schedule: ScheduleParams,
+    /// The plant, target and sensors.
+    #[serde(flatten)]
+    pub world: InvarianceWorldParams,
+    /// How a run is scored.
+    #[serde(flatten)]
+    pub scoring: ScoringParams,
+    /// Estimator parameters (the dissertation's, feedback set per run).
+    pub pipeline: PipelineParams,
+}
+
+/// The PD law `u = kp (Z^ - target) + kd Z'^` on the optical axis.
+#[derive(Debug, Clone, Serialize)]
+pub struct ControllerParams {
     /// Position gain `kp` (1/s^2).
     pub kp: f64,
     /// Velocity gain `kd` (1/s).
     pub kd: f64,
     /// Target distance (m with measured acceleration, effort units with efference copies).
     pub target: f64,
+}
+
+/// Where a run starts and how long each phase lasts.
+#[derive(Debug, Clone, Serialize)]
+pub struct ScheduleParams {
     /// Start distance from the target in each run's units: metres with measured
     /// acceleration, effort units (`b` metres each) with efference copies, so that the
     /// efference-copy runs start from the same embodied state.
@@ -67,65 +89,42 @@ pub struct InvarianceParams {
     pub probe_hz: f64,
     /// Closed-loop time (s).
     pub closed_loop_s: f64,
-    /// Actuator transport delay `T` (s).
-    pub delay_s: f64,
-    /// Actuator first-order lag `tau` (s).
-    pub lag_s: f64,
-    /// Physics step (s).
-    pub sim_dt_s: f64,
-    /// Camera frame rate (Hz).
-    pub fps: f64,
-    /// Accelerometer rate (Hz).
-    pub accel_hz: f64,
-    /// Gyro rate (Hz).
-    pub gyro_hz: f64,
-    /// Accelerometer white noise per sample (m/s^2).
-    pub accel_noise_mps2: f64,
-    /// Gyro white noise per sample (rad/s).
-    pub gyro_noise_rps: f64,
-    /// Pixel noise of each target point (px).
-    pub pixel_noise_px: f64,
-    /// The target's points: a `n x n` grid over the square (corners included).
-    pub target_grid: usize,
-    /// Focal length (px) of the 640x480 pinhole camera.
-    pub focal_px: f64,
-    /// Side of the square target (m).
-    pub target_side_m: f64,
+}
+
+/// How a run's error curve is scored.
+#[derive(Debug, Clone, Serialize)]
+pub struct ScoringParams {
     /// Settling band around the target (embodied units).
     pub settle_band: f64,
     /// Length of the final stretch whose RMS error measures sustained oscillation (s).
     pub tail_s: f64,
-    /// Estimator parameters (the dissertation's, feedback set per run).
-    pub pipeline: PipelineParams,
 }
 
 impl InvarianceParams {
-    /// Default (full) or quick settings.
+    /// Default (full) or quick settings. Fig. 2.4's gains `b` in {1, 2} and
+    /// `K = diag(2, 2)` are the dissertation's; the plant
+    /// ([`InvarianceWorldParams::default`]), the probing motion and the scoring are ours
+    /// (section 2.6.2 does not give them); quick settings shorten the closed loop.
     pub fn new(quick: bool) -> Self {
         Self {
             gains: vec![1.0, 2.0],
-            kp: 2.0,
-            kd: 2.0,
-            target: 1.0,
-            start_distance: 3.0,
-            probe_s: 3.0,
-            probe_amplitude: 5.0,
-            probe_hz: 1.0,
-            closed_loop_s: if quick { 12.0 } else { 20.0 },
-            delay_s: 0.2,
-            lag_s: 0.15,
-            sim_dt_s: 1e-3,
-            fps: 90.0,
-            accel_hz: 250.0,
-            gyro_hz: 400.0,
-            accel_noise_mps2: 0.05,
-            gyro_noise_rps: 0.005,
-            pixel_noise_px: 0.2,
-            target_grid: 5,
-            focal_px: 600.0,
-            target_side_m: 0.5,
-            settle_band: 0.05,
-            tail_s: 4.0,
+            controller: ControllerParams {
+                kp: 2.0,
+                kd: 2.0,
+                target: 1.0,
+            },
+            schedule: ScheduleParams {
+                start_distance: 3.0,
+                probe_s: 3.0,
+                probe_amplitude: 5.0,
+                probe_hz: 1.0,
+                closed_loop_s: if quick { 12.0 } else { 20.0 },
+            },
+            world: InvarianceWorldParams::default(),
+            scoring: ScoringParams {
+                settle_band: 0.05,
+                tail_s: 4.0,
+            },
             pipeline: PipelineParams::default(),
         }
     }
@@ -166,18 +165,6 @@ pub struct Run {
     pub trace: Vec<(f64, f64, Option<f64>, f64)>,
 }
 
-/// Zero-mean Gaussian noise of standard deviation `.0` (Box-Muller).
-#[derive(Debug, Clone, Copy)]
-struct Gaussian(f64);
-
-impl Gaussian {
-    fn sample(&self, rng: &mut ChaCha8Rng) -> f64 {
-        let u1: f64 = rng.random::<f64>().max(1e-300);
-        let u2: f64 = rng.random::<f64>();
-        self.0 * (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-    }
-}
-
 fn feedback_name(f: Feedback) -> &'static str {
     match f {
         Feedback::MeasuredAcceleration => "measured_acceleration",
@@ -185,68 +172,20 @@ fn feedback_name(f: Feedback) -> &'static str {
     }
 }
 
-/// Least-squares affine `A` with `dst ~ A src` from point pairs.
-fn fit_affine(src: &[[f64; 2]], dst: &[[f64; 2]]) -> Result<Affine2> {
-    let mut n = Matrix3::zeros();
-    let mut bu = Vector3::zeros();
-    let mut bv = Vector3::zeros();
-    for (s, d) in src.iter().zip(dst) {
-        let r = Vector3::new(s[0], s[1], 1.0);
-        n += r * r.transpose();
-        bu += r * d[0];
-        bv += r * d[1];
-    }
-    let ch = n
-        .cholesky()
-        .ok_or_else(|| anyhow!("degenerate target corners"))?;
-    let (a, b) = (ch.solve(&bu), ch.solve(&bv));
-    Ok([[a[0], a[1], a[2]], [b[0], b[1], b[2]]])
-}
-
 /// Simulates one run.
 ///
 /// # Errors
 /// When the estimator rejects an input (a bug) or the target leaves the view.
 pub fn run_one(p: &InvarianceParams, feedback: Feedback, b: f64, seed: u64) -> Result<Run> {
-    let (w, h) = (640.0, 480.0);
-    let cam = Pinhole::new(p.focal_px, p.focal_px, (w - 1.0) / 2.0, (h - 1.0) / 2.0)?;
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let px_noise = Gaussian(p.pixel_noise_px);
-    let acc_noise = Gaussian(p.accel_noise_mps2);
-    let gyro_noise = Gaussian(p.gyro_noise_rps);
-    let half = 0.5 * p.target_side_m;
-    let m = p.target_grid.max(2);
-    let points_world: Vec<[f64; 2]> = (0..m * m)
-        .map(|i| {
-            let (r, c) = ((i / m) as f64, (i % m) as f64);
-            let step = p.target_side_m / (m - 1) as f64;
-            [-half + c * step, -half + r * step]
-        })
-        .collect();
-    // Camera frame = fixed frame (no rotation): x right, y down, z towards the target,
-    // which sits at the origin; the camera at z = -distance. Gravity is +y (down).
-    let gravity_cam = [0.0, 9.81, 0.0];
     let scale = match feedback {
         Feedback::MeasuredAcceleration => 1.0,
         Feedback::EfferenceCopy => b,
     };
-    let mut cz = -p.start_distance * scale;
-    let mut vz = 0.0;
-    let mut u_applied = 0.0;
-    let mut commands: std::collections::VecDeque<(f64, f64)> = std::collections::VecDeque::new();
-    let project = |cz: f64, rng: &mut ChaCha8Rng| -> Vec<[f64; 2]> {
-        points_world
-            .iter()
-            .map(|c| {
-                let z = -cz;
-                [
-                    p.focal_px * c[0] / z + cam.cx() + px_noise.sample(rng),
-                    p.focal_px * c[1] / z + cam.cy() + px_noise.sample(rng),
-                ]
-            })
-            .collect()
-    };
-    let first = project(cz, &mut rng);
+    let (sched, ctl) = (&p.schedule, &p.controller);
+    let mut world = InvarianceWorld::new(p.world.clone(), b, sched.start_distance * scale, seed)?;
+    let cam = *world.camera();
+    let mut first = Vec::new();
+    world.project_target_into(&mut first);
     let centre_px = [
         first.iter().map(|c| c[0]).sum::<f64>() / first.len() as f64,
         first.iter().map(|c| c[1]).sum::<f64>() / first.len() as f64,
@@ -261,93 +200,62 @@ pub fn run_one(p: &InvarianceParams, feedback: Feedback, b: f64, seed: u64) -> R
     };
     let mut est = Estimator::new(0.0, centre0, params)?;
     let controller = PdController {
-        kp: p.kp,
-        kd: p.kd,
-        target: [0.0, 0.0, p.target],
+        kp: ctl.kp,
+        kd: ctl.kd,
+        target: [0.0, 0.0, ctl.target],
         axes: [false, false, true],
     };
-    let total_s = p.probe_s + p.closed_loop_s;
-    let steps = (total_s / p.sim_dt_s).round() as i64;
-    let (mut next_frame, mut next_acc, mut next_gyro) = (1i64, 0i64, 0i64);
-    let mut u_cmd = 0.0;
+    let total_s = sched.probe_s + sched.closed_loop_s;
+    let steps = (total_s / p.world.sim_dt_s).round() as i64;
     let mut error = Vec::new();
     let mut trace = Vec::new();
     let mut collided = false;
     let mut last_depth = None;
-    let lag_a = (-p.sim_dt_s / p.lag_s).exp();
-    let w_probe = 2.0 * std::f64::consts::PI * p.probe_hz;
-    commands.push_back((0.0, 0.0));
-    for k in 1..=steps {
-        let t = k as f64 * p.sim_dt_s;
-        // Actuator: command delayed by T (held), then the first-order lag, then b.
-        let t_del = t - p.delay_s;
-        while commands.len() > 1 && commands[1].0 <= t_del {
-            commands.pop_front();
-        }
-        let u_del = if commands[0].0 <= t_del {
-            commands[0].1
-        } else {
-            0.0
-        };
-        u_applied = lag_a * u_applied + (1.0 - lag_a) * u_del;
-        let acc = b * u_applied;
-        vz += acc * p.sim_dt_s;
-        cz += vz * p.sim_dt_s;
-        if -cz < 0.1 {
+    let mut points = Vec::with_capacity(first.len());
+    let w_probe = 2.0 * std::f64::consts::PI * sched.probe_hz;
+    for _ in 1..=steps {
+        let acc = world.step();
+        let t = world.t_s();
+        if world.distance_m() < 0.1 {
             collided = true;
             break;
         }
         // Efference copy: the applied command, at the physics rate.
-        est.push_control(t, [0.0, 0.0, u_applied])?;
-        while next_gyro as f64 / p.gyro_hz <= t {
-            let tg = next_gyro as f64 / p.gyro_hz;
-            est.push_gyro(tg, [0.0; 3].map(|_: f64| gyro_noise.sample(&mut rng)))?;
-            next_gyro += 1;
+        est.push_control(t, [0.0, 0.0, world.applied_command()])?;
+        while let Some((tg, gyro)) = world.next_gyro() {
+            est.push_gyro(tg, gyro)?;
         }
-        while next_acc as f64 / p.accel_hz <= t {
-            let ta = next_acc as f64 / p.accel_hz;
-            // Specific force c'' - g in the camera frame.
-            let a = [
-                -gravity_cam[0] + acc_noise.sample(&mut rng),
-                -gravity_cam[1] + acc_noise.sample(&mut rng),
-                acc - gravity_cam[2] + acc_noise.sample(&mut rng),
-            ];
-            est.push_accel(ta, a)?;
-            next_acc += 1;
+        while let Some((ta, specific_force)) = world.next_accel(acc) {
+            est.push_accel(ta, specific_force)?;
         }
-        if next_frame as f64 / p.fps <= t + 1e-12 {
-            let tf = next_frame as f64 / p.fps;
-            next_frame += 1;
-            let corners = project(cz, &mut rng);
-            if corners
-                .iter()
-                .any(|c| c[0] < 0.0 || c[1] < 0.0 || c[0] > w - 1.0 || c[1] > h - 1.0)
-            {
+        if let Some(tf) = world.next_frame() {
+            world.project_target_into(&mut points);
+            if !InvarianceWorld::in_image(&points) {
                 return Err(anyhow!("the target left the image at t = {tf:.2} s"));
             }
-            let a_pix = fit_affine(&first, &corners)?;
+            let a_pix = affine_least_squares(&first, &points)
+                .ok_or_else(|| anyhow!("degenerate target points at t = {tf:.2} s"))?;
             let a_n = normalize_affine(&cam, &a_pix);
             let e = est.push_affine(tf, &a_n, Status::Converged)?;
-            u_cmd = if tf < p.probe_s {
-                -p.probe_amplitude * (w_probe * tf).cos()
+            let u_cmd = if tf < sched.probe_s {
+                -sched.probe_amplitude * (w_probe * tf).cos()
             } else {
                 match (e.depth, e.depth_rate) {
                     (Some(z), Some(dz)) => controller.command([0.0, 0.0, z], [0.0, 0.0, dz])[2],
                     _ => 0.0,
                 }
             };
-            commands.push_back((tf, u_cmd));
+            world.command(tf, u_cmd);
             last_depth = e.depth;
-            let d = -cz;
-            error.push((tf, d / scale - p.target));
+            let d = world.distance_m();
+            error.push((tf, d / scale - ctl.target));
             trace.push((tf, d, e.depth, u_cmd));
         }
     }
-    let _ = u_cmd;
     let closed: Vec<(f64, f64)> = error
         .iter()
         .copied()
-        .filter(|(t, _)| *t >= p.probe_s)
+        .filter(|(t, _)| *t >= p.schedule.probe_s)
         .collect();
     let e0 = closed.first().map_or(1.0, |x| x.1.abs().max(1e-9));
     let overshoot = closed
@@ -358,17 +266,19 @@ pub fn run_one(p: &InvarianceParams, feedback: Feedback, b: f64, seed: u64) -> R
     let settling_s = if collided {
         None
     } else {
-        let last_out = closed.iter().rposition(|(_, e)| e.abs() > p.settle_band);
+        let last_out = closed
+            .iter()
+            .rposition(|(_, e)| e.abs() > p.scoring.settle_band);
         match last_out {
             None => Some(0.0),
-            Some(i) if i + 1 < closed.len() => Some(closed[i + 1].0 - p.probe_s),
+            Some(i) if i + 1 < closed.len() => Some(closed[i + 1].0 - p.schedule.probe_s),
             Some(_) => None,
         }
     };
     let t_end = error.last().map_or(0.0, |x| x.0);
     let tail: Vec<f64> = error
         .iter()
-        .filter(|(t, _)| *t >= t_end - p.tail_s)
+        .filter(|(t, _)| *t >= t_end - p.scoring.tail_s)
         .map(|x| x.1)
         .collect();
     let tail_error_rms =
@@ -464,7 +374,10 @@ fn plot(path: &Path, runs: &[Run], p: &InvarianceParams) -> Result<()> {
         panel = panel.series(
             Series::dashed(
                 "loop closes",
-                vec![(p.probe_s, -1.0), (p.probe_s, p.start_distance)],
+                vec![
+                    (p.schedule.probe_s, -1.0),
+                    (p.schedule.probe_s, p.schedule.start_distance),
+                ],
             )
             .colour(7),
         );
@@ -551,7 +464,7 @@ pub fn headlines(runs: &[Run], p: &InvarianceParams) -> Vec<Headline> {
     );
     for r in runs {
         let s = &r.summary;
-        let settles = s.settling_s.is_some() && s.tail_error_rms < p.settle_band;
+        let settles = s.settling_s.is_some() && s.tail_error_rms < p.scoring.settle_band;
         let (goal, met) = if s.feedback == "measured_acceleration" && s.b != 1.0 {
             ("oscillates (tail RMS > band)", !settles)
         } else {

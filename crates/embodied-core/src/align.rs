@@ -278,3 +278,67 @@ pub fn ate(
         alignment: transform,
     })
 }
+
+/// The ATE (2.10) of a stamped estimate against a stamped reference: both rigid and
+/// similarity statistics, and the per-pair errors and aligned points for plots.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StampedAte {
+    /// Statistics after the rigid SE(3) alignment (the dissertation's ATE).
+    pub rigid: AteStats,
+    /// Statistics after a similarity Sim(3) alignment: what remains once the scale error
+    /// is removed.
+    pub similarity: AteStats,
+    /// Per associated pair: the estimate's stamp (s) and its error after the rigid
+    /// alignment.
+    pub errors: Vec<(f64, f64)>,
+    /// Per associated pair: the estimate after the rigid alignment (reference frame).
+    pub aligned: Vec<Vector3<f64>>,
+    /// Per associated pair: the reference position.
+    pub reference: Vec<Vector3<f64>>,
+}
+
+/// ATE (2.10) of estimated positions stamped `estimate_t_s` against reference positions
+/// stamped `reference_t_s`, the way `evo_ape tum --align` computes it: [`associate`]
+/// within `max_diff_s`, then [`ate`] after the rigid and the similarity alignment.
+///
+/// Errors: [`Error::DimensionMismatch`] when a stamp list and its positions differ in
+/// length; otherwise as [`associate`] and [`ate`] (fewer than 3 associated pairs is
+/// [`Error::TooFewSamples`]).
+pub fn evaluate_ate(
+    estimate_t_s: &[f64],
+    estimate: &[Vector3<f64>],
+    reference_t_s: &[f64],
+    reference: &[Vector3<f64>],
+    max_diff_s: f64,
+) -> Result<StampedAte> {
+    for (what, stamps, points) in [
+        ("estimate positions", estimate_t_s, estimate),
+        ("reference positions", reference_t_s, reference),
+    ] {
+        if stamps.len() != points.len() {
+            return Err(Error::DimensionMismatch {
+                what,
+                expected: stamps.len(),
+                got: points.len(),
+            });
+        }
+    }
+    let pairs = associate(estimate_t_s, reference_t_s, max_diff_s)?;
+    let e: Vec<Vector3<f64>> = pairs.iter().map(|&(i, _)| estimate[i]).collect();
+    let r: Vec<Vector3<f64>> = pairs.iter().map(|&(_, j)| reference[j]).collect();
+    let rigid = ate(&e, &r, Alignment::Rigid)?;
+    let similarity = ate(&e, &r, Alignment::Similarity)?;
+    let aligned: Vec<Vector3<f64>> = e.iter().map(|p| rigid.alignment.apply(p)).collect();
+    let errors = pairs
+        .iter()
+        .zip(aligned.iter().zip(&r))
+        .map(|(&(i, _), (a, b))| (estimate_t_s[i], (a - b).norm()))
+        .collect();
+    Ok(StampedAte {
+        rigid,
+        similarity,
+        errors,
+        aligned,
+        reference: r,
+    })
+}

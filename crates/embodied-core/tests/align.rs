@@ -2,7 +2,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use embodied_core::Error;
-use embodied_core::align::{Alignment, associate, ate, umeyama};
+use embodied_core::align::{Alignment, associate, ate, evaluate_ate, umeyama};
 use embodied_core::so3;
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
@@ -167,5 +167,68 @@ fn association_pairs_nearest_stamps_within_the_tolerance_one_to_one() {
     assert!(matches!(
         associate(&est, &reference, -1.0),
         Err(Error::InvalidArgument { .. })
+    ));
+}
+
+#[test]
+fn stamped_ate_matches_a_hand_computed_case_after_a_rigid_motion() {
+    // Reference: corners of a 2 m square. Estimate: the same corners with +-d along z in
+    // a checker pattern (zero mean, no rotational component: the cross-covariance is
+    // diag(4, 4, 0), so the optimal alignment is the identity), then moved by an
+    // arbitrary rigid motion. By hand, every error is d after alignment: ATE = d.
+    let d = 0.03;
+    let reference = [
+        Vector3::new(1.0, 1.0, 0.0),
+        Vector3::new(-1.0, 1.0, 0.0),
+        Vector3::new(-1.0, -1.0, 0.0),
+        Vector3::new(1.0, -1.0, 0.0),
+    ];
+    let sign = [1.0, -1.0, 1.0, -1.0];
+    let motion =
+        nalgebra::Isometry3::new(Vector3::new(3.0, -2.0, 0.5), Vector3::new(0.3, -0.2, 1.1));
+    let est: Vec<Vector3<f64>> = reference
+        .iter()
+        .zip(sign)
+        .map(|(p, s)| motion * (p + Vector3::new(0.0, 0.0, s * d)))
+        .collect();
+    // Estimate stamps 4 ms late: still associated within evo's 10 ms.
+    let ref_t = [0.0, 0.1, 0.2, 0.3];
+    let est_t = ref_t.map(|t| t + 0.004);
+    let r = evaluate_ate(&est_t, &est, &ref_t, &reference, 0.01).unwrap();
+    assert_eq!(r.rigid.pairs, 4);
+    assert!((r.rigid.rmse - d).abs() < 1e-9, "{}", r.rigid.rmse);
+    for (&(t, e), t_est) in r.errors.iter().zip(est_t) {
+        assert!((e - d).abs() < 1e-9);
+        assert_eq!(t, t_est);
+    }
+    for (a, p) in r.aligned.iter().zip(&reference) {
+        assert!((a - p).norm() <= d + 1e-9);
+    }
+    // 20 ms late: nothing associates, an error rather than a number.
+    let late = ref_t.map(|t| t + 0.02);
+    assert!(matches!(
+        evaluate_ate(&late, &est, &ref_t, &reference, 0.01),
+        Err(Error::TooFewSamples { .. })
+    ));
+}
+
+#[test]
+fn stamped_ate_similarity_removes_a_known_scale_error() {
+    // An estimate at half the scale of the reference, rotated and moved: the rigid ATE is
+    // large, the similarity ATE vanishes and its scale is 2.
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let reference = random_points(&mut rng, 30);
+    let motion =
+        nalgebra::Isometry3::new(Vector3::new(-1.0, 4.0, 2.0), Vector3::new(-0.4, 0.7, 0.2));
+    let est: Vec<Vector3<f64>> = reference.iter().map(|p| motion * (0.5 * p)).collect();
+    let t: Vec<f64> = (0..30).map(|i| f64::from(i) * 0.05).collect();
+    let r = evaluate_ate(&t, &est, &t, &reference, 0.01).unwrap();
+    assert!(r.similarity.rmse < 1e-9, "{}", r.similarity.rmse);
+    assert!((r.similarity.alignment.scale - 2.0).abs() < 1e-9);
+    assert!(r.rigid.rmse > 0.5, "{}", r.rigid.rmse);
+    // A stamp list longer than its positions is a dimension error, not a panic.
+    assert!(matches!(
+        evaluate_ate(&t, &est[..29], &t, &reference, 0.01),
+        Err(Error::DimensionMismatch { .. })
     ));
 }

@@ -30,6 +30,7 @@ pub mod robot;
 pub mod scene;
 pub mod trajectory;
 pub mod ttc_sequences;
+pub mod worlds;
 
 pub use error::{Error, Result};
 pub use imu::{ImuNoise, ImuParams, SimImu};

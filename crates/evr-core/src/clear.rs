@@ -31,8 +31,10 @@ pub struct ClearParams {
 }
 
 impl Default for ClearParams {
-    /// Forward-looking camera (`ax` forward, `-ay` to the right), blue sides, 2% margin,
-    /// 0.6 embodied units past the opening.
+    /// Forward-looking camera (`ax` forward, `-ay` to the right) on
+    /// [`MotionParams::default`]; ours (the dissertation reports no decisions): blue
+    /// sides, a 2% margin so that an opening within 2% of the body is refused, and 0.6
+    /// embodied units past the opening.
     fn default() -> Self {
         Self {
             motion: MotionParams {

@@ -6,6 +6,33 @@
 //! units), and the procedures built on them — uncalibrated touching and clearing —
 //! written against `hal` so they drive the simulator, a log or a real robot.
 //!
+//! A first example: a robot of unknown actuator gain `b` moves towards a target of
+//! unknown width `d`; vision sees only `Phi_W`, the distance in target widths, and the
+//! robot knows only its command `u`. The window estimator (3.10) returns the target's
+//! width and the distance in units of the robot's own action (`d/b`, `x/b`):
+//!
+//! ```
+//! use evr_core::estimate::{Scratch, estimate_embodied};
+//! use evr_core::{InputTrack, WindowParams};
+//!
+//! # fn main() -> Result<(), evr_core::Error> {
+//! let (b, d, x0, v0) = (2.0, 0.15, 1.5, -0.1); // unknown to the robot
+//! let t_s: Vec<f64> = (0..=60).map(|k| f64::from(k) / 30.0).collect();
+//! // The command u(t) = 1 - t and its exact double integral t^2/2 - t^3/6.
+//! let u: Vec<f64> = t_s.iter().map(|t| 1.0 - t).collect();
+//! let input = InputTrack::linear(&t_s, &u)?;
+//! let phi: Vec<f64> = t_s
+//!     .iter()
+//!     .map(|t| (x0 + v0 * t + b * (t * t / 2.0 - t * t * t / 6.0)) / d)
+//!     .collect();
+//! let mut scratch = Scratch::default();
+//! let state = estimate_embodied(&t_s, &phi, &input, &WindowParams::default(), &mut scratch)?;
+//! assert!((state.d_over_b - d / b).abs() < 1e-9 * (d / b));
+//! assert!((state.x0_over_b - x0 / b).abs() < 1e-9 * (x0 / b));
+//! # Ok(())
+//! # }
+//! ```
+//!
 //! | module | what | equations |
 //! | --- | --- | --- |
 //! | [`input`] | the input `u(t)` as a piecewise-linear track and its exact double integral | inner integrals of (3.9)-(3.11) |

@@ -75,8 +75,12 @@ pub struct MotionParams {
 }
 
 impl Default for MotionParams {
-    /// The dissertation's settings (3.4.2) for a camera looking left on an omnidirectional
-    /// base (`ay` forward, `ax` lateral), 10 s leak, 10 ms control period.
+    /// A camera looking left on an omnidirectional base (`ay` forward, `ax` lateral).
+    /// The dissertation's (3.4.1, 3.4.2): the 10 s leak, a 1/3 Hz oscillation for 10 s of
+    /// 25 cm amplitude at `b = 1`, the 3 s window, the approach at 0.3 embodied units per
+    /// second. Ours (the text does not give them): the 10 ms control period, the 0.6 s
+    /// span of the state fit, the PID gains, the 2 units/s^2 acceleration limit and the
+    /// 1 s without a measurement that counts as lost.
     fn default() -> Self {
         let w = 2.0 * std::f64::consts::PI / 3.0;
         Self {

@@ -39,7 +39,8 @@ pub struct TouchParams {
 }
 
 impl Default for TouchParams {
-    /// [`MotionParams::default`], a red target, 0.5 s settle, 1 s stall, factor 1.5.
+    /// [`MotionParams::default`] (mostly the dissertation's), and ours: a red target (the
+    /// colour of the simulated one), 0.5 s settle, 1 s stall, timeout factor 1.5.
     fn default() -> Self {
         Self {
             motion: MotionParams::default(),

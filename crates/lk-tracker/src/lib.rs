@@ -130,6 +130,7 @@ mod rolling;
 mod solver;
 pub mod synth;
 mod template;
+pub mod texture_window;
 mod tracker;
 mod warp;
 

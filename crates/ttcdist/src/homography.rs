@@ -12,7 +12,7 @@
 //!   `Phi_33 = Z/Z0 = 1/s`, `[Phi_13, Phi_23] = (X - X0)/Z0 = x_c(t) Z/Z0 - x_c(0)` (2.2).
 //!   On a slanted plane `sqrt(det A_lin)` is biased by `sqrt(1 + q . delta)`;
 //!   [`phi_from_affine_slanted`] with the plane's depth gradient `q` from
-//!   [`SlantEstimator`] removes it ([`PhiSlant::Planar`], the default; issue 5), and
+//!   [`SlantEstimator`] removes it ([`PhiSlant::Planar`], the default), and
 //!   [`frequency_of_contact_slanted`] does the same for F.
 //! * (2.4) `B = dA/dt A^-1` is the affine optical-flow field `u(x) = B x`; with this sign
 //!   convention `B = [[-Z'/Z, 0, X'/Z], [0, -Z'/Z, Y'/Z]]` (the dissertation writes

@@ -7,7 +7,7 @@
 //! the camera frame with the calibration's `body_from_camera` (EuRoC `T_BS`) when it has
 //! one, and are otherwise taken to be in the camera frame already; the lever arm between
 //! IMU and camera is neglected. The patch is `--patch x,y,w,h`, or the
-//! [`most_textured_window`] near the image centre.
+//! [`most_textured_window`] (lk-tracker) near the image centre.
 
 use std::path::{Path, PathBuf};
 
@@ -18,6 +18,7 @@ use hal::calib::{Calibration, read_calibration, read_euroc_sensor_yaml};
 use hal::msg::{ImuSample, Message, Pose};
 use indicatif::ProgressBar;
 use lk_tracker::Rect;
+use lk_tracker::texture_window::most_textured_window;
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use serde::Serialize;
 
@@ -103,77 +104,6 @@ pub struct RealResults {
     pub runs: Vec<RealRun>,
     /// Pipeline parameters (Debug form).
     pub pipeline_params: String,
-}
-
-/// The `w x h` window of `image` whose weakest quadrant has the largest smaller
-/// eigenvalue of its gradient structure tensor (Shi–Tomasi: texture in both directions,
-/// which an affine patch tracker needs, and throughout the window, so that a window
-/// straddling an object's edge loses), among windows whose centres lie in the central
-/// half of the image, searched on an 8-pixel grid. An object's outline against a flat
-/// surround is a strong gradient too, so the window may overlap an outline by a few
-/// pixels; give `--patch` when the patch must be exactly on one plane.
-///
-/// # Errors
-/// When the window does not fit the image.
-pub fn most_textured_window(image: &GrayImage, w: usize, h: usize) -> Result<Rect> {
-    let (iw, ih) = image.dimensions();
-    anyhow::ensure!(
-        w >= 3 && h >= 3 && w <= iw && h <= ih,
-        "a {w}x{h} window does not fit a {iw}x{ih} image"
-    );
-    let (gx, gy) = image.sobel();
-    // Integral images of gx^2, gy^2, gx gy.
-    let stride = iw + 1;
-    let mut sums = vec![[0.0f64; 3]; stride * (ih + 1)];
-    for y in 0..ih {
-        let mut row = [0.0f64; 3];
-        for x in 0..iw {
-            let a = f64::from(gx.as_slice()[y * iw + x]);
-            let b = f64::from(gy.as_slice()[y * iw + x]);
-            row[0] += a * a;
-            row[1] += b * b;
-            row[2] += a * b;
-            let above = sums[y * stride + x + 1];
-            sums[(y + 1) * stride + x + 1] =
-                [row[0] + above[0], row[1] + above[1], row[2] + above[2]];
-        }
-    }
-    let window = |x: usize, y: usize, w: usize, h: usize| {
-        let s = |xx: usize, yy: usize| sums[yy * stride + xx];
-        let (a, b, c, d) = (s(x, y), s(x + w, y), s(x, y + h), s(x + w, y + h));
-        [0, 1, 2].map(|k| d[k] - b[k] - c[k] + a[k])
-    };
-    let (cx_lo, cx_hi) = (iw / 4, 3 * iw / 4);
-    let (cy_lo, cy_hi) = (ih / 4, 3 * ih / 4);
-    let mut best: Option<(f64, usize, usize)> = None;
-    let mut y = 0;
-    while y + h <= ih {
-        let mut x = 0;
-        while x + w <= iw {
-            let (cx, cy) = (x + w / 2, y + h / 2);
-            if (cx_lo..=cx_hi).contains(&cx) && (cy_lo..=cy_hi).contains(&cy) {
-                // Texture throughout: the weakest quadrant's smaller eigenvalue (a window
-                // straddling an object's edge has a flat quadrant).
-                let (hw, hh) = (w / 2, h / 2);
-                let min_eig = [(0, 0), (hw, 0), (0, hh), (hw, hh)]
-                    .iter()
-                    .map(|&(dx, dy)| {
-                        let [sxx, syy, sxy] = window(x + dx, y + dy, hw, hh);
-                        let tr = 0.5 * (sxx + syy);
-                        let det = sxx * syy - sxy * sxy;
-                        tr - (tr * tr - det).max(0.0).sqrt()
-                    })
-                    .fold(f64::INFINITY, f64::min);
-                if best.is_none_or(|b| min_eig > b.0) {
-                    best = Some((min_eig, x, y));
-                }
-            }
-            x += 8;
-        }
-        y += 8;
-    }
-    let (_, x, y) = best.ok_or_else(|| anyhow!("no window centre in the central half"))?;
-    Ok(Rect::new(x, y, w, h))
 }
 
 /// Reads an intrinsics file of any supported format.
@@ -476,32 +406,4 @@ fn run_stream(
         write_json(&dir.join("results.json"), &results)?;
     }
     Ok(results)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_most_textured_window_is_the_textured_square() {
-        // A flat image with one textured 40x40 square centred at (120, 70): the chosen
-        // 32x32 window must lie mostly on it. (The square's edge against the flat
-        // surround is itself a strong gradient, so a window overlapping the edge by a few
-        // pixels can win: at least 3/4 of the window must be on the square.)
-        let mut img = GrayImage::new(200, 140, 0.5).unwrap();
-        let tex = embodied_core::texture::natural_texture(40, 40, 3).unwrap();
-        for y in 0..40 {
-            for x in 0..40 {
-                img.as_mut_slice()[(50 + y) * 200 + 100 + x] = tex.get(x, y).unwrap();
-            }
-        }
-        let r = most_textured_window(&img, 32, 32).unwrap();
-        let overlap =
-            |lo: usize, len: usize, a: usize, b: usize| (lo + len).min(b).saturating_sub(lo.max(a));
-        let on_square = overlap(r.x, 32, 100, 140) * overlap(r.y, 32, 50, 90);
-        assert!(
-            4 * on_square >= 3 * 32 * 32,
-            "{r:?}: {on_square} px on the square"
-        );
-    }
 }
