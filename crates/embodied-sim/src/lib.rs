@@ -46,6 +46,7 @@
 //! | module | what |
 //! | --- | --- |
 //! | [`worlds::ttc`] | chapter 2's ten Table 2.1-shaped hand-held sequences (fixated patch, IMU, streamed events) |
+//! | [`worlds::invariance`] | chapter 2's closed loop of Fig. 2.4: delayed, lagged actuator with unknown gain, visual target, IMU and frames |
 //! | [`worlds::evr`] | chapter 3's touching and clearing worlds and the simulated robot behind `hal::Robot` |
 //! | [`worlds::insertion`] | chapter 4's insertion world: quasi-static contact with Coulomb friction, compliant grasp, peg-in-hole assemblies |
 //! | [`worlds::flight`] | chapter 5's fifteen shaking-flight sequences (fisheye, rolling shutter, exposure, corrupted rows) |

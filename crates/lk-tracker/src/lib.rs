@@ -106,6 +106,7 @@ mod solver;
 #[cfg(feature = "synth")]
 pub mod synth;
 mod template;
+pub mod texture_window;
 mod tracker;
 mod warp;
 
