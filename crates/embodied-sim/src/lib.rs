@@ -13,6 +13,7 @@
 //! | [`robot`] | an omnidirectional base with unknown input gain, leaky-integrator acceleration commands, pan-tilt camera and parry contact |
 //! | [`ttc_sequences`] | chapter 2's ten Table 2.1-shaped hand-held sequences (fixated patch, IMU, streamed events) |
 //! | [`evr_world`] | chapter 3's touching and clearing worlds and the simulated robot behind `hal::Robot` |
+//! | [`worlds`] | chapter worlds: [`worlds::jump`], the jumping robot on rapier3d (chapter 3) |
 //! | [`flight_benchmark`] | chapter 5's fifteen shaking-flight sequences (fisheye, rolling shutter, corrupted rows) |
 //!
 //! Conventions (DESIGN.md): world z up; camera frame x right, y down, z forward; SI units
@@ -30,6 +31,7 @@ pub mod robot;
 pub mod scene;
 pub mod trajectory;
 pub mod ttc_sequences;
+pub mod worlds;
 
 pub use error::{Error, Result};
 pub use imu::{ImuNoise, ImuParams, SimImu};

@@ -30,10 +30,10 @@ pub struct MeasureParams {
     /// Default 0.01.
     pub lift_fraction: f64,
     /// Climb and descent rate of the PID reference, fractions of bottom `phi` per
-    /// second. Default 0.15.
+    /// second. Default 1.
     pub climb_rate: f64,
     /// Lag of `phi` behind a climbing reference that marks the top of the stroke, as a
-    /// fraction of bottom `phi`. Default 0.02.
+    /// fraction of bottom `phi`. Default 0.1.
     pub top_fraction: f64,
     /// Time held at the middle before the oscillation: the log's head (s). Default 4.
     pub history_s: f64,
@@ -61,15 +61,15 @@ impl MeasureParams {
             ramp_start: 0.05,
             ramp_doubling_s: 0.5,
             lift_fraction: 0.01,
-            climb_rate: 0.15,
-            top_fraction: 0.02,
+            climb_rate: 1.0,
+            top_fraction: 0.1,
             history_s: 4.0,
             period_s: 1.0,
             oscillation_s: 10.0,
             amplitude_fraction: 0.25,
-            kp: 1.5,
-            ki: 0.6,
-            kd: 0.5,
+            kp: 0.2,
+            ki: 0.05,
+            kd: 0.2,
             detector: LineDetector::red(fy_px, cy_px),
         }
     }

@@ -1,0 +1,3 @@
+//! Chapter worlds behind the `hal` traits.
+
+pub mod jump;
