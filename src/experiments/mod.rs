@@ -19,6 +19,7 @@ use serde::Serialize;
 
 pub mod amc_stabilize;
 pub mod evr_clear;
+pub mod evr_jump;
 pub mod evr_touch;
 pub mod ttcdist_invariance;
 pub mod ttcdist_trajectory;
@@ -109,6 +110,11 @@ pub const ALL: &[Experiment] = &[
         name: "evr-clear",
         reproduces: "ch. 3, Table 3.2 and Fig. 3.6 (clearing)",
         run: evr_clear::reproduce,
+    },
+    Experiment {
+        name: "evr-jump",
+        reproduces: "ch. 3, Figs. 3.11 and 3.12 (jumping)",
+        run: evr_jump::reproduce,
     },
     Experiment {
         name: "amc-stabilize",

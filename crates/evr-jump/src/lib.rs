@@ -14,7 +14,18 @@
 //! | [`log`] | the `(t, u, phi)` measurement log and its CSV form | 3.4.4 |
 //! | [`procedure`] | lift-off, climb, PID oscillation, tilt and open-loop jump against `hal` | 3.4.4 |
 //!
-//! See `docs/evr-jump.md` for the equation-to-code map and the choices made.
+//! See `docs/evr-jump.md` for the equation-to-code map and the choices made, and
+//! `examples/quickstart.rs` for the whole procedure in the rapier world.
+//!
+//! ```
+//! use evr_jump::{Basis, projectile};
+//! // (3.24): at 45 degrees the launch speed squared is d g.
+//! let (v, t_f) = projectile(3.0, 9.81, 45f64.to_radians()).unwrap();
+//! assert!((v * v - 3.0 * 9.81).abs() < 1e-9 && t_f > 0.0);
+//! // (3.23)'s basis: 50 time constants from 8 ms to 0.5 s.
+//! let basis = Basis::dissertation();
+//! assert_eq!(basis.len(), 50);
+//! ```
 
 pub mod basis;
 mod error;

@@ -54,6 +54,22 @@ impl MeasurementLog {
         self.len().saturating_sub(1) as f64 * self.dt_s
     }
 
+    /// Peak-to-peak `phi` over the frames at or after `from_s`: the oscillation's extent
+    /// in units of `d`, so times `d_embodied` it is the push displacement `d_m` (3.25).
+    /// `None` without frames there.
+    pub fn phi_peak_to_peak(&self, from_s: f64) -> Option<f64> {
+        let k0 = (from_s / self.dt_s).ceil().max(0.0) as usize;
+        let (lo, hi) = self
+            .phi
+            .iter()
+            .skip(k0)
+            .flatten()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &p| {
+                (lo.min(p), hi.max(p))
+            });
+        (hi >= lo).then_some(hi - lo)
+    }
+
     /// Checks the invariants a parsed or recorded log must hold.
     ///
     /// # Errors

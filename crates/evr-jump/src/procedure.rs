@@ -88,6 +88,9 @@ pub struct Measurement {
     pub phi_peak_to_peak: f64,
     /// The lift-off command (embodied units).
     pub lift_command: f64,
+    /// Robot time of the log's row 0 (ns): row `k`'s frame was stamped
+    /// `log_start_ns + k dt`.
+    pub log_start_ns: i64,
 }
 
 const NAMES: [&str; 3] = ["leg", "legs_on", "tilt_rad"];
@@ -253,6 +256,7 @@ pub fn measure(robot: &mut dyn Robot, p: &MeasureParams) -> Result<Measurement> 
         phi: Vec::with_capacity(n_hist + n_osc + 1),
     };
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    let log_start_ns = s.robot.now_ns();
     for k in 0..=(n_hist + n_osc) {
         let tau = k as f64 * dt - p.history_s;
         let r = if tau > 0.0 {
@@ -277,23 +281,37 @@ pub fn measure(robot: &mut dyn Robot, p: &MeasureParams) -> Result<Measurement> 
         phi_bottom: bottom,
         phi_top: top,
         phi_peak_to_peak: hi - lo,
+        log_start_ns,
         lift_command: lift,
     })
 }
 
-/// Settles the body onto the bottom of the stroke, tilts to the plan's launch angle and
-/// plays `plan.ctrl` open loop, switching the legs off after it; then keeps stepping for
-/// the flight time plus `after_s`.
+/// Settles the body onto the bottom of the stroke (a command falling from just under
+/// `settle_command`, the lift-off command), tilts the legs to `launch_angle_rad` above
+/// the horizontal and plays `ctrl` (one entry per `dt_s`) open loop, switching the legs
+/// off after it; then keeps stepping for `after_s`.
 ///
 /// # Errors
-/// Errors of the robot; [`Error::Procedure`] when a device is missing.
-pub fn jump(robot: &mut dyn Robot, plan: &JumpPlan, m: &Measurement, after_s: f64) -> Result<()> {
-    let dt = plan.dt_s;
+/// Errors of the robot; [`Error::Procedure`] when a device is missing;
+/// [`Error::InvalidArgument`] for a non-positive step.
+pub fn jump(
+    robot: &mut dyn Robot,
+    ctrl: &[f64],
+    dt_s: f64,
+    launch_angle_rad: f64,
+    settle_command: f64,
+    after_s: f64,
+) -> Result<()> {
+    if !(dt_s.is_finite() && dt_s > 0.0) {
+        return Err(Error::invalid(
+            "dt_s",
+            format!("must be positive, got {dt_s}"),
+        ));
+    }
+    let dt = dt_s;
     let mut s = Session {
         robot,
-        det: LineDetector {
-            ..LineDetector::red(1.0, 0.0)
-        },
+        det: LineDetector::red(1.0, 0.0),
         dt_ns: (dt * 1e9).round() as i64,
         frames: Vec::new(),
         phi: None,
@@ -301,22 +319,41 @@ pub fn jump(robot: &mut dyn Robot, plan: &JumpPlan, m: &Measurement, after_s: f6
         tilt_rad: 0.0,
         legs_on: true,
     };
-    // Lower the body gently: a command just under the lift-off one, then rest.
     let n_settle = (1.5 / dt) as usize;
     for k in 0..n_settle {
         let f = 0.97 - 0.2 * (k as f64 / n_settle as f64);
-        s.step(m.lift_command * f)?;
+        s.step(settle_command * f)?;
     }
-    s.tilt_rad = std::f64::consts::FRAC_PI_2 - plan.launch_angle_rad;
+    s.tilt_rad = std::f64::consts::FRAC_PI_2 - launch_angle_rad;
     for _ in 0..(0.5 / dt) as usize {
         s.step(0.0)?;
     }
-    for &u in &plan.ctrl {
+    for &u in ctrl {
         s.step(u)?;
     }
     s.legs_on = false;
-    for _ in 0..((plan.t_flight_s + after_s) / dt) as usize {
+    for _ in 0..(after_s / dt) as usize {
         s.step(0.0)?;
     }
     Ok(())
+}
+
+/// [`jump`] with a plan and the measurement that produced it.
+///
+/// # Errors
+/// As [`jump`].
+pub fn jump_plan(
+    robot: &mut dyn Robot,
+    plan: &JumpPlan,
+    m: &Measurement,
+    after_s: f64,
+) -> Result<()> {
+    jump(
+        robot,
+        &plan.ctrl,
+        plan.dt_s,
+        plan.launch_angle_rad,
+        m.lift_command,
+        plan.t_flight_s + after_s,
+    )
 }

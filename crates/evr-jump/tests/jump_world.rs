@@ -2,7 +2,7 @@
 //! The whole procedure in the rapier world: oscillate, identify, plan, jump a 2 m line.
 
 use embodied_sim::worlds::jump::{JumpWorld, JumpWorldParams, Surface};
-use evr_jump::procedure::{MeasureParams, jump, measure};
+use evr_jump::procedure::{MeasureParams, jump_plan, measure};
 use evr_jump::{IdentifyParams, PlanParams, identify, plan_jump};
 
 #[test]
@@ -39,7 +39,7 @@ fn quick_rapier_jump_at_two_metres_lands() {
     );
     let d_m = m.phi_peak_to_peak * id.d_embodied;
     let plan = plan_jump(&id, d_m, &PlanParams::default()).unwrap();
-    jump(&mut world, &plan, &m, 1.0).unwrap();
+    jump_plan(&mut world, &plan, &m, 1.0).unwrap();
     let out = world.outcome();
     eprintln!("{out:?}");
     assert!(matches!(out.landing, Some((Surface::Far, _))), "{out:?}");

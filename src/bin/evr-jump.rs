@@ -1,0 +1,105 @@
+//! `evr-jump`: uncalibrated jumping (chapter 3, Figs. 3.11 and 3.12) in the rapier world,
+//! and `evr-jump plan`, a jump plan from a measurement log recorded elsewhere.
+//!
+//! ```text
+//! cargo run --release --bin evr-jump -- [--quick] [--seed N] [--out DIR]
+//! cargo run --release --bin evr-jump -- plan --log FILE.csv --launch-angle-deg 70 --json plan.json
+//! ```
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+use embodied::experiments::{Settings, evr_jump};
+use embodied::report::{Table, error_chain, write_json};
+
+/// Uncalibrated jumping: a robot that knows neither its mass, leg strength, actuator lag,
+/// gravity nor the gap oscillates for 10 s watching a red line on the far platform,
+/// identifies its legs, the distance and gravity in the unit of its own leg command
+/// (3.23, 3.17) and jumps with a minimum-total-variation push (3.24, 3.25). By default
+/// runs the sweeps of Figs. 3.11/3.12 and writes results.json and figures into --out.
+#[derive(Parser, Debug)]
+#[command(name = "evr-jump", version, about, long_about)]
+struct Args {
+    #[command(subcommand)]
+    command: Option<Command>,
+    /// Small settings (two gaps and the quantization offsets): for tests and CI.
+    #[arg(long)]
+    quick: bool,
+    /// Seed of the renderer's noise.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output folder.
+    #[arg(short = 'o', long, default_value = "results/evr-jump")]
+    out: PathBuf,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Plans a jump from a CSV log `t_s,u,phi` (one row per control step, phi empty
+    /// between frames, time 0 four seconds before the oscillation) and writes the JSON
+    /// plan (`dt_s`, `ctrl`, `d_embodied`, `g_bias`, `v_launch`, `d_m`, `qp_ms`). MCAP
+    /// logs are not read yet: convert them to this CSV.
+    Plan {
+        /// The measurement log (CSV).
+        #[arg(long)]
+        log: PathBuf,
+        /// Launch angle above the horizontal (deg).
+        #[arg(long, default_value_t = 70.0)]
+        launch_angle_deg: f64,
+        /// Where to write the plan.
+        #[arg(long)]
+        json: PathBuf,
+    },
+}
+
+fn run() -> Result<()> {
+    let args = Args::parse();
+    if let Some(Command::Plan {
+        log,
+        launch_angle_deg,
+        json,
+    }) = args.command
+    {
+        let plan = evr_jump::plan_file::plan_from_log(&log, launch_angle_deg)?;
+        write_json(&json, &plan)?;
+        println!(
+            "d = {:.4}, g_b = {:.4} (embodied), v_launch = {:.4}, d_m = {:.4}, {} control steps of {} s; QP {:.1} ms -> {}",
+            plan.d_embodied,
+            plan.g_bias,
+            plan.v_launch,
+            plan.d_m,
+            plan.ctrl.len(),
+            plan.dt_s,
+            plan.qp_ms,
+            json.display()
+        );
+        return Ok(());
+    }
+    let settings = Settings {
+        quick: args.quick,
+        seed: args.seed,
+        out: args.out,
+    };
+    let headlines = evr_jump::reproduce(&settings)?;
+    let mut t = Table::new(["figure", "ours", "dissertation", "goal", "met"]).left_aligned(1);
+    for h in &headlines {
+        t.row([
+            h.figure.clone(),
+            h.ours.map_or("-".into(), |v| format!("{v:.4}")),
+            h.dissertation.map_or("-".into(), |v| format!("{v:.4}")),
+            h.goal.clone(),
+            h.met
+                .map_or("-".into(), |m| if m { "yes".into() } else { "no".into() }),
+        ]);
+    }
+    println!("{}", t.render());
+    Ok(())
+}
+
+fn main() {
+    if let Err(e) = run() {
+        eprintln!("evr-jump: {}", error_chain(&e));
+        std::process::exit(1);
+    }
+}

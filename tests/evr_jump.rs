@@ -1,0 +1,48 @@
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+//! `evr-jump plan` round trip: a log written by our world as CSV, planned from the file
+//! alone, the JSON plan read back and played in the same world, lands.
+
+use embodied::experiments::evr_jump::plan_file::{PlanFile, plan_from_log};
+use embodied_sim::worlds::jump::{JumpWorld, JumpWorldParams, Surface};
+use evr_jump::procedure::{MeasureParams, jump, measure};
+
+#[test]
+fn plan_from_a_csv_of_our_world_lands_when_replayed_from_the_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let wp = JumpWorldParams {
+        line_distance_m: 2.5,
+        ..JumpWorldParams::default()
+    };
+    let mut world = JumpWorld::new(wp).unwrap();
+    let (fy, cy) = world.fy_cy_px();
+    let m = measure(&mut world, &MeasureParams::new(fy, cy)).unwrap();
+    let csv = dir.path().join("log.csv");
+    std::fs::write(&csv, m.log.to_csv()).unwrap();
+    let plan = plan_from_log(&csv, 70.0).unwrap();
+    let json = dir.path().join("plan.json");
+    std::fs::write(&json, serde_json::to_string(&plan).unwrap()).unwrap();
+    let back: PlanFile = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    jump(
+        &mut world,
+        &back.ctrl,
+        back.dt_s,
+        back.launch_angle_deg.to_radians(),
+        m.lift_command,
+        3.0,
+    )
+    .unwrap();
+    let out = world.outcome();
+    assert!(matches!(out.landing, Some((Surface::Far, _))), "{out:?}");
+    let err = (out.return_x_m.unwrap() - out.launch_x_m - wp.line_distance_m).abs();
+    assert!(err < 0.05 * wp.line_distance_m, "landing error {err} m");
+}
+
+#[test]
+fn malformed_csv_is_refused_naming_the_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("bad.csv");
+    std::fs::write(&csv, "t_s,u,phi\n0.000,1.0,0.1\n0.001,oops,\n").unwrap();
+    let err = plan_from_log(&csv, 70.0).unwrap_err();
+    let text = embodied::report::error_chain(&err);
+    assert!(text.contains("line 3"), "{text}");
+}
