@@ -121,32 +121,6 @@ pub fn read_intrinsics(path: &Path) -> Result<Calibration> {
     calib.map_err(|e| anyhow!("{e}"))
 }
 
-/// The pinhole the pipeline sees, and an undistortion map when the lens has distortion.
-fn pinhole_of(calib: &Calibration) -> Result<(Pinhole, Option<UndistortMap>)> {
-    let source = calib.camera().map_err(|e| anyhow!("intrinsics: {e}"))?;
-    let pinhole =
-        Pinhole::new(calib.fx, calib.fy, calib.cx, calib.cy).map_err(|e| anyhow!("{e}"))?;
-    match source.model() {
-        CameraModel::Pinhole(_) => Ok((pinhole, None)),
-        _ => {
-            let target =
-                Camera::new(calib.width, calib.height, pinhole).map_err(|e| anyhow!("{e}"))?;
-            let map = UndistortMap::new(&source, &target, None).map_err(|e| anyhow!("{e}"))?;
-            Ok((pinhole, Some(map)))
-        }
-    }
-}
-
-/// Rotation taking IMU-frame vectors to camera-frame vectors (`camera_from_body`).
-fn camera_from_body(calib: &Calibration) -> Rotation3<f64> {
-    calib
-        .body_from_camera
-        .map_or_else(Rotation3::identity, |t| {
-            let r: Matrix3<f64> = t.fixed_view::<3, 3>(0, 0).into_owned();
-            Rotation3::from_matrix(&r).inverse()
-        })
-}
-
 /// Runs the pipeline over a recording and writes `results.json` and the TUM files.
 ///
 /// # Errors
@@ -167,7 +141,7 @@ pub fn run_real(source: &Source, config: &RealConfig) -> Result<RealResults> {
                     dir.display()
                 ),
             };
-            let rot = camera_from_body(&calib);
+            let rot = calib.camera_from_body();
             // Ground truth: body poses; the camera sits at body_from_camera.
             let t_bc = calib.body_from_camera.map_or_else(Vector3::zeros, |t| {
                 Vector3::new(t[(0, 3)], t[(1, 3)], t[(2, 3)])
@@ -202,7 +176,7 @@ pub fn run_real(source: &Source, config: &RealConfig) -> Result<RealResults> {
                 anyhow!("an MCAP log needs --intrinsics FILE (camera_info, OpenCV or EuRoC YAML)")
             })?;
             let calib = read_intrinsics(intrinsics)?;
-            let rot = camera_from_body(&calib);
+            let rot = calib.camera_from_body();
             // Pass 1: the IMU samples and ground truth (small); pass 2 streams the images.
             let mut imu = Vec::new();
             let mut truth = Vec::new();
@@ -258,7 +232,9 @@ fn run_stream(
 ) -> Result<RealResults> {
     anyhow::ensure!(!config.constraints.is_empty(), "no constraint to run");
     anyhow::ensure!(!imu.is_empty(), "{name}: no IMU samples");
-    let (pinhole, undistort) = pinhole_of(calib)?;
+    let (pinhole, undistort) = calib
+        .undistorted_pinhole()
+        .map_err(|e| anyhow!("intrinsics: {e}"))?;
     let prepare = |img: GrayImage, out: &mut GrayImage| -> Result<()> {
         match &undistort {
             Some(map) => map.apply_into(&img, 0.0, out).map_err(|e| anyhow!("{e}")),
