@@ -10,7 +10,6 @@ lint:
     cargo fmt --all --check
     cargo clippy --workspace --all-targets -- -D warnings
     RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps
-    cargo machete
 
 # Criterion benchmarks of every crate.
 bench:

@@ -334,9 +334,7 @@ impl<W: Warp> Solver<W> {
                 LineSearch::Ended(status) => break status,
             }
         };
-        let Iterate {
-            warp, alpha, beta, ..
-        } = it;
+        let Iterate { warp, alpha, beta } = it;
         let e = &self.cur;
         info.status = status;
         info.loss = e.mean_loss();
