@@ -2,7 +2,7 @@
 //! synthetic panorama, smooth mode (5.11), each frame's estimated orientation against the
 //! truth and how much of the output is covered.
 //!
-//! `cargo run -p amc-stabilize --example quickstart`
+//! `cargo run -p amc-stabilize --example amc-stabilize-quickstart`
 
 use amc_stabilize::synth::{RotationWorld, periodic_shake};
 use amc_stabilize::{Mode, Stabilizer, StabilizerParams};

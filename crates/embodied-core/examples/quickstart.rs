@@ -1,6 +1,6 @@
 //! A first use of embodied-core: a rotation, a camera, a signal and a least-squares fit.
 //!
-//! Run: `cargo run -p embodied-core --example quickstart`
+//! Run: `cargo run -p embodied-core --example embodied-core-quickstart`
 
 use embodied_core::camera::{Camera, KannalaBrandt};
 use embodied_core::lsq::{LeastSquares, LsqParams};

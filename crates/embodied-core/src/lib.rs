@@ -5,7 +5,7 @@
 //!
 //! A first example: a rotation through exp and log, a fisheye camera's projection and
 //! unprojection, and the double integral J{f} of (2.6) (`cargo run -p embodied-core
-//! --example quickstart` prints these and a least-squares fit).
+//! --example embodied-core-quickstart` prints these and a least-squares fit).
 //!
 //! ```
 //! use embodied_core::camera::{Camera, KannalaBrandt};

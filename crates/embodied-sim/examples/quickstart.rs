@@ -1,7 +1,7 @@
 //! Quickstart: a textured wall, a floor and a red box seen by a pinhole camera that
 //! moves sideways, rendered with a global and a rolling shutter and written as PNG.
 //!
-//! `cargo run -p embodied-sim --example quickstart -- [OUT_DIR]` (default: the system's
+//! `cargo run -p embodied-sim --example embodied-sim-quickstart -- [OUT_DIR]` (default: the system's
 //! temporary directory).
 
 use std::f64::consts::FRAC_PI_2;

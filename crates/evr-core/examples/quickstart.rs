@@ -5,7 +5,7 @@
 //! their ratio `x/d` (what a robot needs to act) does not.
 //!
 //! ```text
-//! cargo run -p evr-core --example quickstart
+//! cargo run -p evr-core --example evr-core-quickstart
 //! ```
 
 use evr_core::estimate::{Scratch, estimate_embodied};

@@ -1,6 +1,6 @@
 //! Oscillate, identify, plan and jump a 2 m line in the rapier world.
 //!
-//! `cargo run --release -p evr-jump --example quickstart`
+//! `cargo run --release -p evr-jump --example evr-jump-quickstart`
 
 use embodied_sim::worlds::jump::{JumpWorld, JumpWorldParams};
 use evr_jump::procedure::{MeasureParams, jump_plan, measure};

@@ -1,7 +1,7 @@
 //! A first look at `hal`: record camera frames and IMU samples to an MCAP file, list its
 //! topics as `log-info` does, and read the frames back through `video::FrameSource`.
 //!
-//! `cargo run -p hal --example quickstart [OUT.mcap]`
+//! `cargo run -p hal --example hal-quickstart [OUT.mcap]`
 
 use embodied_core::image::Image;
 use hal::mcap_log::{McapRecorder, RecorderOptions};

@@ -3,7 +3,7 @@
 //! The image is the template seen through a known affine warp (rendered by bilinear
 //! sampling), so the printed estimate can be compared with the truth.
 //!
-//! Run: `cargo run -p lk-tracker --example quickstart`
+//! Run: `cargo run -p lk-tracker --example lk-tracker-quickstart`
 
 use embodied_core::image::GrayImage;
 use embodied_core::texture::natural_texture;

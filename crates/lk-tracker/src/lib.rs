@@ -7,7 +7,7 @@
 //! Representation".
 //!
 //! A first example: a textured template, an image in which it moved by (2, -1) px,
-//! and the translation that aligns them (`cargo run -p lk-tracker --example quickstart`
+//! and the translation that aligns them (`cargo run -p lk-tracker --example lk-tracker-quickstart`
 //! does the same with an affine warp and prints what the solve did).
 //!
 //! ```

@@ -3,7 +3,7 @@
 //! homography (2.3) fed to the estimator, the estimated depth printed beside the truth.
 //!
 //! ```text
-//! cargo run -p ttcdist --example quickstart
+//! cargo run -p ttcdist --example ttcdist-quickstart
 //! ```
 
 use lk_tracker::Status;
