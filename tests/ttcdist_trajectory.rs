@@ -10,7 +10,7 @@ use std::path::Path;
 use std::process::Command;
 
 use embodied_core::image::{GrayImage, save_gray};
-use embodied_sim::ttc_sequences::{Event, SequenceConfig, SequenceSpec, TtcSequence};
+use embodied_sim::worlds::ttc::{Event, SequenceConfig, SequenceSpec, TtcSequence};
 use hal::mcap_log::{McapRecorder, RecorderOptions};
 use hal::msg::{FrameImage, ImageFrame, ImuSample, Message, Pose};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};

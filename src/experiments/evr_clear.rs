@@ -15,7 +15,7 @@
 use std::sync::Arc;
 
 use anyhow::{Context, Result};
-use embodied_sim::evr_world::{EvrParams, EvrRobot, Look, opening_scene};
+use embodied_sim::worlds::evr::{EvrParams, EvrRobot, Look, opening_scene};
 use evr_core::TraceRow;
 use evr_core::clear::{self, ClearParams};
 use rand::{Rng, SeedableRng};

@@ -159,7 +159,7 @@ fn bench(c: &mut Criterion) {
         );
     }
     drop(frames);
-    // The synthetic benchmark's camera (`embodied_sim::flight_benchmark`): a ~133 deg
+    // The synthetic benchmark's camera (`embodied_sim::worlds::flight`): a ~133 deg
     // Kannala–Brandt fisheye, 1280 x 720 input downsampled 4x, the processing output
     // (240 x 134) rendered from the distorted frames in one pass; one thread.
     if let (Ok(world), Ok(model)) = (
@@ -618,10 +618,10 @@ fn push_profile() {
     // `fps_stab` times: rotation with translation parallax, rolling shutter, motion blur
     // and corrupted rows take more Gauss–Newton passes than the pure shake above.
     if let Ok(name) = std::env::var("AMC_PUSH_FLIGHT")
-        && let Some(spec) = embodied_sim::flight_benchmark::sequence(&name)
-        && let Ok(seq) = embodied_sim::flight_benchmark::FlightSequence::new(
+        && let Some(spec) = embodied_sim::worlds::flight::sequence(&name)
+        && let Ok(seq) = embodied_sim::worlds::flight::FlightSequence::new(
             &spec,
-            &embodied_sim::flight_benchmark::BenchmarkConfig::full(),
+            &embodied_sim::worlds::flight::BenchmarkConfig::full(),
             1,
         )
     {

@@ -66,16 +66,6 @@ pub mod scene;
 pub mod trajectory;
 pub mod worlds;
 
-// compat: remove after the restructure merge
-#[doc(hidden)]
-pub use worlds::evr as evr_world;
-// compat: remove after the restructure merge
-#[doc(hidden)]
-pub use worlds::flight as flight_benchmark;
-// compat: remove after the restructure merge
-#[doc(hidden)]
-pub use worlds::ttc as ttc_sequences;
-
 pub use error::{Error, Result};
 pub use imu::{ImuNoise, ImuParams, SimImu};
 pub use render::{Pixel, Region, RenderParams, Renderer, Shutter};

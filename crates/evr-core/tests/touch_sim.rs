@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use embodied_sim::evr_world::{EvrParams, EvrRobot, Look, opening_scene, touch_scene};
+use embodied_sim::worlds::evr::{EvrParams, EvrRobot, Look, opening_scene, touch_scene};
 use evr_core::clear::{self, ClearParams};
 use evr_core::touch::{self, Contact, TouchParams};
 use evr_core::{AxisMap, MotionParams};

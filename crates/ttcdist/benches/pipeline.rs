@@ -14,7 +14,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use embodied_core::camera::{Camera, CameraModel, Pinhole};
 use embodied_core::image::GrayImage;
 use embodied_sim::imu::specific_force_mps2;
-use embodied_sim::render::{RenderParams, Renderer};
+use embodied_sim::render::{RenderParams, Renderer, Shutter};
 use embodied_sim::scene::{Plane, Scene, camera_looking_at};
 use embodied_sim::trajectory::{Sinusoid, SinusoidTrajectory, Trajectory};
 use lk_tracker::Rect;
@@ -71,7 +71,9 @@ fn sequence() -> (Pinhole, Vec<Frame>, GrayImage) {
         },
     )
     .unwrap();
-    let first = renderer.render_gray(&scene, &r0, 0).unwrap();
+    let first = renderer
+        .render::<f32>(&scene, Shutter::Global(&r0), None, 0)
+        .unwrap();
     let g = Vector3::new(0.0, 0.0, -9.81);
     let (mut kg, mut ka) = (0i64, 0i64);
     let mut frames = Vec::new();
@@ -92,7 +94,12 @@ fn sequence() -> (Pinhole, Vec<Frame>, GrayImage) {
             ka += 1;
         }
         let image = renderer
-            .render_gray(&scene, &traj.world_from_body(t), k as u64)
+            .render::<f32>(
+                &scene,
+                Shutter::Global(&traj.world_from_body(t)),
+                None,
+                k as u64,
+            )
             .unwrap();
         frames.push(Frame {
             t,

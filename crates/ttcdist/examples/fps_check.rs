@@ -11,7 +11,7 @@
 
 use embodied_core::align::{Alignment, ate};
 use embodied_core::image::GrayImage;
-use embodied_sim::ttc_sequences::{Event, SequenceConfig, SequenceSpec, TtcSequence};
+use embodied_sim::worlds::ttc::{Event, SequenceConfig, SequenceSpec, TtcSequence};
 use lk_tracker::Rect;
 use nalgebra::Vector3;
 use ttcdist::{Pipeline, PipelineParams};

@@ -1,5 +1,5 @@
 //! Isolates the estimator from the tracker on the synthetic Table 2.1 sequences
-//! (`embodied_sim::ttc_sequences`): instead of tracking rendered images, each frame's
+//! (`embodied_sim::worlds::ttc`): instead of tracking rendered images, each frame's
 //! affine homography is the exact first-order (Jacobian) approximation, at the patch
 //! centre, of the true plane-induced homography in the rotation-compensated frame
 //! (rotation from the gyro integrator, as the pipeline uses it). What error remains is the
@@ -15,7 +15,7 @@
 
 use embodied_core::align::{Alignment, ate};
 use embodied_sim::ImuNoise;
-use embodied_sim::ttc_sequences::{Event, SequenceConfig, TtcSequence, table_2_1};
+use embodied_sim::worlds::ttc::{Event, SequenceConfig, TtcSequence, table_2_1};
 use lk_tracker::Status;
 use nalgebra::{Matrix3, Vector3};
 use ttcdist::{Estimator, PhiSlant, PipelineParams};

@@ -5,7 +5,7 @@
 
 use embodied_core::camera::{Camera, Pinhole};
 use embodied_sim::imu::specific_force_mps2;
-use embodied_sim::render::{RenderParams, Renderer};
+use embodied_sim::render::{RenderParams, Renderer, Shutter};
 use embodied_sim::scene::{Plane, Scene, camera_looking_at};
 use embodied_sim::trajectory::{Sinusoid, SinusoidTrajectory, Trajectory};
 use lk_tracker::{Rect, Status};
@@ -232,7 +232,7 @@ fn full_pipeline_on_rendered_images() {
     .unwrap();
     let fps = 60.0;
     let first = renderer
-        .render_gray(&scene, &traj.world_from_body(0.0), 0)
+        .render::<f32>(&scene, Shutter::Global(&traj.world_from_body(0.0)), None, 0)
         .unwrap();
     let patch = Rect::new(w / 2 - 25, h / 2 - 25, 50, 50);
     let params = PipelineParams {
@@ -267,7 +267,12 @@ fn full_pipeline_on_rendered_images() {
             pipe.push_accel(ts, a).unwrap();
         }
         let img = renderer
-            .render_gray(&scene, &traj.world_from_body(t), k as u64)
+            .render::<f32>(
+                &scene,
+                Shutter::Global(&traj.world_from_body(t)),
+                None,
+                k as u64,
+            )
             .unwrap();
         let e = pipe.push_frame(t, &img).unwrap();
         let x = point_in_fixed(&traj, 0.0, t, &p_centre.coords);

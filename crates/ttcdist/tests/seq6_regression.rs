@@ -6,7 +6,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use embodied_core::image::GrayImage;
-use embodied_sim::ttc_sequences::{Event, SequenceConfig, TtcSequence, table_2_1};
+use embodied_sim::worlds::ttc::{Event, SequenceConfig, TtcSequence, table_2_1};
 use lk_tracker::Rect;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use ttcdist::{Pipeline, PipelineParams};

@@ -10,7 +10,7 @@ use amc_stabilize::metrics::{FrameMetrics, SequenceMetrics};
 use amc_stabilize::{Mode, Parallelism, StabilizedFrame, Stabilizer, StabilizerParams};
 use anyhow::{Context, Result, bail};
 use embodied_core::so3;
-use embodied_sim::flight_benchmark::{BenchmarkConfig, FlightSequence, SEQUENCES, SequenceSpec};
+use embodied_sim::worlds::flight::{BenchmarkConfig, FlightSequence, SEQUENCES, SequenceSpec};
 use indicatif::ProgressBar;
 use nalgebra::{UnitQuaternion, Vector3};
 use rayon::prelude::*;
@@ -176,7 +176,7 @@ fn sequences_to_run(opts: &BenchmarkOptions) -> Result<Vec<SequenceSpec>> {
     opts.sequences
         .iter()
         .map(|n| {
-            embodied_sim::flight_benchmark::sequence(n).with_context(|| {
+            embodied_sim::worlds::flight::sequence(n).with_context(|| {
                 format!(
                     "unknown sequence `{n}`; the benchmark has {}",
                     SEQUENCES

@@ -3,7 +3,7 @@
 //! image topic), and against ffmpeg's vidstab.
 //!
 //! **Benchmark** ([`run_benchmark`]): each sequence of
-//! [`embodied_sim::flight_benchmark`] is rendered frame by frame (never held in memory)
+//! [`embodied_sim::worlds::flight`] is rendered frame by frame (never held in memory)
 //! and fed to two stabilizers, smooth and saccade ([`amc_stabilize::Stabilizer`] with the
 //! dissertation's parameters: 4x downsampling, 12.5% margins, `N_track = 5`,
 //! `N_avg = 6`, `a = 2 dt`, `b = 40 dt`, re-centre below 90% valid). The metrics of

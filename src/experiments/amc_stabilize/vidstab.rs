@@ -5,7 +5,7 @@ use amc_stabilize::metrics::SequenceMetrics;
 use amc_stabilize::{Mode, StabilizedFrame, Stabilizer};
 use anyhow::{Context, Result, bail};
 use embodied_core::image::{Image, RgbImage};
-use embodied_sim::flight_benchmark::{BenchmarkConfig, FlightSequence, SequenceSpec};
+use embodied_sim::worlds::flight::{BenchmarkConfig, FlightSequence, SequenceSpec};
 
 use hal::msg::FrameImage;
 

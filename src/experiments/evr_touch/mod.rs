@@ -17,7 +17,7 @@
 //! | [`figures`] | Figs. 3.3-3.5 and 3.9 |
 
 use anyhow::{Context, Result};
-use embodied_sim::evr_world::{EvrParams, Look};
+use embodied_sim::worlds::evr::{EvrParams, Look};
 use rayon::prelude::*;
 use serde::Serialize;
 

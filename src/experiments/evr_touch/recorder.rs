@@ -1,7 +1,7 @@
 //! The simulated robot wrapped so that the ground truth is recorded at every step (for
 //! plots; the procedure cannot see it), and the motion settings of a camera look.
 
-use embodied_sim::evr_world::{EvrParams, EvrRobot, Look};
+use embodied_sim::worlds::evr::{EvrParams, EvrRobot, Look};
 use evr_core::{AxisMap, MotionParams};
 use hal::traits::{Actuator, Camera, Clock, Robot, TactileSensor};
 

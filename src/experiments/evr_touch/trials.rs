@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use anyhow::{Context, Result};
-use embodied_sim::evr_world::{EvrParams, EvrRobot, Look, touch_scene};
+use embodied_sim::worlds::evr::{EvrParams, EvrRobot, Look, touch_scene};
 use evr_core::TraceRow;
 use evr_core::touch::{self, Contact, TouchParams};
 use rand::{Rng, SeedableRng};

@@ -2,7 +2,7 @@
 //! (chapter 2, section 2.6.1, Table 2.1 and Fig. 2.1).
 //!
 //! By default, ten synthetic sequences shaped like Table 2.1
-//! ([`embodied_sim::ttc_sequences`]: durations 8-40 s, path lengths 7-35 m, a D435i-like
+//! ([`embodied_sim::worlds::ttc`]: durations 8-40 s, path lengths 7-35 m, a D435i-like
 //! 848x480 grey camera at 90 fps, gyro 400 Hz and accelerometer 250 Hz with BMI055 noise
 //! and bias, pixel noise 2/255, one fixated textured planar patch in a textured scene)
 //! are rendered and streamed through [`ttcdist::Pipeline`] once per constraint. Each

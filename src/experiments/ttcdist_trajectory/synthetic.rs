@@ -6,7 +6,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, anyhow};
 use embodied_core::image::GrayImage;
-use embodied_sim::ttc_sequences::{Event, SequenceConfig, SequenceSpec, TtcSequence, table_2_1};
+use embodied_sim::worlds::ttc::{Event, SequenceConfig, SequenceSpec, TtcSequence, table_2_1};
 use hal::msg::Pose;
 use indicatif::ProgressBar;
 use lk_tracker::Rect;

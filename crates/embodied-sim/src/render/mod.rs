@@ -62,7 +62,6 @@
 //! Poses per row are evaluated on the calling thread first, so the pose closures need not
 //! be `Sync`.
 
-mod compat;
 mod cull;
 mod degrade;
 mod intersect;

@@ -31,6 +31,3 @@ pub use estimate::{Estimate, EstimateMode};
 pub use estimator::Estimator;
 pub use params::{Constraint, Feedback, PipelineParams};
 pub use tracked::Pipeline;
-
-#[doc(hidden)]
-pub use crate::affine_fit::affine_from_3; // compat: remove after the restructure merge

@@ -6,7 +6,7 @@ use embodied_core::image::RgbImage;
 use nalgebra::{Isometry3, Vector3};
 
 use crate::Result;
-use crate::render::{Region, RenderParams, Renderer};
+use crate::render::{Region, RenderParams, Renderer, Shutter};
 use crate::scene::{Plane, Scene};
 
 /// The rendered camera: scene, renderer and the band of columns it renders.
@@ -67,9 +67,13 @@ impl LineCamera {
         seed: u64,
         out: &mut RgbImage,
     ) -> Result<()> {
-        let pose = *world_from_camera;
-        self.renderer
-            .render_rgb_region_into(&self.scene, &move |_| pose, self.region, seed, out)
+        self.renderer.render_into(
+            &self.scene,
+            Shutter::Global(world_from_camera),
+            Some(self.region),
+            seed,
+            out,
+        )
     }
 }
 
