@@ -8,9 +8,9 @@
 //! | module | what | equations |
 //! | --- | --- | --- |
 //! | [`basis`] | first-order impulse responses, geometric time constants, truncated | (3.23) |
-//! | [`identify`] | one QP on clarabel for `x0/d`, `v0/d`, `g/d`, `c_i >= 0`; DC-gain units; excitation | (3.23), (3.17), (3.37) |
+//! | [`identify`](mod@identify) | one QP on clarabel for `x0/d`, `v0/d`, `g/d`, `c_i >= 0`; DC-gain units; excitation | (3.23), (3.17), (3.37) |
 //! | [`plan`] | projectile and the minimum-total-variation push | (3.24), (3.25) |
-//! | [`line`] | colour-threshold row of the red line: `phi` | 3.4.4 |
+//! | [`line`](mod@line) | colour-threshold row of the red line: `phi` | 3.4.4 |
 //! | [`log`] | the `(t, u, phi)` measurement log and its CSV form | 3.4.4 |
 //! | [`procedure`] | lift-off, climb, PID oscillation, tilt and open-loop jump against `hal` | 3.4.4 |
 //!

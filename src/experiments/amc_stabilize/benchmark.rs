@@ -76,7 +76,7 @@ pub struct BenchmarkOptions {
     pub corrupted_rows_per_frame: Option<f64>,
     /// Also measures the sharpness decomposition streams `gt1` (the current frame warped
     /// by its true rotation to a view filtered from the true orientations) and `gt6` (the
-    /// last `N_avg` frames so warped and averaged): see [`SHARPNESS_NOTE`].
+    /// last `N_avg` frames so warped and averaged): see [`SHARPNESS_NOTE`](super::SHARPNESS_NOTE).
     pub oracle: bool,
 }
 

@@ -33,7 +33,7 @@
 //! | [`dissertation`] | Tables 5.1 and 5.2 as the dissertation prints them |
 //! | [`benchmark`] | the benchmark driver: options, one sequence through the three streams, `results.json` |
 //! | [`results`] | what `results.json` holds: rows per sequence and [`Stream`], truth, settings |
-//! | [`reference`] | the unstabilized reference stream `none` |
+//! | [`reference`](mod@reference) | the unstabilized reference stream `none` |
 //! | [`sharpness`] | the oracle streams of the sharpness decomposition and its table |
 //! | [`tables`] | Tables 5.1/5.2 side by side with the dissertation, and the headlines |
 //! | [`figures`] | the Fig. 5.4 plot and the real input's metrics plot |

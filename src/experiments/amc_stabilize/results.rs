@@ -214,7 +214,7 @@ pub struct BenchmarkReport {
     pub rotation_only: bool,
 }
 
-/// [`BenchmarkConfig`] as JSON.
+/// [`BenchmarkConfig`](embodied_sim::worlds::flight::BenchmarkConfig) as JSON.
 #[derive(Debug, Clone, Serialize)]
 pub struct RenderSettings {
     /// Width (px).

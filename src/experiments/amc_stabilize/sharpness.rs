@@ -276,7 +276,7 @@ impl Oracle {
 }
 
 /// The sharpness decomposition (needs the `gt1`/`gt6` rows of
-/// [`BenchmarkOptions::oracle`]): per sequence the sharpness of none, gt1, gt6, stab and
+/// [`BenchmarkOptions::oracle`](super::BenchmarkOptions::oracle)): per sequence the sharpness of none, gt1, gt6, stab and
 /// the losses `1 - S_b / S_a` between consecutive streams, plus the totals over all
 /// sequences, `1 - mean(S_b) / mean(S_a)` (the headline's formula).
 pub fn sharpness_text(results: &[SequenceResult]) -> String {

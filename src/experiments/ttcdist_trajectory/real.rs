@@ -3,7 +3,7 @@
 //! image topic and an IMU topic, optionally a ground-truth pose topic).
 //!
 //! The camera is undistorted to a pinhole of the same focal lengths and principal point
-//! when its calibration has distortion ([`UndistortMap`]). IMU samples are rotated into
+//! when its calibration has distortion ([`UndistortMap`](embodied_core::camera::UndistortMap)). IMU samples are rotated into
 //! the camera frame with the calibration's `body_from_camera` (EuRoC `T_BS`) when it has
 //! one, and are otherwise taken to be in the camera frame already; the lever arm between
 //! IMU and camera is neglected. The patch is `--patch x,y,w,h`, or the
@@ -12,14 +12,13 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow};
-use embodied_core::camera::{Camera, CameraModel, Pinhole, UndistortMap};
 use embodied_core::image::GrayImage;
 use hal::calib::{Calibration, read_calibration, read_euroc_sensor_yaml};
 use hal::msg::{ImuSample, Message, Pose};
 use indicatif::ProgressBar;
 use lk_tracker::Rect;
 use lk_tracker::texture_window::most_textured_window;
-use nalgebra::{Matrix3, Rotation3, Vector3};
+use nalgebra::{Rotation3, Vector3};
 use serde::Serialize;
 
 use super::{AteReport, ConstraintRun, PATCH_SIZE_PX, bar, constraint_name, evaluate_ate};

@@ -481,5 +481,4 @@ fn hfov_helpers_agree_with_the_geometry() {
     assert!(!cam.contains(&Vector2::new(10.0, -0.51)));
 }
 
-
 mod undistort;

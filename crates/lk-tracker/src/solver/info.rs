@@ -93,7 +93,7 @@ pub struct TemplateInfo {
     pub textured: bool,
 }
 
-/// One accepted step of a solve, for inspection ([`Solver::step_history`]).
+/// One accepted step of a solve, for inspection ([`Solver::step_history`](crate::Solver::step_history)).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepRecord {
     /// Mean loss, over the pixels valid both before and after the step, before it.

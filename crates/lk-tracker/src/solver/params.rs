@@ -61,7 +61,7 @@ pub enum SmallStepPolicy {
     /// Halve it, up to [`SolverParams::max_halvings`] times (Baker & Matthews' backtracking).
     #[default]
     Halve,
-    /// End the solve at once as [`Status::Converged`](super::Status::Converged), which is
+    /// End the solve at once as [`Status::Converged`](crate::Status::Converged)(super::Status::Converged), which is
     /// what the halvings end in when none is accepted. On blurred, rolling-shutter or
     /// parallax-laden images the loss rejects small steps at the estimate's noise floor,
     /// and halving them rarely helps while each halving costs a pass over the template.
@@ -76,13 +76,13 @@ pub enum RejectedExtrapolation {
     /// Try the plain Gauss–Newton step, then its halvings.
     #[default]
     TryPlainStep,
-    /// End the solve at once as [`Status::Converged`](super::Status::Converged): at the
+    /// End the solve at once as [`Status::Converged`](crate::Status::Converged)(super::Status::Converged): at the
     /// noise floor the steps no longer converge, so the extrapolation is rejected and the
     /// plain step after it is itself usually rejected or negligible.
     Stop,
 }
 
-/// Parameters of [`Solver`].
+/// Parameters of [`Solver`](crate::Solver).
 ///
 /// The dissertation gives no solver settings, so `Default` is ours: Baker & Matthews'
 /// inverse-compositional Gauss–Newton as they describe it (all pixels, L2, backtracking
@@ -122,21 +122,21 @@ pub struct SolverParams {
     /// halved step falls below `step_tol_px`).
     pub max_halvings: usize,
     /// When the line search gives up on a step of at most this size (pixels) the estimate
-    /// is at the minimum to that resolution: [`Status::Converged`]; above it,
-    /// [`Status::Diverged`].
+    /// is at the minimum to that resolution: [`Status::Converged`](crate::Status::Converged); above it,
+    /// [`Status::Diverged`](crate::Status::Diverged).
     pub stall_step_px: f64,
     /// What the line search does with a rejected step of at most `stall_step_px`.
     pub small_step: SmallStepPolicy,
     /// What follows a rejected extrapolated step ([`SolverParams::accelerate`]) whose
     /// plain Gauss–Newton step is at most `stall_step_px`.
     pub rejected_extrapolation: RejectedExtrapolation,
-    /// [`Status::LeftImage`] when fewer than this fraction of the template pixels warp
+    /// [`Status::LeftImage`](crate::Status::LeftImage) when fewer than this fraction of the template pixels warp
     /// inside the image.
     pub min_valid_fraction: f64,
-    /// [`Status::InsufficientTexture`] when `lambda_min / lambda_max` of the Jacobi-scaled
+    /// [`Status::InsufficientTexture`](crate::Status::InsufficientTexture) when `lambda_min / lambda_max` of the Jacobi-scaled
     /// Hessian is below this.
     pub min_hessian_ratio: f64,
-    /// [`Status::InsufficientTexture`] when the RMS template gradient (intensity per pixel)
+    /// [`Status::InsufficientTexture`](crate::Status::InsufficientTexture) when the RMS template gradient (intensity per pixel)
     /// is below this.
     pub min_gradient_rms: f64,
 }

@@ -17,7 +17,7 @@ impl Translation {
     /// The translation by `(tx, ty)` pixels.
     ///
     /// # Errors
-    /// [`Error::NonFinite`] on NaN/infinity.
+    /// [`Error::NonFinite`](crate::Error::NonFinite) on NaN/infinity.
     pub fn new(tx: f64, ty: f64) -> Result<Self> {
         check_finite("translation", &[tx, ty])?;
         Ok(Self::from_raw([tx, ty]))
