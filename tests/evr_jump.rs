@@ -33,8 +33,19 @@ fn plan_from_a_csv_of_our_world_lands_when_replayed_from_the_json() {
     .unwrap();
     let out = world.outcome();
     assert!(matches!(out.landing, Some((Surface::Far, _))), "{out:?}");
-    let err = (out.return_x_m.unwrap() - out.launch_x_m - wp.line_distance_m).abs();
-    assert!(err < 0.05 * wp.line_distance_m, "landing error {err} m");
+    // The plan's launch velocity, in metres through the world's gain, is what the body
+    // had when the legs switched off (the flight after it loses ~2 % to the feet).
+    let (vx, vz) = out.launch_velocity_mps;
+    let want = back.v_launch * wp.gain;
+    assert!(
+        ((vx * vx + vz * vz).sqrt() / want - 1.0).abs() < 0.01,
+        "launch speed {} m/s vs planned {want} m/s",
+        (vx * vx + vz * vz).sqrt()
+    );
+    assert!(
+        (vz.atan2(vx).to_degrees() - 70.0).abs() < 0.5,
+        "launch angle"
+    );
 }
 
 #[test]

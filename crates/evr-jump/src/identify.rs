@@ -32,9 +32,10 @@ pub struct IdentifyParams {
     /// Smallest acceptable `lambda_min / lambda_max` of the normalized Gram matrix of
     /// `{1, t, t^2/2, ∬(u - mean u)}` (3.37). Default `1e-9`.
     pub excitation_tolerance: f64,
-    /// Solver settings (default tolerance 1e-12: the optimum of (3.23) sits on a face
-    /// with most `c_i = 0`, which an interior-point method reaches only at tight
-    /// tolerance; [`identify`] then refines on that face).
+    /// Solver settings (default: `QpParams`'s). The interior point only has to find the
+    /// optimum's support: [`identify`] then solves the non-negative least squares on it
+    /// exactly (the optimum of (3.23) sits on a face with most `c_i = 0`, which an
+    /// interior-point method reaches only slowly).
     pub qp: QpParams,
 }
 
@@ -44,10 +45,7 @@ impl Default for IdentifyParams {
             basis: Basis::dissertation(),
             loss_start_s: 4.0,
             excitation_tolerance: 1e-9,
-            qp: QpParams {
-                tolerance: 1e-12,
-                ..QpParams::default()
-            },
+            qp: QpParams::default(),
         }
     }
 }
@@ -211,7 +209,7 @@ pub fn identify(log: &MeasurementLog, params: &IdentifyParams) -> Result<Identif
     let t_qp = Instant::now();
     let sol = qp.solve(&params.qp)?;
     let qp_ms = t_qp.elapsed().as_secs_f64() * 1e3;
-    let x_scaled = polish(&a, &phi_v, &sol.x[..cols], 3);
+    let x_scaled = polish(&r_mat, &qtb, &sol.x[..cols], 3);
     let resid = &a * &x_scaled - &phi_v;
     let residual_rms = (resid.norm_squared() / phi.len() as f64).sqrt();
     let x: Vec<f64> = x_scaled.iter().zip(&scale).map(|(x, s)| x * s).collect();
@@ -238,42 +236,47 @@ pub fn identify(log: &MeasurementLog, params: &IdentifyParams) -> Result<Identif
     })
 }
 
-/// Refines the interior-point solution on its support: the least-squares solution on
-/// the free columns and the positive coefficients, stepping back onto the boundary and
-/// dropping a coefficient whenever one would turn negative (the inner loop of
-/// Lawson-Hanson). An interior-point method approaches the many zero coefficients of
-/// (3.23) only slowly; this lands on the optimal face (the outer loop of Lawson-Hanson
-/// frees a coefficient whose gradient still lowers the loss). Returns the QP's own
-/// point when the refinement does not lower the loss.
+/// Refines the interior-point solution to the exact optimum of the non-negative least
+/// squares `min ||R x - b||`, `x_j >= 0` for `j >= free` (Lawson-Hanson's active set,
+/// warm-started on the QP's support): an interior-point method approaches the many zero
+/// coefficients of (3.23) only slowly, and the DC gain, extrapolated from the excited
+/// band, is sensitive to the last digits of the fit. Works on the small triangular
+/// factor `R` of the scaled design matrix (`cols x cols`), never on the frames. Returns
+/// the QP's own point when the refinement does not lower the loss.
 fn polish(
-    a: &DMatrix<f64>,
-    phi: &nalgebra::DVector<f64>,
+    r: &DMatrix<f64>,
+    b: &nalgebra::DVector<f64>,
     x0: &[f64],
     free: usize,
 ) -> nalgebra::DVector<f64> {
-    let cols = a.ncols();
+    let cols = r.ncols();
+    let loss = |x: &nalgebra::DVector<f64>| (r * x - b).norm_squared();
+    let qp_point = nalgebra::DVector::from_column_slice(x0);
     let max_c = x0[free..].iter().fold(0.0f64, |m, v| m.max(*v));
+    let mut passive: Vec<bool> = (0..cols)
+        .map(|j| j < free || x0[j] > 1e-3 * max_c)
+        .collect();
     let mut x = nalgebra::DVector::from_iterator(
         cols,
-        x0.iter()
-            .enumerate()
-            .map(|(j, v)| if j < free { *v } else { v.max(0.0) }),
+        (0..cols).map(|j| match (j < free, passive[j]) {
+            (true, _) => x0[j],
+            (false, true) => x0[j].max(0.0),
+            (false, false) => 0.0,
+        }),
     );
-    let mut active: Vec<bool> = (0..cols).map(|j| j < free || x[j] > 1e-6 * max_c).collect();
-    for j in free..cols {
-        if !active[j] {
-            x[j] = 0.0;
-        }
-    }
-    let loss = |x: &nalgebra::DVector<f64>| (a * x - phi).norm_squared();
-    let start_loss = loss(&x);
-    for _ in 0..4 * cols {
-        let idx: Vec<usize> = (0..cols).filter(|&j| active[j]).collect();
-        let sub = DMatrix::from_fn(a.nrows(), idx.len(), |r, c| a[(r, idx[c])]);
-        let Some(z) = sub.svd(true, true).solve(phi, 1e-13).ok() else {
+    let solve_on = |passive: &[bool]| -> Option<(Vec<usize>, nalgebra::DVector<f64>)> {
+        let idx: Vec<usize> = (0..cols).filter(|&j| passive[j]).collect();
+        let sub = DMatrix::from_fn(r.nrows(), idx.len(), |i, c| r[(i, idx[c])]);
+        let svd = sub.svd(true, true);
+        let tol = 1e-14 * svd.singular_values.max();
+        svd.solve(b, tol).ok().map(|z| (idx, z))
+    };
+    let grad_tol = 1e-13 * (r.transpose() * b).amax().max(f64::MIN_POSITIVE);
+    for _ in 0..10 * cols {
+        let Some((idx, z)) = solve_on(&passive) else {
             break;
         };
-        // Step from x toward z until a positive coefficient reaches zero.
+        // Inner loop: step toward z until a coefficient reaches zero; drop it.
         let mut alpha = 1.0f64;
         let mut hit = None;
         for (k, &j) in idx.iter().enumerate() {
@@ -288,28 +291,30 @@ fn polish(
         for (k, &j) in idx.iter().enumerate() {
             x[j] += alpha * (z[k] - x[j]);
         }
-        match hit {
-            Some(j) => {
-                active[j] = false;
-                x[j] = 0.0;
-            }
-            None => {
-                // Outer loop: free the inactive coefficient whose gradient most lowers the loss.
-                let w = a.transpose() * (phi - a * &x);
-                let scale = w.amax().max(f64::MIN_POSITIVE);
-                let best = (free..cols)
-                    .filter(|&j| !active[j])
-                    .max_by(|&i, &j| w[i].total_cmp(&w[j]));
-                match best {
-                    Some(j) if w[j] > 1e-9 * scale.max(phi.norm()) => active[j] = true,
-                    _ => break,
+        if let Some(j) = hit {
+            passive[j] = false;
+            x[j] = 0.0;
+            for &j in &idx {
+                if j >= free && x[j] <= 0.0 {
+                    passive[j] = false;
+                    x[j] = 0.0;
                 }
             }
+            continue;
+        }
+        // Outer loop: free the coefficient whose gradient most lowers the loss.
+        let w = r.transpose() * (b - r * &x);
+        let best = (free..cols)
+            .filter(|&j| !passive[j])
+            .max_by(|&i, &j| w[i].total_cmp(&w[j]));
+        match best {
+            Some(j) if w[j] > grad_tol => passive[j] = true,
+            _ => break,
         }
     }
-    if loss(&x) <= start_loss {
+    if loss(&x) <= loss(&qp_point) {
         x
     } else {
-        nalgebra::DVector::from_column_slice(x0)
+        qp_point
     }
 }

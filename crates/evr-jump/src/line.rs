@@ -2,10 +2,12 @@
 //! image, giving its normalized image row `phi = (v - c_y) / f_y` (y down).
 //!
 //! Each column's pixels are scored by the projection of their chroma on the line
-//! colour's chroma (1 on the line colour, 0 on grey); the line's row in the column is
-//! the score-weighted centroid of the pixels above the threshold (sub-pixel), or the
-//! best-scoring pixel (quantized, as the dissertation). The median over the columns
-//! that see the line is reported.
+//! colour's chroma (1 on the line colour, 0 on grey, the covered fraction on a pixel the
+//! line crosses); the line's row in the column is the score-weighted centroid of the run
+//! of pixels around the column's best score that stay above a fraction of it
+//! (sub-pixel), or the best-scoring pixel (quantized, as the dissertation). The threshold
+//! is relative because a far line is thinner than a pixel: its best score is its
+//! coverage. The median over the columns that see the line is reported.
 
 use hal::msg::{FrameImage, ImageFrame};
 
@@ -25,8 +27,12 @@ pub enum RowEstimate {
 pub struct LineDetector {
     /// Line colour, RGB in `[0, 1]`, not grey. Default red.
     pub rgb: [f32; 3],
-    /// Score above which a pixel belongs to the line. Default 0.3.
+    /// A pixel belongs to the line when its score is above this fraction of the
+    /// column's best score. Default 0.3.
     pub threshold: f32,
+    /// Smallest best score of a column that sees the line (a line covering less of
+    /// a pixel is not seen). Default 0.02.
+    pub min_score: f32,
     /// Focal length in pixels along y (`f_y`).
     pub fy_px: f64,
     /// Principal row (`c_y`, px; pixel `v` spans `[v - 0.5, v + 0.5]`).
@@ -41,6 +47,7 @@ impl LineDetector {
         Self {
             rgb: [1.0, 0.0, 0.0],
             threshold: 0.3,
+            min_score: 0.02,
             fy_px,
             cy_px,
             row: RowEstimate::Centroid,
@@ -75,28 +82,41 @@ impl LineDetector {
         let (w, h) = (img.width(), img.height());
         let data = img.as_slice();
         let mut rows = Vec::new();
+        let mut column = vec![0.0f32; h];
         for x in 0..w {
-            let (mut sw, mut swy, mut best) = (0.0f64, 0.0f64, (0.0f32, 0usize));
-            for y in 0..h {
+            let mut best = (0.0f32, 0usize);
+            for (y, score) in column.iter_mut().enumerate() {
                 let p = data[y * w + x].map(|v| f32::from(v) / 255.0);
                 let pm = (p[0] + p[1] + p[2]) / 3.0;
-                let s =
+                *score =
                     ((p[0] - pm) * chroma[0] + (p[1] - pm) * chroma[1] + (p[2] - pm) * chroma[2])
                         .clamp(0.0, 1.0);
-                if s > self.threshold {
-                    sw += f64::from(s);
-                    swy += f64::from(s) * y as f64;
-                    if s > best.0 {
-                        best = (s, y);
-                    }
+                if *score > best.0 {
+                    best = (*score, y);
                 }
             }
-            if sw > 0.0 {
-                rows.push(match self.row {
-                    RowEstimate::Centroid => swy / sw,
-                    RowEstimate::Quantized => best.1 as f64,
-                });
+            if best.0 < self.min_score {
+                continue;
             }
+            let cut = self.threshold * best.0;
+            let lo = (0..best.1)
+                .rev()
+                .take_while(|&y| column[y] > cut)
+                .last()
+                .unwrap_or(best.1);
+            let hi = (best.1 + 1..h)
+                .take_while(|&y| column[y] > cut)
+                .last()
+                .unwrap_or(best.1);
+            let (mut sw, mut swy) = (0.0f64, 0.0f64);
+            for (y, score) in column.iter().enumerate().take(hi + 1).skip(lo) {
+                sw += f64::from(*score);
+                swy += f64::from(*score) * y as f64;
+            }
+            rows.push(match self.row {
+                RowEstimate::Centroid => swy / sw,
+                RowEstimate::Quantized => best.1 as f64,
+            });
         }
         if rows.is_empty() {
             return Ok(None);
@@ -155,6 +175,18 @@ mod tests {
         .unwrap()
         .unwrap();
         assert!((q - (10.0 - 20.0) / 20.0).abs() < 1e-9, "{q}");
+    }
+
+    #[test]
+    fn a_line_thinner_than_a_pixel_is_found_at_its_covered_centroid() {
+        // A line covering 0.1 of row 10 and 0.05 of row 11: weighted centre 10.33.
+        let f = frame_with_band(&[(10, 0.1), (11, 0.05)]);
+        let phi = LineDetector::red(20.0, 20.0).phi(&f).unwrap().unwrap();
+        let want = (10.0 + 0.05 / 0.15 - 20.0) / 20.0;
+        assert!((phi - want).abs() < 0.05 / 20.0, "{phi} vs {want}");
+        // Below the floor it is not seen.
+        let faint = frame_with_band(&[(10, 0.01)]);
+        assert_eq!(LineDetector::red(20.0, 20.0).phi(&faint).unwrap(), None);
     }
 
     #[test]

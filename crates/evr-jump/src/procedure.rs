@@ -2,6 +2,14 @@
 //! the top of the stroke, oscillate with PID around the middle, log `(t, u, phi)`; then
 //! settle to the bottom, tilt, and play a plan open loop with the legs off after it.
 //!
+//! Two choices of ours where the dissertation leaves the procedure open, both so that the
+//! body stays inside the model (3.22) — foot on the ground, away from the stroke's ends —
+//! at every gap, lag, gain and resolution of the sweeps: the top of the stroke is where
+//! `phi` stops rising (a stall, robust to pixel quantization: at 3 m one pixel is 3 cm of
+//! height), and the oscillation's amplitude is rehearsed before the log and the PID's
+//! reference scaled so the body's own peak-to-peak is half the stroke (a PID's tracking
+//! gain at 1 Hz is not 1, and an oscillation that hits the stroke's end lifts the foot).
+//!
 //! The robot exposes a camera and the actuators `leg` (command, embodied units),
 //! `legs_on` (1 or 0: 0 cuts the leg force at once) and `tilt_rad` (legs tilted forward
 //! from vertical). Feedback is vision only: the PID regulates `phi`, with errors in
@@ -32,9 +40,9 @@ pub struct MeasureParams {
     /// Climb and descent rate of the PID reference, fractions of bottom `phi` per
     /// second. Default 1.
     pub climb_rate: f64,
-    /// Lag of `phi` behind a climbing reference that marks the top of the stroke, as a
-    /// fraction of bottom `phi`. Default 0.1.
-    pub top_fraction: f64,
+    /// The top of the stroke: `phi` has not risen for this long while the reference
+    /// climbs (s). Default 0.5 (longer than one pixel's worth of climb at 4 m).
+    pub top_stall_s: f64,
     /// Time held at the middle before the oscillation: the log's head (s). Default 4.
     pub history_s: f64,
     /// Oscillation period (s). Default 1.
@@ -43,6 +51,10 @@ pub struct MeasureParams {
     pub oscillation_s: f64,
     /// Amplitude as a fraction of the stroke (bottom to top). Default 0.25.
     pub amplitude_fraction: f64,
+    /// Rehearsals of two periods each before the log; after each, the reference's
+    /// amplitude is scaled by the ratio of the wanted to the seen peak-to-peak `phi`
+    /// (clamped to `[0.2, 3]` of the nominal). Default 2; 0 plays the nominal amplitude.
+    pub rehearsals: usize,
     /// PID gains in lift-off commands per bottom-`phi` of error (and per second).
     pub kp: f64,
     /// Integral gain.
@@ -62,14 +74,15 @@ impl MeasureParams {
             ramp_doubling_s: 0.5,
             lift_fraction: 0.01,
             climb_rate: 1.0,
-            top_fraction: 0.1,
+            top_stall_s: 0.5,
             history_s: 4.0,
             period_s: 1.0,
             oscillation_s: 10.0,
             amplitude_fraction: 0.25,
-            kp: 0.2,
+            rehearsals: 2,
+            kp: 0.05,
             ki: 0.05,
-            kd: 0.2,
+            kd: 0.05,
             detector: LineDetector::red(fy_px, cy_px),
         }
     }
@@ -222,14 +235,19 @@ pub fn measure(robot: &mut dyn Robot, p: &MeasureParams) -> Result<Measurement> 
         s.step(u)?;
         Ok(u)
     };
-    // Climb until phi lags the reference: the top of the stroke.
+    // Climb until phi stalls: the top of the stroke.
     let mut top = reference;
+    let mut last_rise = t;
     loop {
         reference += p.climb_rate * bottom * dt;
         ctl(&mut s, reference, t)?;
         t += dt;
-        top = top.max(s.phi()?);
-        if reference - s.phi()? > p.top_fraction * bottom {
+        let phi = s.phi()?;
+        if phi > top {
+            top = phi;
+            last_rise = t;
+        }
+        if t - last_rise > p.top_stall_s {
             break;
         }
         if t > 60.0 {
@@ -247,6 +265,26 @@ pub fn measure(robot: &mut dyn Robot, p: &MeasureParams) -> Result<Measurement> 
         ctl(&mut s, reference, t)?;
         t += dt;
     }
+    // Rehearse the oscillation; scale the reference to the wanted peak-to-peak.
+    let mut scale = 1.0f64;
+    let n_rehearsal = (2.0 * p.period_s / dt).round() as usize;
+    for _ in 0..p.rehearsals {
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for k in 0..n_rehearsal {
+            let r = mid + scale * amp * (std::f64::consts::TAU * k as f64 * dt / p.period_s).sin();
+            ctl(&mut s, r, t)?;
+            t += dt;
+            if 2 * k > n_rehearsal {
+                let ph = s.phi()?;
+                lo = lo.min(ph);
+                hi = hi.max(ph);
+            }
+        }
+        if hi > lo {
+            scale = (scale * 2.0 * amp / (hi - lo)).clamp(0.2, 3.0);
+        }
+    }
+    let amp = scale * amp;
     // Log: history at the middle, then the oscillation.
     let n_hist = (p.history_s / dt).round() as usize;
     let n_osc = (p.oscillation_s / dt).round() as usize;

@@ -54,17 +54,29 @@ fn synthetic_log(tau: f64) -> MeasurementLog {
     MeasurementLog { dt_s: dt, u, phi }
 }
 
+/// Identifies the synthetic log of lag `tau` and checks `d` and `g_b` against the
+/// truth to the relative tolerances given.
+fn identify_synthetic(
+    tau: f64,
+    params: &IdentifyParams,
+    d_tol: f64,
+    g_tol: f64,
+) -> evr_jump::Identification {
+    let id = identify(&synthetic_log(tau), params).unwrap();
+    let (d_true, g_true) = (D / B, G / B);
+    let d_err = (id.d_embodied - d_true).abs() / d_true;
+    let g_err = (id.g_bias - g_true).abs() / g_true;
+    assert!(d_err < d_tol, "d {} vs {d_true} ({d_err:e})", id.d_embodied);
+    assert!(g_err < g_tol, "g_b {} vs {g_true} ({g_err:e})", id.g_bias);
+    id
+}
+
 #[test]
 fn noise_free_log_recovers_lag_distance_and_gravity() {
     let params = IdentifyParams::default();
     // A time constant of the basis itself, near the dissertation's 0.1 s.
     let tau = params.basis.taus_s[30];
-    let id = identify(&synthetic_log(tau), &params).unwrap();
-    let (d_true, g_true) = (D / B, G / B);
-    let d_err = (id.d_embodied - d_true).abs() / d_true;
-    let g_err = (id.g_bias - g_true).abs() / g_true;
-    assert!(d_err < 2e-3, "d {} vs {d_true} ({d_err:e})", id.d_embodied);
-    assert!(g_err < 1e-4, "g_b {} vs {g_true} ({g_err:e})", id.g_bias);
+    let id = identify_synthetic(tau, &params, 2e-3, 1e-4);
     // The step response of the identified lag against 1 - e^{-t/tau}.
     for t in [0.02, 0.05, 0.1, 0.2, 0.5, 1.0] {
         let s = id.step_response(t);
@@ -72,6 +84,17 @@ fn noise_free_log_recovers_lag_distance_and_gravity() {
         assert!((s - truth).abs() < 1e-2, "step({t}) = {s} vs {truth}");
     }
     assert!(id.residual_rms < 1e-5, "residual {}", id.residual_rms);
+}
+
+#[test]
+fn a_lag_between_the_basis_time_constants_is_recovered() {
+    // 0.105 s falls midway (in log) between the basis's 0.1006 and 0.1094 s: the fit
+    // must mix the two, and the DC gain is extrapolated from the two excited
+    // frequencies. The identification may use a fifth of the 1 % budget of d (issue 24).
+    let params = IdentifyParams::default();
+    let tau = 0.105;
+    assert!(params.basis.taus_s.iter().all(|t| (t - tau).abs() > 4e-3));
+    identify_synthetic(tau, &params, 2e-3, 2e-5);
 }
 
 #[test]

@@ -39,6 +39,12 @@ pub struct Trial {
     pub landed: Option<bool>,
     /// `|x_return - x_launch - d|` (m): the body's flight against the planned distance.
     pub land_err_m: Option<f64>,
+    /// `x_return - x_line` (m): where the body came back to its launch height, against
+    /// the line it aimed at (positive: beyond it).
+    pub land_vs_line_m: Option<f64>,
+    /// The body's speed when the legs switched off over the plan's `v_l` (in metres
+    /// through the world's gain): what the identification and the push (3.25) deliver.
+    pub launch_speed_ratio: Option<f64>,
     /// Identification + planning wall time (ms).
     pub plan_ms: f64,
     /// Identification QP (ms).
@@ -52,6 +58,9 @@ pub struct Trial {
     /// The played leg command (embodied units), for the Fig. 3.11 panels.
     #[serde(skip)]
     pub ctrl: Vec<f64>,
+    /// The body's `(x, z)` (m) over the jump, for the Fig. 3.11 panels.
+    #[serde(skip)]
+    pub trajectory: Vec<(f64, f64)>,
     /// An error that ended the trial, if any.
     pub error: Option<String>,
 }
@@ -138,10 +147,14 @@ fn run_trial(spec: &Spec, quantization_records: bool) -> Result<(Trial, Vec<Tria
     let plan_ms = t0.elapsed().as_secs_f64() * 1e3;
     jump_plan(&mut world, &plan, &m, 1.5).context("jump")?;
     let out = world.outcome();
+    let trajectory = world.jump_trajectory_m().to_vec();
     let landed = matches!(out.landing, Some((Surface::Far, _)));
     let land_err_m = out
         .return_x_m
         .map(|x| (x - out.launch_x_m - wp.line_distance_m).abs());
+    let land_vs_line_m = out.return_x_m.map(|x| x - world.line_x_m());
+    let (vx, vz) = out.launch_velocity_mps;
+    let launch_speed_ratio = Some((vx * vx + vz * vz).sqrt() / (plan.v_launch * wp.gain));
     // Quantization: the same log with phi from the ground truth, quantized.
     let truth = world.phi_truth().to_vec();
     let stamp_to_phi: std::collections::HashMap<i64, f64> = truth.into_iter().collect();
@@ -175,12 +188,15 @@ fn run_trial(spec: &Spec, quantization_records: bool) -> Result<(Trial, Vec<Tria
                     gb_est: q.g_bias,
                     landed: None,
                     land_err_m: None,
+                    land_vs_line_m: None,
+                    launch_speed_ratio: None,
                     plan_ms: q.total_ms,
                     identify_qp_ms: q.qp_ms,
                     plan_qp_ms: 0.0,
                     d_quant_max_rel_err: None,
                     gb_quant_max_rel_err: None,
                     ctrl: Vec::new(),
+                    trajectory: Vec::new(),
                     error: None,
                 });
             }
@@ -195,12 +211,15 @@ fn run_trial(spec: &Spec, quantization_records: bool) -> Result<(Trial, Vec<Tria
         gb_est: id.g_bias,
         landed: Some(landed),
         land_err_m,
+        land_vs_line_m,
+        launch_speed_ratio,
         plan_ms,
         identify_qp_ms: id.qp_ms,
         plan_qp_ms: plan.qp_ms,
         d_quant_max_rel_err: Some(dq),
         gb_quant_max_rel_err: Some(gq),
         ctrl: plan.ctrl,
+        trajectory,
         error: None,
     };
     Ok((trial, quant))
@@ -216,12 +235,15 @@ fn failed(spec: &Spec, e: &anyhow::Error) -> Trial {
         gb_est: f64::NAN,
         landed: Some(false),
         land_err_m: None,
+        land_vs_line_m: None,
+        launch_speed_ratio: None,
         plan_ms: 0.0,
         identify_qp_ms: 0.0,
         plan_qp_ms: 0.0,
         d_quant_max_rel_err: None,
         gb_quant_max_rel_err: None,
         ctrl: Vec::new(),
+        trajectory: Vec::new(),
         error: Some(crate::report::error_chain(e)),
     }
 }
@@ -293,7 +315,9 @@ pub fn reproduce(settings: &Settings) -> Result<Vec<Headline>> {
         "g_b err %",
         "quant band d %",
         "landed",
-        "land err % of d",
+        "flight err % of d",
+        "vs line % of d",
+        "launch v / plan",
         "id+plan ms",
     ])
     .left_aligned(1);
@@ -314,6 +338,10 @@ pub fn reproduce(settings: &Settings) -> Result<Vec<Headline>> {
                 .map_or("-".into(), |l| if l { "yes".into() } else { "NO".into() }),
             tr.land_err_m
                 .map_or("-".into(), |e| format!("{:.2}", 100.0 * e / d_m)),
+            tr.land_vs_line_m
+                .map_or("-".into(), |e| format!("{:+.2}", 100.0 * e / d_m)),
+            tr.launch_speed_ratio
+                .map_or("-".into(), |r| format!("{r:.4}")),
             format!("{:.1}", tr.plan_ms),
         ]);
     }
@@ -351,6 +379,10 @@ pub fn reproduce(settings: &Settings) -> Result<Vec<Headline>> {
         .filter_map(|t| Some(t.land_err_m? / if t.sweep == "gap" { t.value } else { 3.0 }))
         .fold(f64::NAN, f64::max);
     let mean_ms = crate::report::mean(jumps.iter().map(|t| t.plan_ms));
+    let worst_launch = jumps
+        .iter()
+        .filter_map(|t| Some((t.launch_speed_ratio? - 1.0).abs()))
+        .fold(f64::NAN, f64::max);
     let note = if settings.quick { "quick settings" } else { "" };
     let headlines = vec![
         Headline::new(
@@ -381,11 +413,19 @@ pub fn reproduce(settings: &Settings) -> Result<Vec<Headline>> {
         )
         .note(note),
         Headline::new(
-            "worst landing error (% of d)",
+            "worst flight error (% of d)",
             Some(100.0 * worst_land),
             None,
             "< 5",
             Some(worst_land < 0.05),
+        )
+        .note(note),
+        Headline::new(
+            "worst launch speed error against the plan (%)",
+            Some(100.0 * worst_launch),
+            None,
+            "-",
+            None,
         )
         .note(note),
         Headline::new(
@@ -456,9 +496,19 @@ pub fn reproduce(settings: &Settings) -> Result<Vec<Headline>> {
             .collect();
         ctrl_panel = ctrl_panel.series(Series::line(format!("d = {} m", t.value), pts).colour(i));
     }
-    Figure::new("evr-jump", 1)
+    let mut traj_panel = Panel::new("jump trajectories vs gap (Fig. 3.11)", "x (m)", "z (m)");
+    for (i, t) in jumps
+        .iter()
+        .filter(|t| t.sweep == "gap" && !t.trajectory.is_empty())
+        .enumerate()
+    {
+        traj_panel = traj_panel
+            .series(Series::line(format!("d = {} m", t.value), t.trajectory.clone()).colour(i));
+    }
+    Figure::new("evr-jump", 2)
+        .panel(traj_panel)
         .panel(ctrl_panel)
-        .write_png(settings.out.join("fig3_11.png"), (800, 500))
+        .write_png(settings.out.join("fig3_11.png"), (1200, 500))
         .context("writing fig3_11.png")?;
     write_json(
         &settings.out.join("results.json"),

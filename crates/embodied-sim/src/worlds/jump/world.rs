@@ -37,6 +37,13 @@ pub struct JumpWorldParams {
     pub fps: f64,
     /// Columns of the image rendered around the centre (the detector needs only a few).
     pub render_columns: usize,
+    /// Rays per pixel along each axis: a pixel's colour is the mean over `n x n` rays,
+    /// so a line thinner than a pixel (0.17 px at 3 m) shows as its covered fraction,
+    /// as on a real sensor, to within `1/n` of a pixel.
+    pub supersample: usize,
+    /// Standard deviation of the lens's Gaussian point-spread function along the
+    /// image's y axis (px); 0 renders the pixel-sharp image the dissertation quantizes.
+    pub lens_blur_px: f64,
     /// Body mass (kg).
     pub body_mass_kg: f64,
     /// Legs and feet (kg).
@@ -68,6 +75,8 @@ impl Default for JumpWorldParams {
             vfov_deg: 90.0,
             fps: 60.0,
             render_columns: 8,
+            supersample: 12,
+            lens_blur_px: 0.7,
             body_mass_kg: 10.0,
             leg_mass_kg: 0.22,
             stroke_min_m: 0.1,
@@ -98,6 +107,8 @@ pub struct JumpOutcome {
     pub launch_x_m: f64,
     /// Launch height (m).
     pub launch_z_m: f64,
+    /// The body's velocity `(x, z)` when the legs were switched off (m/s).
+    pub launch_velocity_mps: (f64, f64),
     /// Body x when its centre came back down to the launch height (m), if it has.
     pub return_x_m: Option<f64>,
     /// Take-off time (s): the foot left the near platform.
@@ -130,6 +141,7 @@ pub struct JumpWorld {
     contact: Option<Surface>,
     outcome: JumpOutcome,
     image: RgbImage,
+    trajectory: Vec<(f64, f64)>,
 }
 
 fn f(x: f64) -> f32 {
@@ -171,8 +183,10 @@ impl JumpWorld {
         physics.gravity = Vector::new(0.0, 0.0, -f(p.gravity_mps2));
         physics.integration_parameters.dt = f(p.dt_s);
         let foot_r = 0.05;
+        // The line in the middle of the far platform (3.4.4), which spans 0.6 d: a jump
+        // that lands more than 0.3 d short or long of the line falls into the pit.
         let (near_edge, line_x) = (0.3, p.line_distance_m);
-        let far_start = line_x - 0.3 * p.line_distance_m;
+        let (far_start, far_end) = (line_x - 0.3 * line_x, line_x + 0.3 * line_x);
         // Platforms: boxes with their tops at z = 0; the pit floor 3 m below.
         let mut ground = |x0: f64, x1: f64, top: f64, surface: Surface| {
             let half = Vector::new(f(0.5 * (x1 - x0)), 5.0, 0.5);
@@ -184,7 +198,7 @@ impl JumpWorld {
         };
         let grounds = [
             ground(-10.0, near_edge, 0.0, Surface::Near),
-            ground(far_start, line_x + 20.0, 0.0, Surface::Far),
+            ground(far_start, far_end, 0.0, Surface::Far),
             ground(-10.0, line_x + 20.0, -3.0, Surface::Pit),
         ];
         let ext = p.stroke_min_m;
@@ -223,14 +237,7 @@ impl JumpWorld {
             .contacts_enabled(false)
             .build();
         physics.insert_impulse_joint(body, foot, joint);
-        let camera = LineCamera::new(
-            p.resolution_px,
-            p.vfov_deg.to_radians(),
-            p.render_columns,
-            far_start,
-            line_x,
-            p.line_width_m,
-        )?;
+        let camera = LineCamera::new(&p, (far_start, far_end), line_x)?;
         Ok(Self {
             p,
             physics,
@@ -256,12 +263,14 @@ impl JumpWorld {
             outcome: JumpOutcome {
                 launch_x_m: 0.0,
                 launch_z_m: 0.0,
+                launch_velocity_mps: (0.0, 0.0),
                 return_x_m: None,
                 takeoff_s: None,
                 landing: None,
                 landing_foot_x_m: None,
             },
             image: RgbImage::new(1, 1, [0; 3])?,
+            trajectory: Vec::new(),
         })
     }
 
@@ -299,6 +308,12 @@ impl JumpWorld {
     /// The jump as seen so far.
     pub fn outcome(&self) -> JumpOutcome {
         self.outcome
+    }
+
+    /// The body centre's `(x, z)` (m) every 10 ms from the moment the legs are tilted
+    /// (the jump phase; Fig. 3.11's trajectories).
+    pub fn jump_trajectory_m(&self) -> &[(f64, f64)] {
+        &self.trajectory
     }
 
     fn foot_surface(&self) -> Option<Surface> {
@@ -370,6 +385,9 @@ impl JumpWorld {
             }
         }
         self.contact = surface;
+        if self.tilt_rad != 0.0 && self.step % 10 == 0 {
+            self.trajectory.push((now.x, now.z));
+        }
         if !self.legs_on
             && self.outcome.return_x_m.is_none()
             && before.z >= self.outcome.launch_z_m
@@ -432,6 +450,8 @@ impl Actuator for JumpWorld {
                         let x = self.body_position_m();
                         self.outcome.launch_x_m = x.x;
                         self.outcome.launch_z_m = x.z;
+                        let v = self.physics.bodies[self.body].linvel();
+                        self.outcome.launch_velocity_mps = (f64::from(v.x), f64::from(v.z));
                     }
                     self.legs_on = on;
                 }
