@@ -98,6 +98,24 @@ pub fn error_chain(error: &anyhow::Error) -> String {
     line
 }
 
+/// The headline figures of an experiment as a table: figure, ours, the dissertation's,
+/// goal, met; values with `decimals` decimals, `-` where there is none.
+pub fn headline_table(headlines: &[crate::experiments::Headline], decimals: usize) -> String {
+    let value = |v: Option<f64>| v.map_or("-".into(), |v| format!("{v:.decimals$}"));
+    let mut t = Table::new(["figure", "ours", "dissertation", "goal", "met"]).left_aligned(1);
+    for h in headlines {
+        t.row([
+            h.figure.clone(),
+            value(h.ours),
+            value(h.dissertation),
+            h.goal.clone(),
+            h.met
+                .map_or("-".into(), |m| if m { "yes" } else { "no" }.to_string()),
+        ]);
+    }
+    t.render()
+}
+
 /// The mean of `values`, `None` when there are none.
 pub fn mean(values: impl IntoIterator<Item = f64>) -> Option<f64> {
     let (s, n) = values
@@ -107,24 +125,35 @@ pub fn mean(values: impl IntoIterator<Item = f64>) -> Option<f64> {
 }
 
 /// The progress bar every experiment draws on stderr: `msg [=====>   ] pos/len unit,
-/// rate, eta`; hidden when `show` is false. `len: None` (a stream of unknown length)
-/// gives a counter instead of a bar.
+/// rate, eta` on a terminal; when stderr is not a terminal (a pipe, a CI log) the same
+/// figures as one plain line every [`PLAIN_PROGRESS_EVERY`]; hidden when `show` is false.
+/// `len: None` (a stream of unknown length) gives a counter instead of a bar.
 pub fn progress(len: Option<u64>, msg: &str, unit: &str, show: bool) -> ProgressBar {
+    use std::io::IsTerminal as _;
     if !show {
         return ProgressBar::hidden();
     }
-    let (pb, template) = match len {
-        Some(n) => (
-            ProgressBar::new(n),
-            format!(
-                "{{msg}} [{{bar:30}}] {{pos}}/{{len}} {unit}, {{per_sec}}, {{elapsed}} eta {{eta}}"
-            ),
-        ),
-        None => (
-            ProgressBar::new_spinner(),
-            format!("{{msg}} {{spinner}} {{pos}} {unit}, {{per_sec}}, {{elapsed}}"),
-        ),
+    let terminal = std::io::stderr().is_terminal();
+    let pb = match len {
+        Some(n) => ProgressBar::new(n),
+        None => ProgressBar::new_spinner(),
     };
+    let template = match (len.is_some(), terminal) {
+        (true, true) => format!(
+            "{{msg}} [{{bar:30}}] {{pos}}/{{len}} {unit}, {{per_sec}}, {{elapsed}} eta {{eta}}"
+        ),
+        (false, true) => format!("{{msg}} {{spinner}} {{pos}} {unit}, {{per_sec}}, {{elapsed}}"),
+        (true, false) => format!(
+            "{{msg}}: {{pos}}/{{len}} {unit} ({{percent}} %), {{per_sec}}, {{elapsed}} elapsed, eta {{eta}}"
+        ),
+        (false, false) => format!("{{msg}}: {{pos}} {unit}, {{per_sec}}, {{elapsed}} elapsed"),
+    };
+    if !terminal {
+        pb.set_draw_target(indicatif::ProgressDrawTarget::term_like_with_hz(
+            Box::new(PlainLines::default()),
+            1,
+        ));
+    }
     pb.set_style(
         ProgressStyle::with_template(&template)
             .unwrap_or_else(|_| ProgressStyle::default_bar())
@@ -132,6 +161,57 @@ pub fn progress(len: Option<u64>, msg: &str, unit: &str, show: bool) -> Progress
     );
     pb.set_message(msg.to_string());
     pb
+}
+
+/// How often [`progress`] prints its line when stderr is not a terminal.
+pub const PLAIN_PROGRESS_EVERY: std::time::Duration = std::time::Duration::from_secs(5);
+
+/// A draw target for a pipe: each drawn state as one line on stderr, at most one per
+/// [`PLAIN_PROGRESS_EVERY`] (the first at once); cursor moves and clears are ignored.
+#[derive(Debug, Default)]
+struct PlainLines {
+    last: std::sync::Mutex<Option<std::time::Instant>>,
+}
+
+impl indicatif::TermLike for PlainLines {
+    fn width(&self) -> u16 {
+        160
+    }
+    fn move_cursor_up(&self, _: usize) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn move_cursor_down(&self, _: usize) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn move_cursor_right(&self, _: usize) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn move_cursor_left(&self, _: usize) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn write_line(&self, s: &str) -> std::io::Result<()> {
+        self.write_str(s)
+    }
+    fn write_str(&self, s: &str) -> std::io::Result<()> {
+        use std::io::Write as _;
+        let line = s.trim_end();
+        if line.is_empty() {
+            return Ok(());
+        }
+        let mut last = self.last.lock().unwrap_or_else(|p| p.into_inner());
+        let now = std::time::Instant::now();
+        if last.is_some_and(|t| now.duration_since(t) < PLAIN_PROGRESS_EVERY) {
+            return Ok(());
+        }
+        *last = Some(now);
+        writeln!(std::io::stderr(), "{line}")
+    }
+    fn clear_line(&self) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn flush(&self) -> std::io::Result<()> {
+        Ok(())
+    }
 }
 
 /// Writes `value` as pretty JSON to `path`, creating parent folders.
