@@ -1,15 +1,13 @@
 //! `evr-clear`: uncalibrated clearing in simulation (chapter 3, Table 3.2, Fig. 3.6).
 //!
 //! ```text
-//! cargo run --release --bin evr-clear -- [--quick] [--seed N] [--trials N] [--turning-radius-cm R] [--out DIR]
+//! cargo run --release --bin evr-clear -- [--quick] [--seed N] [--trials N] [--turning-radius-cm R] [-o DIR] [--force]
 //! ```
-
-use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Parser;
-use embodied::experiments::{Settings, evr_clear};
-use embodied::report::Table;
+use embodied::cli::{self, OutArgs, flag};
+use embodied::experiments::evr_clear;
 
 /// Uncalibrated clearing (Fig. 3.6) on a simulated RoboMaster-like base: the robot
 /// measures its width by touching, oscillates in front of an opening between two blue
@@ -20,7 +18,7 @@ use embodied::report::Table;
 /// and sweeps openings from 0.7x to 1.5x the body's width. Writes results.json and
 /// figures (Figs. 3.7, 3.8) into --out.
 #[derive(Parser, Debug)]
-#[command(name = "evr-clear", version, about, long_about)]
+#[command(name = "evr-clear", version, about, long_about, after_help = cli::AFTER_HELP, allow_negative_numbers = true)]
 struct Args {
     /// Small settings (b = 1, the 37.5 cm opening, one sweep point, a 384x216 camera):
     /// for tests and CI.
@@ -29,39 +27,36 @@ struct Args {
     /// Seed of the image noise and opening placement.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Trials per Table 3.2 cell (default 5, 1 with --quick).
+    /// Trials per Table 3.2 cell, at least 1 (default 5, 1 with --quick).
     #[arg(long)]
     trials: Option<usize>,
-    /// Distance of the camera's optical centre from its pan axis (cm). 0 (a nodal mount)
-    /// lets the touches see the full body width; the dissertation's mount had 3.15.
+    /// Distance of the camera's optical centre from its pan axis (cm, 0 to 20). 0 (a
+    /// nodal mount) lets the touches see the full body width; the dissertation's mount
+    /// had 3.15.
     #[arg(long, default_value_t = 0.0)]
     turning_radius_cm: f64,
-    /// Output folder.
-    #[arg(short = 'o', long, default_value = "results/evr-clear")]
-    out: PathBuf,
+    #[command(flatten)]
+    out: OutArgs,
 }
 
-fn main() -> Result<()> {
+fn run() -> Result<()> {
     let args = Args::parse();
-    let settings = Settings {
-        quick: args.quick,
-        seed: args.seed,
-        out: args.out,
-    };
-    let trials = args.trials.unwrap_or(if args.quick { 1 } else { 5 });
-    let headlines = evr_clear::run(&settings, trials, args.turning_radius_cm / 100.0)?;
-    let mut t = Table::new(["figure", "ours", "dissertation", "goal", "met"]).left_aligned(1);
-    for h in &headlines {
-        t.row([
-            h.figure.clone(),
-            h.ours.map_or("-".into(), |v| format!("{v:.2}")),
-            h.dissertation.map_or("-".into(), |v| format!("{v:.2}")),
-            h.goal.clone(),
-            h.met
-                .map_or("-".into(), |m| if m { "yes".into() } else { "no".into() }),
-        ]);
-    }
-    println!("{}", t.render());
-    println!("results in {}", settings.out.display());
-    Ok(())
+    let trials = flag("--trials", "").count(
+        args.trials.unwrap_or(if args.quick { 1 } else { 5 }),
+        1,
+        usize::MAX,
+    )?;
+    let radius_cm = flag("--turning-radius-cm", "cm").within(args.turning_radius_cm, 0.0, 20.0)?;
+    cli::run_experiment(
+        "evr-clear",
+        &args.out,
+        args.quick,
+        args.seed,
+        2,
+        |settings| evr_clear::run(settings, trials, radius_cm / 100.0),
+    )
+}
+
+fn main() -> std::process::ExitCode {
+    cli::run_main("evr-clear", run)
 }

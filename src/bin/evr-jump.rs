@@ -2,7 +2,7 @@
 //! and `evr-jump plan`, a jump plan from a measurement log recorded elsewhere.
 //!
 //! ```text
-//! cargo run --release --bin evr-jump -- [--quick] [--seed N] [--out DIR]
+//! cargo run --release --bin evr-jump -- [--quick] [--seed N] [-o DIR] [--force]
 //! cargo run --release --bin evr-jump -- plan --log FILE.csv --launch-angle-deg 70 --json plan.json
 //! ```
 
@@ -10,8 +10,8 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
-use embodied::experiments::{Settings, evr_jump};
-use embodied::report::{Table, error_chain, write_json};
+use embodied::cli::{self, OutArgs, OutFile, flag};
+use embodied::experiments::evr_jump;
 
 /// Uncalibrated jumping: a robot that knows neither its mass, leg strength, actuator lag,
 /// gravity nor the gap oscillates for 10 s watching a red line on the far platform,
@@ -19,7 +19,7 @@ use embodied::report::{Table, error_chain, write_json};
 /// (3.23, 3.17) and jumps with a minimum-total-variation push (3.24, 3.25). By default
 /// runs the sweeps of Figs. 3.11/3.12 and writes results.json and figures into --out.
 #[derive(Parser, Debug)]
-#[command(name = "evr-jump", version, about, long_about)]
+#[command(name = "evr-jump", version, about, long_about, after_help = cli::AFTER_HELP)]
 struct Args {
     #[command(subcommand)]
     command: Option<Command>,
@@ -29,9 +29,8 @@ struct Args {
     /// Seed of the renderer's noise.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Output folder.
-    #[arg(short = 'o', long, default_value = "results/evr-jump")]
-    out: PathBuf,
+    #[command(flatten)]
+    out: OutArgs,
 }
 
 #[derive(Subcommand, Debug)]
@@ -44,10 +43,10 @@ enum Command {
         /// The measurement log (CSV).
         #[arg(long)]
         log: PathBuf,
-        /// Launch angle above the horizontal (deg).
+        /// Launch angle above the horizontal (deg, strictly between 0 and 90).
         #[arg(long, default_value_t = 70.0)]
         launch_angle_deg: f64,
-        /// Where to write the plan.
+        /// Where to write the plan (replaced at the end; its folder is checked first).
         #[arg(long)]
         json: PathBuf,
     },
@@ -61,8 +60,10 @@ fn run() -> Result<()> {
         json,
     }) = args.command
     {
-        let plan = evr_jump::plan_file::plan_from_log(&log, launch_angle_deg)?;
-        write_json(&json, &plan)?;
+        let angle_deg = flag("--launch-angle-deg", "deg").between(launch_angle_deg, 0.0, 90.0)?;
+        let json = OutFile::prepare("--json", &json)?;
+        let plan = evr_jump::plan_file::plan_from_log(&log, angle_deg)?;
+        json.write_json(&plan)?;
         println!(
             "d = {:.4}, g_b = {:.4} (embodied), v_launch = {:.4}, d_m = {:.4}, {} control steps of {} s; QP {:.1} ms -> {}",
             plan.d_embodied,
@@ -72,34 +73,20 @@ fn run() -> Result<()> {
             plan.ctrl.len(),
             plan.dt_s,
             plan.qp_ms,
-            json.display()
+            json.path().display()
         );
         return Ok(());
     }
-    let settings = Settings {
-        quick: args.quick,
-        seed: args.seed,
-        out: args.out,
-    };
-    let headlines = evr_jump::reproduce(&settings)?;
-    let mut t = Table::new(["figure", "ours", "dissertation", "goal", "met"]).left_aligned(1);
-    for h in &headlines {
-        t.row([
-            h.figure.clone(),
-            h.ours.map_or("-".into(), |v| format!("{v:.4}")),
-            h.dissertation.map_or("-".into(), |v| format!("{v:.4}")),
-            h.goal.clone(),
-            h.met
-                .map_or("-".into(), |m| if m { "yes".into() } else { "no".into() }),
-        ]);
-    }
-    println!("{}", t.render());
-    Ok(())
+    cli::run_experiment(
+        "evr-jump",
+        &args.out,
+        args.quick,
+        args.seed,
+        4,
+        |settings| evr_jump::reproduce(settings),
+    )
 }
 
-fn main() {
-    if let Err(e) = run() {
-        eprintln!("evr-jump: {}", error_chain(&e));
-        std::process::exit(1);
-    }
+fn main() -> std::process::ExitCode {
+    cli::run_main("evr-jump", run)
 }

@@ -1,15 +1,13 @@
 //! `evr-touch`: uncalibrated touching in simulation (chapter 3, Tables 3.1 and 3.2).
 //!
 //! ```text
-//! cargo run --release --bin evr-touch -- [--quick] [--seed N] [--trials N] [--out DIR]
+//! cargo run --release --bin evr-touch -- [--quick] [--seed N] [--trials N] [-o DIR] [--force]
 //! ```
-
-use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Parser;
-use embodied::experiments::{Settings, evr_touch};
-use embodied::report::Table;
+use embodied::cli::{self, OutArgs, flag};
+use embodied::experiments::evr_touch;
 
 /// Uncalibrated touching (Fig. 3.2) on a simulated RoboMaster-like base: an open-loop
 /// 1/3 Hz oscillation for 10 s, the target's width in embodied units from (3.11) over a
@@ -20,7 +18,7 @@ use embodied::report::Table;
 /// Table 3.2 (3.75, 7.5, 15 cm at 150 cm). Writes results.json and the figures
 /// (Figs. 3.3-3.5, 3.9) into --out and prints our table beside the dissertation's.
 #[derive(Parser, Debug)]
-#[command(name = "evr-touch", version, about, long_about)]
+#[command(name = "evr-touch", version, about, long_about, after_help = cli::AFTER_HELP)]
 struct Args {
     /// Small settings (one cell, one trial, a 384x216 camera): for tests and CI.
     #[arg(long)]
@@ -28,35 +26,30 @@ struct Args {
     /// Seed of the image noise and target placement.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Trials per cell (default 5, 1 with --quick).
+    /// Trials per cell, at least 1 (default 5, 1 with --quick).
     #[arg(long)]
     trials: Option<usize>,
-    /// Output folder.
-    #[arg(short = 'o', long, default_value = "results/evr-touch")]
-    out: PathBuf,
+    #[command(flatten)]
+    out: OutArgs,
 }
 
-fn main() -> Result<()> {
+fn run() -> Result<()> {
     let args = Args::parse();
-    let settings = Settings {
-        quick: args.quick,
-        seed: args.seed,
-        out: args.out,
-    };
-    let trials = args.trials.unwrap_or(if args.quick { 1 } else { 5 });
-    let headlines = evr_touch::run(&settings, trials)?;
-    let mut t = Table::new(["figure", "ours", "dissertation", "goal", "met"]).left_aligned(1);
-    for h in &headlines {
-        t.row([
-            h.figure.clone(),
-            h.ours.map_or("-".into(), |v| format!("{v:.2}")),
-            h.dissertation.map_or("-".into(), |v| format!("{v:.2}")),
-            h.goal.clone(),
-            h.met
-                .map_or("-".into(), |m| if m { "yes".into() } else { "no".into() }),
-        ]);
-    }
-    println!("{}", t.render());
-    println!("results in {}", settings.out.display());
-    Ok(())
+    let trials = flag("--trials", "").count(
+        args.trials.unwrap_or(if args.quick { 1 } else { 5 }),
+        1,
+        usize::MAX,
+    )?;
+    cli::run_experiment(
+        "evr-touch",
+        &args.out,
+        args.quick,
+        args.seed,
+        2,
+        |settings| evr_touch::run(settings, trials),
+    )
+}
+
+fn main() -> std::process::ExitCode {
+    cli::run_main("evr-touch", run)
 }

@@ -10,7 +10,8 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use clap::Parser;
-use embodied::report::{Table, machine_description, progress, write_json};
+use embodied::cli::{self, OutFile, flag};
+use embodied::report::{Table, machine_description, progress};
 use indicatif::ProgressBar;
 use lk_tracker::basin::{self, BasinConfig, WarpKind};
 use lk_tracker::synth::{self, Problem, add_gaussian_noise, corner_rms_px};
@@ -28,24 +29,25 @@ use serde::Serialize;
 /// (chapter 2); homography on a 320x240 frame with 10% margins (chapter 4); rotation on a
 /// full 320x180 frame (chapter 5); translation on a 31x31 patch.
 #[derive(Parser, Debug)]
-#[command(name = "lk-bench", version, about, long_about)]
+#[command(name = "lk-bench", version, about, long_about, after_help = cli::AFTER_HELP)]
 struct Args {
-    /// Write every figure of the table as JSON to this file.
+    /// Write every figure of the table as JSON to this file (its folder is checked before
+    /// the work; the file is replaced at the end).
     #[arg(long)]
     json: Option<PathBuf>,
     /// Seed of the textures, true warps, initial guesses and noise.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Image pairs per warp.
+    /// Image pairs per warp (at least 1).
     #[arg(long, default_value_t = 8)]
     pairs: usize,
-    /// Time spent timing each pair (seconds).
+    /// Time spent timing each pair (s, above 0 and at most 60).
     #[arg(long, default_value_t = 0.25)]
     seconds_per_pair: f64,
     /// Also measure the basin of convergence (slower: a few minutes in release mode).
     #[arg(long)]
     basin: bool,
-    /// Trials per basin magnitude.
+    /// Trials per basin magnitude (at least 1).
     #[arg(long, default_value_t = 40)]
     trials: usize,
     /// Small settings for a smoke test (2 pairs, short timing, 8 basin trials).
@@ -107,11 +109,8 @@ struct Results {
 const NOISE_SIGMA: f64 = 2.0 / 255.0;
 const WARM_OFFSET_PX: f64 = 0.5;
 
-fn main() {
-    if let Err(e) = run() {
-        eprintln!("lk-bench: error: {}", embodied::report::error_chain(&e));
-        std::process::exit(1);
-    }
+fn main() -> std::process::ExitCode {
+    cli::run_main("lk-bench", run)
 }
 
 fn run() -> Result<()> {
@@ -121,11 +120,14 @@ fn run() -> Result<()> {
         args.seconds_per_pair = args.seconds_per_pair.min(0.02);
         args.trials = args.trials.min(8);
     }
-    anyhow::ensure!(args.pairs > 0, "--pairs must be at least 1");
-    anyhow::ensure!(
-        args.seconds_per_pair > 0.0 && args.seconds_per_pair.is_finite(),
-        "--seconds-per-pair must be positive"
-    );
+    flag("--pairs", "").count(args.pairs, 1, usize::MAX)?;
+    flag("--trials", "").count(args.trials, 1, usize::MAX)?;
+    flag("--seconds-per-pair", "s").positive_up_to(args.seconds_per_pair, 60.0)?;
+    let json = args
+        .json
+        .as_deref()
+        .map(|path| OutFile::prepare("--json", path))
+        .transpose()?;
     if cfg!(debug_assertions) {
         eprintln!("lk-bench: note: a debug build; run with --release for meaningful speed figures");
     }
@@ -272,7 +274,7 @@ fn run() -> Result<()> {
         print!("{}", table.render());
     }
 
-    if let Some(path) = &args.json {
+    if let Some(json) = &json {
         let results = Results {
             binary: "lk-bench",
             machine: machine_description(),
@@ -284,8 +286,8 @@ fn run() -> Result<()> {
             warps,
             basin: basin_reports,
         };
-        write_json(path, &results)?;
-        eprintln!("lk-bench: wrote {}", path.display());
+        json.write_json(&results)?;
+        eprintln!("lk-bench: wrote {}", json.path().display());
     }
     Ok(())
 }

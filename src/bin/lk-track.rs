@@ -10,6 +10,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::{Parser, ValueEnum};
+use embodied::cli::{self, flag};
 use embodied_core::camera::Pinhole;
 use embodied_core::image::{GrayImage, load_gray};
 use lk_tracker::{
@@ -47,9 +48,10 @@ enum SelectArg {
 ///
 /// Pixel coordinates put pixel centres on integers (OpenCV's convention). The corners
 /// reported are the points (x,y), (x+w,y), (x+w,y+h), (x,y+h) of the rectangle mapped by
-/// the estimated warp into the image.
+/// the estimated warp into the image. A solve that ends without a usable estimate
+/// (diverged, insufficient texture, left the image) prints its JSON and exits 1.
 #[derive(Parser, Debug)]
-#[command(name = "lk-track", version, about, long_about)]
+#[command(name = "lk-track", version, about, long_about, after_help = cli::AFTER_HELP, allow_negative_numbers = true)]
 struct Args {
     /// Warp model.
     #[arg(long, value_enum)]
@@ -61,7 +63,7 @@ struct Args {
     #[arg(long)]
     image: PathBuf,
     /// Template rectangle x,y,w,h in pixels (default: the whole template image).
-    #[arg(long, value_parser = parse_rect)]
+    #[arg(long, value_parser = cli::check::parse_rect)]
     rect: Option<Rect>,
     /// Use N template pixels (regular subsample unless --select says otherwise).
     #[arg(long)]
@@ -69,7 +71,7 @@ struct Args {
     /// How template pixels are chosen (default: subsample with --pixels, else all).
     #[arg(long, value_enum)]
     select: Option<SelectArg>,
-    /// Focal length in x (pixels); required for --warp rotation.
+    /// Focal length in x (pixels, above 0 and at most 1e6); required for --warp rotation.
     #[arg(long)]
     fx: Option<f64>,
     /// Focal length in y (pixels); default: fx.
@@ -84,10 +86,11 @@ struct Args {
     /// Initial warp parameters, comma separated (as printed in "params").
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     init: Option<Vec<f64>>,
-    /// Coarse-to-fine pyramid levels (1 = no pyramid).
+    /// Coarse-to-fine pyramid levels (1 = no pyramid, at most 8).
     #[arg(long, default_value_t = 1)]
     pyramid: usize,
-    /// Huber loss threshold in intensity units (0..1); default: plain least squares.
+    /// Huber loss threshold in intensity units (above 0, at most 1); default: plain least
+    /// squares.
     #[arg(long)]
     huber: Option<f64>,
     /// Also estimate a gain and bias (I = (1+g) T + b): robust to lighting changes.
@@ -96,45 +99,66 @@ struct Args {
     /// Template gradients by Sobel-3 instead of central differences.
     #[arg(long)]
     sobel: bool,
-    /// Maximum Gauss–Newton iterations per level.
+    /// Maximum Gauss–Newton iterations per level (at least 1).
     #[arg(long, default_value_t = 50)]
     max_iterations: usize,
 }
 
-fn parse_rect(s: &str) -> Result<Rect, String> {
-    let parts: Vec<&str> = s.split(',').collect();
-    if parts.len() != 4 {
-        return Err(format!("expected x,y,w,h (4 integers), got {s:?}"));
-    }
-    let mut v = [0usize; 4];
-    for (slot, p) in v.iter_mut().zip(&parts) {
-        *slot = p
-            .trim()
-            .parse()
-            .map_err(|_| format!("{p:?} is not a non-negative integer (in --rect {s:?})"))?;
-    }
-    if v[2] == 0 || v[3] == 0 {
-        return Err(format!(
-            "the rectangle must have a positive width and height, got {s:?}"
-        ));
-    }
-    Ok(Rect::new(v[0], v[1], v[2], v[3]))
+fn main() -> std::process::ExitCode {
+    cli::run_main("lk-track", run)
 }
 
-fn main() {
-    if let Err(e) = run() {
-        eprintln!("lk-track: error: {}", embodied::report::error_chain(&e));
-        std::process::exit(1);
+/// Every numeric flag in its range, before the images are read.
+fn check_flags(args: &Args) -> Result<()> {
+    flag("--pyramid", "").count(args.pyramid, 1, 8)?;
+    flag("--max-iterations", "").count(args.max_iterations, 1, usize::MAX)?;
+    if let Some(n) = args.pixels {
+        flag("--pixels", "px").count(n, 1, usize::MAX)?;
     }
+    if let Some(k) = args.huber {
+        flag("--huber", "").positive_up_to(k, 1.0)?;
+    }
+    for (name, v) in [("--fx", args.fx), ("--fy", args.fy)] {
+        if let Some(f) = v {
+            flag(name, "px").positive_up_to(f, 1e6)?;
+        }
+    }
+    for (name, v) in [("--cx", args.cx), ("--cy", args.cy)] {
+        if let Some(c) = v {
+            flag(name, "px").within(c, -1e6, 1e6)?;
+        }
+    }
+    if let Some(init) = &args.init {
+        if let Some(bad) = init.iter().find(|v| !v.is_finite()) {
+            bail!("--init must hold finite numbers, got {bad}");
+        }
+    }
+    Ok(())
 }
 
 fn run() -> Result<()> {
     let args = Args::parse();
+    check_flags(&args)?;
     let template = load_gray(&args.template).context("reading --template")?;
     let image = load_gray(&args.image).context("reading --image")?;
     let rect = args.rect.unwrap_or_else(|| Rect::full(&template));
     rect.check_inside(template.width(), template.height())
         .context("--rect does not fit inside the template image")?;
+    // Each pyramid level halves the rectangle; the coarsest must keep MIN_LEVEL_SIDE.
+    let min_side = lk_tracker::MIN_LEVEL_SIDE << (args.pyramid - 1);
+    if rect.width < min_side || rect.height < min_side {
+        bail!(
+            "--rect is {} x {} px; with --pyramid {} it must be at least {min_side} x {min_side} px{}",
+            rect.width,
+            rect.height,
+            args.pyramid,
+            if args.pyramid > 1 {
+                " (or give fewer pyramid levels)"
+            } else {
+                ""
+            }
+        );
+    }
 
     let selection = match (args.select, args.pixels) {
         (None | Some(SelectArg::All), None) => PixelSelection::All,
@@ -190,7 +214,21 @@ fn run() -> Result<()> {
         }
     }?;
     println!("{}", serde_json::to_string(&out)?);
-    Ok(())
+    match out["status"].as_str() {
+        Some("converged" | "max_iterations") => Ok(()),
+        Some("left_image") => cli::no_estimate(
+            "the solve left the image: too few template pixels warp inside it; give an --init \
+             nearer the template's position in the image, a smaller --rect or --pyramid 2-3",
+        ),
+        Some("insufficient_texture") => cli::no_estimate(
+            "the template rectangle has too little texture to align (its gradients are too \
+             weak or in one direction only); choose a --rect over edges or texture",
+        ),
+        other => cli::no_estimate(format!(
+            "the solve ended {}: no usable estimate; try --pyramid 2-3, --huber, or an --init closer to the answer",
+            other.unwrap_or("without a status")
+        )),
+    }
 }
 
 fn track<W: Warp>(

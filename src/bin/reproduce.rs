@@ -3,14 +3,14 @@
 //! figures.
 //!
 //! ```text
-//! cargo run --release --bin reproduce -- [--quick] [--seed N] [--out DIR] [--only NAME]
+//! cargo run --release --bin reproduce -- [--quick] [--seed N] [-o DIR] [--force] [--only NAME]
 //! ```
 
-use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::Result;
 use clap::Parser;
+use embodied::cli::{self, OutArgs};
 use embodied::experiments::{ALL, Headline, Settings};
 use embodied::report::{Table, machine_description, write_json};
 use serde::Serialize;
@@ -21,9 +21,10 @@ use serde::Serialize;
 /// Each experiment writes its own `results.json`, plots and logs into `OUT/<name>/`;
 /// `OUT/summary.json` collects the headline figures. An experiment that fails is reported
 /// and the others still run. The same experiments run alone, with all their options, as
-/// their own binaries (`ttcdist-trajectory --help`, ...).
+/// their own binaries (`ttcdist-trajectory --help`, ...). Exits 1 when an experiment
+/// failed or measured nothing (the summary says which).
 #[derive(Parser, Debug)]
-#[command(name = "reproduce", version, about, long_about)]
+#[command(name = "reproduce", version, about, long_about, after_help = cli::AFTER_HELP)]
 struct Args {
     /// Small settings (each experiment's `--quick`): a smoke run in minutes.
     #[arg(long)]
@@ -31,9 +32,8 @@ struct Args {
     /// Seed passed to every experiment.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Output folder.
-    #[arg(short = 'o', long, default_value = "results")]
-    out: PathBuf,
+    #[command(flatten)]
+    out: OutArgs,
     /// Run only the experiments whose name contains this (repeatable).
     #[arg(long)]
     only: Vec<String>,
@@ -69,7 +69,11 @@ fn fmt_value(v: Option<f64>) -> String {
     }
 }
 
-fn main() -> Result<()> {
+fn main() -> std::process::ExitCode {
+    cli::run_main("reproduce", run)
+}
+
+fn run() -> Result<()> {
     let args = Args::parse();
     if args.list {
         for e in ALL {
@@ -87,14 +91,14 @@ fn main() -> Result<()> {
             args.only
         );
     }
-    std::fs::create_dir_all(&args.out)?;
+    let out = args.out.prepare_or("results")?;
     let mut outcomes = Vec::new();
     for e in selected {
         eprintln!("== {} ({})", e.name, e.reproduces);
         let settings = Settings {
             quick: args.quick,
             seed: args.seed,
-            out: args.out.join(e.name),
+            out: out.path().join(e.name),
         };
         let start = Instant::now();
         let result = (e.run)(&settings);
@@ -178,8 +182,20 @@ fn main() -> Result<()> {
         machine: machine_description(),
         experiments: outcomes,
     };
-    let path = args.out.join("summary.json");
-    write_json(&path, &summary)?;
-    eprintln!("wrote {}", path.display());
+    write_json(&out.path().join("summary.json"), &summary)?;
+    let dir = out.commit()?;
+    eprintln!("wrote {}", dir.join("summary.json").display());
+    let failed: Vec<&str> = summary
+        .experiments
+        .iter()
+        .filter(|o| o.error.is_some() || o.headlines.iter().all(|h| h.ours.is_none()))
+        .map(|o| o.name)
+        .collect();
+    if !failed.is_empty() {
+        return cli::no_estimate(format!(
+            "{} failed or measured nothing (see the table)",
+            failed.join(", ")
+        ));
+    }
     Ok(())
 }

@@ -3,13 +3,12 @@
 //! {1, 2}.
 //!
 //! ```text
-//! cargo run --release --bin ttcdist-invariance -- [--quick] [--seed N] [--out DIR] [--b 1 --b 2]
+//! cargo run --release --bin ttcdist-invariance -- [--quick] [--seed N] [-o DIR] [--force] [--b 1 --b 2]
 //! ```
-
-use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Parser;
+use embodied::cli::{self, OutArgs, flag};
 use embodied::experiments::ttcdist_invariance::{
     InvarianceParams, headlines, print_table, run_all,
 };
@@ -23,7 +22,7 @@ use embodied::experiments::ttcdist_invariance::{
 /// The robot is a double integrator behind a 0.2 s transport delay and a 0.15 s
 /// first-order lag. Phi comes from the target's projected corners with pixel noise.
 #[derive(Parser, Debug)]
-#[command(name = "ttcdist-invariance", version, about, long_about)]
+#[command(name = "ttcdist-invariance", version, about, long_about, after_help = cli::AFTER_HELP, allow_negative_numbers = true)]
 struct Args {
     /// Shorter closed-loop time (12 s instead of 20 s).
     #[arg(long)]
@@ -31,21 +30,25 @@ struct Args {
     /// Seed of the pixel and IMU noise.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Output folder.
-    #[arg(short = 'o', long, default_value = "results/ttcdist-invariance")]
-    out: PathBuf,
-    /// Actuator gains to try (repeatable); default 1 and 2.
+    #[command(flatten)]
+    out: OutArgs,
+    /// Actuator gains to try (repeatable, each 0.1 to 10); default 1 and 2.
     #[arg(long = "b")]
     gains: Vec<f64>,
 }
 
-fn main() -> Result<()> {
+fn run() -> Result<()> {
     let args = Args::parse();
     let mut params = InvarianceParams::new(args.quick);
     if !args.gains.is_empty() {
+        for &b in &args.gains {
+            flag("--b", "").within(b, 0.1, 10.0)?;
+        }
         params.gains = args.gains.clone();
     }
-    let runs = run_all(&params, args.seed, args.quick, &args.out)?;
+    let out = args.out.prepare_or("results/ttcdist-invariance")?;
+    let runs = run_all(&params, args.seed, args.quick, out.path())?;
+    let dir = out.commit()?;
     print_table(&runs);
     for h in headlines(&runs, &params) {
         println!(
@@ -61,6 +64,10 @@ fn main() -> Result<()> {
             h.note
         );
     }
-    println!("wrote {}", args.out.display());
+    println!("wrote {}", dir.display());
     Ok(())
+}
+
+fn main() -> std::process::ExitCode {
+    cli::run_main("ttcdist-invariance", run)
 }

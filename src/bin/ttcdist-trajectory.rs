@@ -3,13 +3,14 @@
 //!
 //! ```text
 //! cargo run --release --bin ttcdist-trajectory -- [--quick] [--seed N] [--out DIR]
-//! cargo run --release --bin ttcdist-trajectory -- --euroc DIR [--patch x,y,w,h] --out DIR
+//! cargo run --release --bin ttcdist-trajectory -- --euroc DIR [--rect x,y,w,h] -o DIR
 //! ```
 
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::{Parser, ValueEnum};
+use embodied::cli::{self, OutArgs, flag};
 use embodied::experiments::ttcdist_trajectory::real::{RealConfig, Source, run_real};
 use embodied::experiments::ttcdist_trajectory::{
     Constraint, PhiSlant, PipelineParams, SyntheticConfig, constraint_name, headlines,
@@ -33,11 +34,16 @@ use lk_tracker::Rect;
 /// (seqN.png).
 ///
 /// On a real recording (--euroc DIR, or --mcap FILE --image-topic T --imu-topic T), the
-/// same pipeline runs on the camera and IMU; the patch is --patch x,y,w,h or the most
+/// same pipeline runs on the camera and IMU; the patch is --rect x,y,w,h or the most
 /// textured 100x100 window near the centre; writes phi.tum / tau.tum and the ATE when
-/// ground truth is present (EuRoC state_groundtruth_estimate0, or --pose-topic).
+/// ground truth is present (EuRoC state_groundtruth_estimate0, or --pose-topic). A run
+/// in which a constraint never produced a position (acceleration below the 2 m/s^2
+/// gate throughout, a one-frame recording) exits 1; so does one whose ground truth could
+/// not be aligned.
+///
+/// Without -o nothing is written.
 #[derive(Parser, Debug)]
-#[command(name = "ttcdist-trajectory", version, about, long_about)]
+#[command(name = "ttcdist-trajectory", version, about, long_about, after_help = cli::AFTER_HELP)]
 struct Args {
     /// Small settings for a smoke test: two 4 s sequences, no supersampling.
     #[arg(long)]
@@ -45,9 +51,8 @@ struct Args {
     /// Seed of the scenes, motions, image noise and IMU noise.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Output folder: results.json, TUM files, plots.
-    #[arg(short = 'o', long)]
-    out: Option<PathBuf>,
+    #[command(flatten)]
+    out: OutArgs,
     /// Number of synthetic sequences (1-10, from seq1).
     #[arg(long, default_value_t = 10)]
     sequences: usize,
@@ -73,9 +78,9 @@ struct Args {
     #[arg(long)]
     intrinsics: Option<PathBuf>,
     /// The tracked window in the first frame, x,y,w,h (pixels); automatic by default.
-    #[arg(long, value_parser = parse_rect)]
-    patch: Option<Rect>,
-    /// Stop a recording after this many frames.
+    #[arg(long = "rect", alias = "patch", value_parser = cli::check::parse_rect)]
+    rect: Option<Rect>,
+    /// Stop a recording after this many frames (at least 2).
     #[arg(long)]
     max_frames: Option<usize>,
     /// Read Phi from the affine as (2.3) literally (fronto-parallel plane, the
@@ -91,30 +96,22 @@ enum Which {
     Both,
 }
 
-fn parse_rect(s: &str) -> Result<Rect, String> {
-    let v: Vec<usize> = s
-        .split(',')
-        .map(|p| p.trim().parse::<usize>())
-        .collect::<Result<_, _>>()
-        .map_err(|_| format!("`{s}` is not x,y,w,h in whole pixels"))?;
-    match v.as_slice() {
-        &[x, y, w, h] if w > 0 && h > 0 => Ok(Rect::new(x, y, w, h)),
-        _ => Err(format!("`{s}` is not x,y,w,h with w, h > 0")),
-    }
-}
-
-fn main() {
-    if let Err(e) = run() {
-        eprintln!(
-            "ttcdist-trajectory: error: {}",
-            embodied::report::error_chain(&e)
-        );
-        std::process::exit(1);
-    }
+fn main() -> std::process::ExitCode {
+    cli::run_main("ttcdist-trajectory", run)
 }
 
 fn run() -> Result<()> {
     let args = Args::parse();
+    if let Some(n) = args.max_frames {
+        flag("--max-frames", "").count(n, 2, usize::MAX)?;
+    }
+    let sequences = flag("--sequences", "").count(args.sequences, 1, 10)?;
+    if let Some(p) = &args.intrinsics {
+        anyhow::ensure!(p.is_file(), "--intrinsics {}: no such file", p.display());
+    }
+    if args.mcap.is_some() && args.intrinsics.is_none() {
+        anyhow::bail!("--mcap needs --intrinsics FILE (camera_info, OpenCV or EuRoC YAML)");
+    }
     let constraints = match args.constraint {
         Which::Phi => vec![Constraint::Phi],
         Which::Tau => vec![Constraint::Tau],
@@ -146,17 +143,19 @@ fn run() -> Result<()> {
         }),
         (None, None) => None,
     };
+    let out = args.out.prepare()?;
     if let Some(source) = source {
         let config = RealConfig {
             constraints,
             params: params.clone(),
-            patch: args.patch,
+            patch: args.rect,
             intrinsics: args.intrinsics.clone(),
-            out: args.out.clone(),
+            out: out.as_ref().map(|o| o.path().to_path_buf()),
             progress: true,
             max_frames: args.max_frames,
         };
         let r = run_real(&source, &config)?;
+        let dir = out.map(cli::OutDir::commit).transpose()?;
         println!(
             "{}: {} frames ({:.1} fps), patch {:?}{}",
             r.source,
@@ -173,8 +172,11 @@ fn run() -> Result<()> {
             println!(
                 "{}-constraint: ATE {}, coverage {:.0} %, {} failed frames, {:.0} frames/s{}",
                 run.constraint,
-                run.ate_cm
-                    .map_or("- (no ground truth)".to_string(), |a| format!("{a:.2} cm")),
+                match (run.ate_cm, &run.ate_error) {
+                    (Some(a), _) => format!("{a:.2} cm"),
+                    (None, Some(e)) => format!("- (the alignment failed: {e})"),
+                    (None, None) => "- (no ground truth)".to_string(),
+                },
                 100.0 * run.coverage,
                 run.failed_frames,
                 run.fps,
@@ -183,19 +185,19 @@ fn run() -> Result<()> {
                     .map_or(String::new(), |e| format!(", first error: {e}"))
             );
         }
-        return Ok(());
+        if let Some(dir) = dir {
+            println!("wrote {}", dir.display());
+        }
+        return real_outcome(&r);
     }
-    anyhow::ensure!(
-        (1..=10).contains(&args.sequences),
-        "--sequences must be 1 to 10"
-    );
     let mut config = SyntheticConfig::new(args.quick, args.seed);
-    config.sequences = args.sequences;
+    config.sequences = sequences;
     config.constraints = constraints;
     config.params = params;
-    config.out = args.out.clone();
+    config.out = out.as_ref().map(|o| o.path().to_path_buf());
     config.progress = true;
     let results = run_synthetic(&config)?;
+    let dir = out.map(cli::OutDir::commit).transpose()?;
     println!(
         "ttcdist-trajectory: {} synthetic sequences (seed {}), constraints {}",
         results.sequences.len(),
@@ -222,8 +224,34 @@ fn run() -> Result<()> {
         ]);
     }
     print!("\n{}", t.render());
-    if let Some(out) = &args.out {
-        eprintln!("ttcdist-trajectory: wrote {}", out.display());
+    if let Some(dir) = dir {
+        eprintln!("ttcdist-trajectory: wrote {}", dir.display());
+    }
+    Ok(())
+}
+
+/// Exit status 1 (docs/cli.md) when a constraint estimated no position at all, or its
+/// ground truth could not be aligned.
+fn real_outcome(r: &embodied::experiments::ttcdist_trajectory::real::RealResults) -> Result<()> {
+    for run in &r.runs {
+        if run.coverage == 0.0 {
+            return cli::no_estimate(format!(
+                "the {}-constraint estimated no position in {} frames{}: the depth needs \
+                 acceleration above the 2 m/s^2 gate on some axis within the 2 s window (a \
+                 recording with more motion, or more frames)",
+                run.constraint,
+                r.frames,
+                run.first_error
+                    .as_ref()
+                    .map_or(String::new(), |e| format!(" (first error: {e})"))
+            ));
+        }
+        if let Some(e) = &run.ate_error {
+            return cli::no_estimate(format!(
+                "the {}-constraint's trajectory could not be aligned to the ground truth: {e}",
+                run.constraint
+            ));
+        }
     }
     Ok(())
 }

@@ -72,36 +72,29 @@ impl Flag<'_> {
         }
     }
 
+    /// `v` when `ok` (and finite), else the error that it must be `{words} lo and hi`.
+    fn range(&self, v: f64, ok: bool, words: &str, lo: f64, hi: f64) -> Result<f64, FlagError> {
+        if v.is_finite() && ok {
+            return Ok(v);
+        }
+        let (lo, hi) = (self.with_unit(number(lo)), self.with_unit(number(hi)));
+        self.fail(format!("{words} {lo} and {hi}"), number(v))
+    }
+
     /// `v`, which must lie in `lo..=hi`.
     pub fn within(&self, v: f64, lo: f64, hi: f64) -> Result<f64, FlagError> {
-        if v.is_finite() && (lo..=hi).contains(&v) {
-            Ok(v)
-        } else {
-            self.fail(
-                format!(
-                    "between {} and {}",
-                    self.with_unit(number(lo)),
-                    self.with_unit(number(hi))
-                ),
-                number(v),
-            )
-        }
+        self.range(v, (lo..=hi).contains(&v), "between", lo, hi)
     }
 
     /// `v`, which must lie strictly between `lo` and `hi`.
     pub fn between(&self, v: f64, lo: f64, hi: f64) -> Result<f64, FlagError> {
-        if v.is_finite() && v > lo && v < hi {
-            Ok(v)
-        } else {
-            self.fail(
-                format!(
-                    "strictly between {} and {}",
-                    self.with_unit(number(lo)),
-                    self.with_unit(number(hi))
-                ),
-                number(v),
-            )
-        }
+        self.range(v, v > lo && v < hi, "strictly between", lo, hi)
+    }
+
+    /// `v`, which must be above 0 and at most `hi` (a rate, a focal length, a duration).
+    pub fn positive_up_to(&self, v: f64, hi: f64) -> Result<f64, FlagError> {
+        self.above(v, 0.0)?;
+        self.within(v, 0.0, hi)
     }
 
     /// A count `n`, which must lie in `lo..=hi`.

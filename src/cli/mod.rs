@@ -65,6 +65,33 @@ pub fn require_estimates(headlines: &[crate::experiments::Headline]) -> anyhow::
     })
 }
 
+/// The body of an experiment binary (evr-touch, evr-clear, evr-jump, ...): prepares
+/// `out` (default `results/<name>`), runs `experiment` with the settings, commits the
+/// folder, prints the headline table (values with `decimals` decimals) and returns exit
+/// status 1 when no headline has a value ([`require_estimates`]).
+pub fn run_experiment(
+    name: &str,
+    out: &OutArgs,
+    quick: bool,
+    seed: u64,
+    decimals: usize,
+    experiment: impl FnOnce(
+        &crate::experiments::Settings,
+    ) -> anyhow::Result<Vec<crate::experiments::Headline>>,
+) -> anyhow::Result<()> {
+    let dir = out.prepare_or(&format!("results/{name}"))?;
+    let settings = crate::experiments::Settings {
+        quick,
+        seed,
+        out: dir.path().to_path_buf(),
+    };
+    let headlines = experiment(&settings)?;
+    let dir = dir.commit()?;
+    println!("{}", crate::report::headline_table(&headlines, decimals));
+    println!("results in {}", dir.display());
+    require_estimates(&headlines)
+}
+
 /// The exit status for a run's result (docs/cli.md): 0 ok, 1 no estimate, 2 error.
 pub fn exit_status(result: &anyhow::Result<()>) -> u8 {
     match result {

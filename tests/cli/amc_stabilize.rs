@@ -4,7 +4,6 @@
 //! truth: less normal flow than the input (saccade least), almost every pixel valid, the
 //! estimated angular velocity close to the true one, and, flown without translation, the
 //! estimated orientation within a fraction of a degree of the true one.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -221,7 +220,11 @@ fn rolling_shutter_readout_reaches_the_stabilizer_and_a_bad_one_is_an_error() {
     let bad = run_with("50", &dir.join("bad"));
     let stderr = String::from_utf8_lossy(&bad.stderr);
     assert!(!bad.status.success());
-    assert!(stderr.contains("rolling_shutter_readout_s"), "{stderr}");
+    assert!(
+        stderr
+            .contains("--rolling-shutter-ms 50 ms is longer than a frame at 30.00 fps (33.33 ms)"),
+        "{stderr}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -1,24 +1,18 @@
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! `evr-clear --quick` runs end to end: results.json has the opening cells and the
 //! decisions, and the decisions match the simulator's truth.
 
-use std::process::Command;
+use super::{read_json, run};
 
 #[test]
 fn evr_clear_quick_runs_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_evr-clear"))
-        .args(["--quick", "--seed", "2", "--out"])
-        .arg(dir.path())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let json: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.path().join("results.json")).unwrap()).unwrap();
+    let args = ["--quick", "--seed", "2", "--out"].map(std::ffi::OsStr::new);
+    run(
+        env!("CARGO_BIN_EXE_evr-clear"),
+        args.iter().copied().chain([dir.path().as_os_str()]),
+    )
+    .ok();
+    let json = read_json(&dir.path().join("results.json"));
     let cells = json["cells"].as_array().unwrap();
     assert!(!cells.is_empty());
     for c in cells {

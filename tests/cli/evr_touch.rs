@@ -1,25 +1,20 @@
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 //! `evr-touch --quick` runs end to end and writes a results.json with the table's cells.
 
-use std::process::Command;
+use super::{read_json, run};
 
 #[test]
 fn evr_touch_quick_runs_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_evr-touch"))
-        .args(["--quick", "--seed", "3", "--out"])
-        .arg(dir.path())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "stderr: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("Table 3.1"), "{stdout}");
-    let json: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.path().join("results.json")).unwrap()).unwrap();
+    let args = ["--quick", "--seed", "3", "--out"].map(std::ffi::OsStr::new);
+    let r = run(
+        env!("CARGO_BIN_EXE_evr-touch"),
+        args.iter().copied().chain([dir.path().as_os_str()]),
+    )
+    .ok();
+    assert!(r.stdout.contains("Table 3.1"), "{}", r.stdout);
+    // Class 9 (docs/cli.md): the progress reaches a pipe as a plain line.
+    assert!(r.stderr.contains("evr_touch: 0/1 trials"), "{}", r.stderr);
+    let json = read_json(&dir.path().join("results.json"));
     assert_eq!(json["seed"], 3);
     let cells = json["cells"].as_array().unwrap();
     assert!(!cells.is_empty());

@@ -1,34 +1,25 @@
 //! End-to-end test of `lk-bench --quick --json`: the file has every warp with its figures,
 //! and the accuracy goals of the issue hold on the seeded pairs (corner RMS < 0.02 px
 //! noise-free, < 0.1 px with noise sigma 2/255, against the synthetic ground truth).
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::process::Command;
+use super::{read_json, run};
 
 #[test]
 fn quick_run_writes_every_warp_and_meets_the_accuracy_goals() {
-    let dir = std::env::temp_dir().join(format!("embodied-lk-bench-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let json_path = dir.join("lk.json");
-    let out = Command::new(env!("CARGO_BIN_EXE_lk-bench"))
-        .args([
-            "--quick",
-            "--seed",
-            "3",
-            "--json",
-            json_path.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let dir = tempfile::tempdir().unwrap();
+    let json_path = dir.path().join("lk.json");
+    let args = ["--quick", "--seed", "3", "--json"].map(std::ffi::OsStr::new);
+    let r = run(
+        env!("CARGO_BIN_EXE_lk-bench"),
+        args.iter().copied().chain([json_path.as_os_str()]),
+    )
+    .ok();
     assert!(
-        stdout.contains("affine") && stdout.contains("solves/s"),
-        "{stdout}"
+        r.stdout.contains("affine") && r.stdout.contains("solves/s"),
+        "{}",
+        r.stdout
     );
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json_path).unwrap()).unwrap();
+    let json = read_json(&json_path);
     assert_eq!(json["seed"], 3);
     let warps = json["warps"].as_array().unwrap();
     let names: Vec<&str> = warps.iter().map(|w| w["warp"].as_str().unwrap()).collect();

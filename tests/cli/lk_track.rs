@@ -1,9 +1,7 @@
 //! End-to-end tests of the `lk-track` binary: image pairs with a known warp written as PNG,
 //! the binary run on them, its JSON checked against the truth.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use embodied_core::image::{GrayImage, save_gray};
 use embodied_core::texture::natural_texture;
@@ -30,15 +28,11 @@ fn warp_affine(t: &GrayImage, m: [[f64; 2]; 2], tr: [f64; 2]) -> GrayImage {
     .unwrap()
 }
 
+/// `lk-track ARGS`: success, the JSON printed (null when none), stderr.
 fn run(args: &[&str]) -> (bool, serde_json::Value, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_lk-track"))
-        .args(args)
-        .output()
-        .expect("lk-track runs");
-    let stdout = String::from_utf8_lossy(&out.stdout).to_string();
-    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
-    let json = serde_json::from_str(&stdout).unwrap_or(serde_json::Value::Null);
-    (out.status.success(), json, stderr)
+    let r = super::run(env!("CARGO_BIN_EXE_lk-track"), args);
+    let json = serde_json::from_str(&r.stdout).unwrap_or(serde_json::Value::Null);
+    (r.code == Some(0), json, r.stderr)
 }
 
 fn write_pair(dir: &Path, m: [[f64; 2]; 2], tr: [f64; 2]) -> (String, String) {
@@ -182,41 +176,31 @@ fn bad_input_gives_a_clear_error() {
     let dir = temp_dir("errors");
     let (a, b) = write_pair(&dir, [[1.0, 0.0], [0.0, 1.0]], [0.0, 0.0]);
     let missing = dir.join("nope.png").display().to_string();
-    let (ok, _, stderr) = run(&["--warp", "affine", "--template", &missing, "--image", &b]);
-    assert!(!ok && stderr.contains("nope.png"), "{stderr}");
-    let (ok, _, stderr) = run(&["--warp", "rotation", "--template", &a, "--image", &b]);
-    assert!(!ok && stderr.contains("--fx"), "{stderr}");
-    let (ok, _, stderr) = run(&[
-        "--warp",
-        "affine",
-        "--template",
-        &a,
-        "--image",
-        &b,
-        "--rect",
-        "190,190,50,50",
-    ]);
-    assert!(!ok && stderr.contains("--rect"), "{stderr}");
-    let (ok, _, stderr) = run(&[
-        "--warp",
-        "affine",
-        "--template",
-        &a,
-        "--image",
-        &b,
-        "--init",
-        "1,2",
-    ]);
-    assert!(!ok && stderr.contains("6 parameters"), "{stderr}");
-    let (ok, _, stderr) = run(&[
-        "--warp",
-        "affine",
-        "--template",
-        &a,
-        "--image",
-        &b,
-        "--rect",
-        "1,2,3",
-    ]);
-    assert!(!ok && stderr.contains("x,y,w,h"), "{stderr}");
+    let affine = |extra: &[&str]| {
+        let mut args = vec!["--warp", "affine", "--template", &a, "--image", &b];
+        args.extend_from_slice(extra);
+        args.iter().map(|s| s.to_string()).collect::<Vec<_>>()
+    };
+    let cases: [(Vec<String>, &str); 5] = [
+        (
+            ["--warp", "affine", "--template", &missing, "--image", &b]
+                .map(String::from)
+                .to_vec(),
+            "nope.png",
+        ),
+        (
+            ["--warp", "rotation", "--template", &a, "--image", &b]
+                .map(String::from)
+                .to_vec(),
+            "--fx",
+        ),
+        (affine(&["--rect", "190,190,50,50"]), "--rect"),
+        (affine(&["--init", "1,2"]), "6 parameters"),
+        (affine(&["--rect", "1,2,3"]), "x,y,w,h"),
+    ];
+    for (args, phrase) in cases {
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        let (ok, _, stderr) = run(&args);
+        assert!(!ok && stderr.contains(phrase), "{args:?}: {stderr}");
+    }
 }

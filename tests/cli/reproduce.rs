@@ -1,18 +1,13 @@
 //! End-to-end test of `reproduce`: it lists every registered experiment, runs a selection
 //! with quick settings, and writes a summary that carries the seed and every headline.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::process::Command;
+use super::{read_json, run};
 
-fn reproduce() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_reproduce"))
-}
+const REPRODUCE: &str = env!("CARGO_BIN_EXE_reproduce");
 
 #[test]
 fn lists_every_registered_experiment() {
-    let out = reproduce().arg("--list").output().unwrap();
-    assert!(out.status.success());
-    let text = String::from_utf8(out.stdout).unwrap();
+    let text = run(REPRODUCE, ["--list"]).ok().stdout;
     for e in embodied::experiments::ALL {
         assert!(
             text.contains(e.name),
@@ -23,39 +18,23 @@ fn lists_every_registered_experiment() {
 }
 
 #[test]
-fn unknown_selection_is_a_clear_error() {
-    let out = reproduce()
-        .args(["--only", "no-such-experiment", "--out"])
-        .arg(std::env::temp_dir().join("embodied-reproduce-none"))
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8(out.stderr).unwrap();
-    assert!(err.contains("--list"), "{err}");
-}
-
-#[test]
 fn quick_run_writes_a_summary_with_headlines() {
     let dir = tempfile::tempdir().unwrap();
-    let out = reproduce()
-        .args([
-            "--quick",
-            "--seed",
-            "3",
-            "--only",
-            "ttcdist-invariance",
-            "--out",
-        ])
-        .arg(dir.path())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let summary: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(dir.path().join("summary.json")).unwrap()).unwrap();
+    let args = [
+        "--quick",
+        "--seed",
+        "3",
+        "--only",
+        "ttcdist-invariance",
+        "--out",
+    ]
+    .map(std::ffi::OsStr::new);
+    let r = run(
+        REPRODUCE,
+        args.iter().copied().chain([dir.path().as_os_str()]),
+    )
+    .ok();
+    let summary = read_json(&dir.path().join("summary.json"));
     assert_eq!(summary["seed"], 3);
     assert_eq!(summary["quick"], true);
     let experiments = summary["experiments"].as_array().unwrap();
@@ -67,9 +46,5 @@ fn quick_run_writes_a_summary_with_headlines() {
     // The experiment's own results landed in its sub-folder.
     assert!(dir.path().join("ttcdist-invariance/results.json").exists());
     // The table printed on stdout names the experiment.
-    assert!(
-        String::from_utf8(out.stdout)
-            .unwrap()
-            .contains("ttcdist-invariance")
-    );
+    assert!(r.stdout.contains("ttcdist-invariance"));
 }

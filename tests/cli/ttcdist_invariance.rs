@@ -2,36 +2,27 @@
 //! the goal properties of Fig. 2.4 hold against the simulator's ground truth (efference
 //! copies: b = 1 and b = 2 trajectories coincide in embodied units and settle; measured
 //! acceleration: b = 1 settles, b = 2 keeps oscillating).
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::process::Command;
+use super::{read_json, run};
 
 #[test]
 fn quick_run_shows_the_invariance_of_efference_copies() {
     let dir = tempfile::tempdir().unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_ttcdist-invariance"))
-        .args([
-            "--quick",
-            "--seed",
-            "2",
-            "--out",
-            dir.path().to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let args = ["--quick", "--seed", "2", "--out"].map(std::ffi::OsStr::new);
+    let r = run(
+        env!("CARGO_BIN_EXE_ttcdist-invariance"),
+        args.iter().copied().chain([dir.path().as_os_str()]),
+    )
+    .ok();
     assert!(
-        stdout.contains("efference_copy") && stdout.contains("overshoot"),
-        "{stdout}"
+        r.stdout.contains("efference_copy") && r.stdout.contains("overshoot"),
+        "{}",
+        r.stdout
     );
     for f in ["results.json", "errors.csv", "errors.png"] {
         assert!(dir.path().join(f).exists(), "{f} missing");
     }
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("results.json")).unwrap())
-            .unwrap();
+    let json = read_json(&dir.path().join("results.json"));
     assert_eq!(json["seed"], 2);
     assert!(json["params"]["kp"].as_f64() == Some(2.0));
     let runs = json["runs"].as_array().unwrap();

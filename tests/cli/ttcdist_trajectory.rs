@@ -3,17 +3,21 @@
 //! score; the EuRoC and MCAP modes run on a tiny synthetic EuRoC folder and MCAP log
 //! written here (camera rotated and offset from the IMU body frame by `T_BS`) and score
 //! their ATE against the recordings' ground truth.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use std::fmt::Write as _;
 use std::path::Path;
-use std::process::Command;
 
 use embodied_core::image::{GrayImage, save_gray};
 use embodied_sim::worlds::ttc::{Event, SequenceConfig, SequenceSpec, TtcSequence};
 use hal::mcap_log::{McapRecorder, RecorderOptions};
 use hal::msg::{FrameImage, ImageFrame, ImuSample, Message, Pose};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+
+use super::{read_json, run};
+
+const AMC: &str = env!("CARGO_BIN_EXE_amc-stabilize");
+const LOG_INFO: &str = env!("CARGO_BIN_EXE_log-info");
+const TRAJECTORY: &str = env!("CARGO_BIN_EXE_ttcdist-trajectory");
 
 /// Root-mean-square distance of `points` from their mean: the ATE of an estimate that
 /// stands still (after alignment a constant estimate sits at the mean).
@@ -38,22 +42,22 @@ fn tum_positions(path: &Path) -> Vec<(i64, Vector3<f64>)> {
 #[test]
 fn quick_synthetic_run_writes_results_tum_files_and_plots() {
     let dir = tempfile::tempdir().unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_ttcdist-trajectory"))
-        .args(["--quick", "--sequences", "1", "--seed", "3", "--out"])
-        .arg(dir.path())
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
-    let stdout = String::from_utf8_lossy(&out.stdout);
+    let args = ["--quick", "--sequences", "1", "--seed", "3", "--out"];
+    let mut args: Vec<String> = args.iter().map(|s| s.to_string()).collect();
+    args.push(dir.path().display().to_string());
+    let r = run(TRAJECTORY, &args).ok();
     assert!(
-        stdout.contains("seq1") && stdout.contains("frames/s"),
-        "{stdout}"
+        r.stdout.contains("seq1") && r.stdout.contains("frames/s"),
+        "{}",
+        r.stdout
     );
-
-    let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.path().join("results.json")).unwrap())
-            .unwrap();
+    // Class 9: the progress reaches a pipe as plain lines.
+    assert!(
+        r.stderr.contains("frames: ") && r.stderr.contains("elapsed"),
+        "{}",
+        r.stderr
+    );
+    let json = read_json(&dir.path().join("results.json"));
     assert_eq!(json["seed"], 3);
     assert!(json["fps"].as_f64().unwrap() > 0.0);
     let seqs = json["sequences"].as_array().unwrap();
@@ -280,43 +284,86 @@ fn euroc_and_mcap_modes_estimate_a_trajectory_and_score_it_against_the_ground_tr
     let patch = format!("{x},{y},{w},{h}");
 
     let euroc_out = tempfile::tempdir().unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_ttcdist-trajectory"))
-        .arg("--euroc")
-        .arg(data.path())
-        .args(["--patch", &patch, "--out"])
-        .arg(euroc_out.path())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let rect = ["--rect", &patch, "--out"];
+    let mut euroc = vec!["--euroc".to_string(), data.path().display().to_string()];
+    euroc.extend(rect.iter().map(|s| s.to_string()));
+    let mut args = euroc.clone();
+    args.push(euroc_out.path().display().to_string());
+    run(TRAJECTORY, &args).ok();
     check_real_results(euroc_out.path(), &seq);
 
     // The MCAP log: intrinsics and T_BS from the same sensor.yaml.
     let mcap_out = tempfile::tempdir().unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_ttcdist-trajectory"))
-        .arg("--mcap")
-        .arg(&mcap)
-        .args([
+    let sensor_yaml = data
+        .path()
+        .join("mav0/cam0/sensor.yaml")
+        .display()
+        .to_string();
+    let mcap_args = |image_topic: &str, out: &Path| {
+        let mut a: Vec<String> = [
+            "--mcap",
+            &mcap.display().to_string(),
             "--image-topic",
-            "/cam0",
+            image_topic,
             "--imu-topic",
             "/imu0",
             "--pose-topic",
             "/gt",
-        ])
-        .arg("--intrinsics")
-        .arg(data.path().join("mav0/cam0/sensor.yaml"))
-        .args(["--patch", &patch, "--out"])
-        .arg(mcap_out.path())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+            "--intrinsics",
+            &sensor_yaml,
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        a.extend(rect.iter().map(|s| s.to_string()));
+        a.push(out.display().to_string());
+        a
+    };
+    run(TRAJECTORY, mcap_args("/cam0", mcap_out.path())).ok();
     check_real_results(mcap_out.path(), &seq);
+
+    // Class 3: a topic that is not there is named, with the topics that are.
+    let scratch = tempfile::tempdir().unwrap();
+    run(
+        TRAJECTORY,
+        mcap_args("/camera/image_raw", &scratch.path().join("a")),
+    )
+    .fails(2, "has no topic `/camera/image_raw`")
+    .fails(2, "/cam0 (sensor_msgs/msg/Image, 361)");
+    run(
+        AMC,
+        [mcap.as_os_str(), "--image-topic".as_ref(), "/imu0".as_ref()],
+    )
+    .fails(2, "carries 801 messages of type sensor_msgs/msg/Imu");
+    // Class 1: two frames are too few for a position: exit 1, and why.
+    let mut short = euroc.clone();
+    short.push(scratch.path().join("b").display().to_string());
+    short.extend(["--max-frames".to_string(), "2".to_string()]);
+    run(TRAJECTORY, &short).fails(1, "estimated no position in 2 frames");
+    // Class 8: amc-stabilize reads the EuRoC folder's cam0, with its sensor.yaml.
+    let amc_out = scratch.path().join("amc");
+    run(
+        AMC,
+        [
+            data.path().as_os_str(),
+            "--intrinsics".as_ref(),
+            sensor_yaml.as_ref(),
+            "--max-frames".as_ref(),
+            "3".as_ref(),
+            "-o".as_ref(),
+            amc_out.as_os_str(),
+        ],
+    )
+    .ok();
+    assert_eq!(read_json(&amc_out.join("results.json"))["frames"], 3);
+    // Class 10: an image the dataset lists but that is missing.
+    let first = std::fs::read_dir(data.path().join("mav0/cam0/data"))
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap()
+        .path();
+    std::fs::remove_file(&first).unwrap();
+    run(LOG_INFO, [data.path().as_os_str(), "--check".as_ref()])
+        .fails(1, "--check found 1 problems");
 }

@@ -144,6 +144,22 @@ pub enum Error {
         #[source]
         source: image::ImageError,
     },
+
+    /// An image file larger than the pixel limit, refused before it is decoded.
+    #[error(
+        "image file {path}: {width} x {height} pixels is more than the limit of {max_pixels} pixels; \
+         crop or downscale it first"
+    )]
+    ImageTooLarge {
+        /// The file.
+        path: PathBuf,
+        /// Width from the file's header (px).
+        width: u32,
+        /// Height from the file's header (px).
+        height: u32,
+        /// The limit ([`crate::image::MAX_PIXELS`]).
+        max_pixels: u64,
+    },
 }
 
 impl Error {

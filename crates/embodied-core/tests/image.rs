@@ -423,3 +423,67 @@ fn loading_a_missing_file_reports_its_path() {
     let img = GrayImage::new(2, 2, 0.5).unwrap();
     assert!(matches!(save_gray(&bad, &img), Err(Error::ImageIo { path: p, .. }) if p == bad));
 }
+
+/// CRC-32 (ISO-HDLC, as PNG chunks use), bitwise: enough for a handful of header bytes.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut crc = 0xffff_ffffu32;
+    for &b in bytes {
+        crc ^= u32::from(b);
+        for _ in 0..8 {
+            crc = if crc & 1 != 0 {
+                (crc >> 1) ^ 0xedb8_8320
+            } else {
+                crc >> 1
+            };
+        }
+    }
+    !crc
+}
+
+/// A PNG file whose header claims `width x height` grey pixels, with a token IDAT: what a
+/// hostile or broken file looks like to a loader before it decodes a pixel.
+fn png_claiming(width: u32, height: u32) -> Vec<u8> {
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    let mut chunk = |kind: &[u8], data: &[u8]| {
+        png.extend_from_slice(&(data.len() as u32).to_be_bytes());
+        let mut body = kind.to_vec();
+        body.extend_from_slice(data);
+        png.extend_from_slice(&body);
+        png.extend_from_slice(&crc32(&body).to_be_bytes());
+    };
+    let mut ihdr = Vec::new();
+    ihdr.extend_from_slice(&width.to_be_bytes());
+    ihdr.extend_from_slice(&height.to_be_bytes());
+    ihdr.extend_from_slice(&[8, 0, 0, 0, 0]); // 8-bit grey, deflate, no filter, no interlace
+    chunk(b"IHDR", &ihdr);
+    chunk(b"IDAT", &[0x78, 0x9c, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01]);
+    chunk(b"IEND", &[]);
+    png
+}
+
+#[test]
+fn an_image_above_the_pixel_limit_is_refused_from_its_header() {
+    assert_eq!(crc32(b"IEND"), 0xae42_6082, "the PNG CRC of an IEND chunk");
+    let dir = temp_dir("huge");
+    let path = dir.join("huge.png");
+    std::fs::write(&path, png_claiming(20_000, 20_000)).unwrap();
+    for result in [load_gray(&path).map(|_| ()), load_rgb(&path).map(|_| ())] {
+        match result {
+            Err(Error::ImageTooLarge {
+                width: 20_000,
+                height: 20_000,
+                max_pixels,
+                ..
+            }) => assert_eq!(max_pixels, embodied_core::image::MAX_PIXELS),
+            other => panic!("expected ImageTooLarge, got {other:?}"),
+        }
+    }
+    // One row more than the limit allows is refused; a size within it gets past the
+    // check (and then fails on the token pixel data, as a decode error).
+    let side = 1u32 << 13;
+    std::fs::write(&path, png_claiming(side, side + 1)).unwrap();
+    assert!(matches!(load_gray(&path), Err(Error::ImageTooLarge { .. })));
+    std::fs::write(&path, png_claiming(side, side)).unwrap();
+    assert!(matches!(load_gray(&path), Err(Error::ImageIo { .. })));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -210,7 +210,21 @@ fn size(path: &Path, doc: &Yaml, key: &str) -> Result<usize> {
 
 fn k_from_matrix(path: &Path, key: &str, m: Option<(usize, usize, Vec<f64>)>) -> Result<[f64; 4]> {
     match m {
-        Some((3, 3, d)) => Ok([d[0], d[4], d[2], d[5]]),
+        Some((3, 3, d)) => {
+            // [fx s cx; 0 fy cy; 0 0 1]: anything else is not a camera matrix (a scaled
+            // K, a projection matrix pasted in, a typo), and would be read as a wrong one.
+            let bottom = [d[3], d[6], d[7], d[8]];
+            if bottom != [0.0, 0.0, 0.0, 1.0] {
+                return Err(Error::parse(
+                    path,
+                    0,
+                    format!(
+                        "`{key}` must be [fx, 0, cx, 0, fy, cy, 0, 0, 1]; its entries 4, 7, 8, 9 are {bottom:?} instead of [0, 0, 0, 1]"
+                    ),
+                ));
+            }
+            check_k(path, key, [d[0], d[4], d[2], d[5]])
+        }
         Some((r, c, _)) => Err(Error::parse(
             path,
             0,
@@ -218,6 +232,30 @@ fn k_from_matrix(path: &Path, key: &str, m: Option<(usize, usize, Vec<f64>)>) ->
         )),
         None => Err(Error::parse(path, 0, format!("`{key}` is missing"))),
     }
+}
+
+/// The largest focal length or principal-point coordinate accepted (pixels): far above
+/// any real camera (a 0.01 degree field of view on a 4K sensor), far below where
+/// projections lose their precision.
+pub const MAX_INTRINSIC_PX: f64 = 1e7;
+
+/// `[fx, fy, cx, cy]` when the focal lengths are positive and all four are finite and
+/// within [`MAX_INTRINSIC_PX`].
+fn check_k(path: &Path, key: &str, k: [f64; 4]) -> Result<[f64; 4]> {
+    let [fx, fy, cx, cy] = k;
+    let focal_ok = |f: f64| f.is_finite() && f > 0.0 && f <= MAX_INTRINSIC_PX;
+    let centre_ok = |c: f64| c.is_finite() && c.abs() <= MAX_INTRINSIC_PX;
+    if focal_ok(fx) && focal_ok(fy) && centre_ok(cx) && centre_ok(cy) {
+        return Ok(k);
+    }
+    Err(Error::parse(
+        path,
+        0,
+        format!(
+            "`{key}` gives fx {fx}, fy {fy}, cx {cx}, cy {cy} px: focal lengths must be above 0 \
+             and at most {MAX_INTRINSIC_PX:e} px, the principal point finite and within it"
+        ),
+    ))
 }
 
 fn distortion(path: &Path, model: Option<&str>, coefficients: Vec<f64>) -> Result<Distortion> {
@@ -283,14 +321,19 @@ pub fn read_opencv_yaml(path: impl AsRef<Path>) -> Result<Calibration> {
     )
 }
 
-/// Reads either format, choosing by the file's first line (`%YAML:` means OpenCV).
+/// Reads any of the three formats, choosing by content: `%YAML:` on the first line means
+/// OpenCV, `intrinsics:` with `resolution:` a EuRoC / Kalibr `sensor.yaml`, anything else
+/// a ROS `camera_info`.
 ///
 /// # Errors
 /// As [`read_camera_info`].
 pub fn read_calibration(path: impl AsRef<Path>) -> Result<Calibration> {
     let path = path.as_ref();
-    if read_text(path)?.trim_start().starts_with("%YAML:") {
+    let text = read_text(path)?;
+    if text.trim_start().starts_with("%YAML:") {
         read_opencv_yaml(path)
+    } else if text.contains("intrinsics:") && text.contains("resolution:") {
+        read_euroc_sensor_yaml(path)
     } else {
         read_camera_info(path)
     }
@@ -391,13 +434,14 @@ pub fn read_euroc_sensor_yaml(path: impl AsRef<Path>) -> Result<Calibration> {
         }
         None => None,
     };
+    let [fx, fy, cx, cy] = check_k(path, "intrinsics", [*fx, *fy, *cx, *cy])?;
     Ok(Calibration {
         width: to_size(*w)?,
         height: to_size(*h)?,
-        fx: *fx,
-        fy: *fy,
-        cx: *cx,
-        cy: *cy,
+        fx,
+        fy,
+        cx,
+        cy,
         distortion: distortion(path, doc["distortion_model"].as_str(), coefficients)?,
         name: doc["comment"].as_str().map(str::to_string),
         body_from_camera,
@@ -535,6 +579,55 @@ mod tests {
             embodied_core::camera::CameraModel::KannalaBrandt(_)
         ));
         assert_eq!(c.name.as_deref(), Some("fisheye"));
+    }
+
+    fn camera_matrix_text(k: &str) -> String {
+        format!(
+            "image_width: 640\nimage_height: 480\ncamera_matrix:\n  rows: 3\n  cols: 3\n  data: [{k}]\n"
+        )
+    }
+
+    #[test]
+    fn a_camera_matrix_that_is_not_one_or_out_of_range_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let ok = write(
+            dir.path(),
+            "ok.yaml",
+            &camera_matrix_text("300, 0, 320, 0, 300, 240, 0, 0, 1"),
+        );
+        assert_eq!(read_calibration(&ok).unwrap().fx, 300.0);
+        for (k, phrase) in [
+            (
+                "300, 0, 320, 0, 300, 240, 0, 0, 5",
+                "instead of [0, 0, 0, 1]",
+            ),
+            ("1e308, 0, 320, 0, 300, 240, 0, 0, 1", "at most 1e7 px"),
+            (
+                "-300, 0, 320, 0, 300, 240, 0, 0, 1",
+                "focal lengths must be above 0",
+            ),
+            (
+                "300, 0, 320, 0, 300, .nan, 0, 0, 1",
+                "principal point finite",
+            ),
+        ] {
+            let p = write(dir.path(), "bad.yaml", &camera_matrix_text(k));
+            let text = read_calibration(&p).unwrap_err().to_string();
+            assert!(text.contains(phrase), "{k}: {text}");
+        }
+        // A EuRoC sensor.yaml is recognized by its keys, and checked the same way.
+        let euroc = write(
+            dir.path(),
+            "sensor.yaml",
+            "resolution: [752, 480]\nintrinsics: [458.654, 457.296, 367.215, 248.375]\ncamera_model: pinhole\n",
+        );
+        assert_eq!(read_calibration(&euroc).unwrap().width, 752);
+        let huge = write(
+            dir.path(),
+            "sensor.yaml",
+            "resolution: [752, 480]\nintrinsics: [1e308, 457.296, 367.215, 248.375]\n",
+        );
+        assert!(read_calibration(&huge).is_err());
     }
 
     /// The radial-tangential model of a camera, or a panic naming what it is instead.

@@ -165,6 +165,22 @@ pub enum Error {
         reason: String,
     },
 
+    /// A topic of a log yielded none of the messages a caller asked for: it is missing,
+    /// carries another type, or every message on it was skipped.
+    #[error("{path}: no {wanted} messages on `{topic}`: {reason}; the log's topics: {}", present.join(", "))]
+    EmptyTopic {
+        /// The log.
+        path: PathBuf,
+        /// The topic asked for.
+        topic: String,
+        /// The message type asked for (e.g. `sensor_msgs/msg/Image`).
+        wanted: String,
+        /// Why none came: the topic is missing, its type, or what was skipped and why.
+        reason: String,
+        /// Every topic of the log as `name (type, count)`.
+        present: Vec<String>,
+    },
+
     /// A replayed log or dataset has no more data to advance to.
     #[error("end of data at {now_ns} ns: the replay has no more messages")]
     EndOfData {

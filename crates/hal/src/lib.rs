@@ -38,6 +38,7 @@
 //! | [`gcsv`] | Gyroflow `.gcsv` gyro logs from estimated orientations |
 //! | [`video`] | PNG/JPEG frame folders, video files through the `ffmpeg` program, and [`video::FrameSource`] over both and MCAP image topics |
 //! | [`info`] | topic statistics of a log or dataset (what `log-info` prints) |
+//! | [`check`] | what to know before trusting a recording: non-finite samples, stamps out of order, gaps, missing files (`log-info --check`) |
 //! | [`replay`] | a recording behind the [`Robot`] trait ([`replay::Replay`]) |
 //!
 //! Conventions (DESIGN.md): stamps are `i64` nanoseconds (`stamp_ns`); units in names or
@@ -45,6 +46,7 @@
 //! [`Error`] that says what was wrong and what to do.
 
 pub mod calib;
+pub mod check;
 mod error;
 pub mod euroc;
 pub mod gcsv;

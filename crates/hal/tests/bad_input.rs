@@ -181,3 +181,109 @@ fn a_file_that_is_not_mcap_is_named_so_and_a_cut_mcap_file_is_damage() {
     let (_, damage) = topic_stats(&cut).unwrap();
     assert!(damage.is_some());
 }
+
+/// An MCAP file with `count` `sensor_msgs/msg/Image` messages on `/cam` whose encoding is
+/// `encoding`, written with the `mcap` crate directly (hal's
+/// recorder only writes encodings it can read back).
+fn log_with_image_encoding(path: &std::path::Path, encoding: &str, count: u32) {
+    let mut w = mcap::Writer::new(std::io::BufWriter::new(
+        std::fs::File::create(path).unwrap(),
+    ))
+    .unwrap();
+    let schema = w.add_schema(ros2::IMAGE_TYPE, "ros2msg", b"").unwrap();
+    let cam = w
+        .add_channel(schema, "/cam", "cdr", &Default::default())
+        .unwrap();
+    for i in 0..count {
+        let img = ros2::RosImage {
+            header: ros2::Header::default(),
+            height: 2,
+            width: 2,
+            encoding: encoding.to_string(),
+            is_bigendian: 0,
+            step: 4,
+            data: vec![0; 8],
+        };
+        let data = ros2::to_cdr(ros2::IMAGE_TYPE, &img).unwrap();
+        let header = mcap::records::MessageHeader {
+            channel_id: cam,
+            sequence: i,
+            log_time: u64::from(i) * 1_000_000,
+            publish_time: u64::from(i) * 1_000_000,
+        };
+        w.write_to_known_channel(&header, &data).unwrap();
+    }
+    w.finish().unwrap();
+}
+
+#[test]
+fn an_empty_topic_is_explained_with_the_skips_and_the_topics_present() {
+    use hal::mcap_log::explain_empty_topic;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("yuv.mcap");
+    log_with_image_encoding(&path, "yuv422_yuy2", 3);
+    // Every frame undecodable: the count skipped and why.
+    let text = explain_empty_topic(&path, "/cam", ros2::IMAGE_TYPE).to_string();
+    assert!(
+        text.contains("no sensor_msgs/msg/Image messages on `/cam`"),
+        "{text}"
+    );
+    assert!(text.contains("skipped 3"), "{text}");
+    assert!(text.contains("yuv422_yuy2"), "{text}");
+    assert!(text.contains("/cam (sensor_msgs/msg/Image, 3)"), "{text}");
+    // A topic that is not there: said so, and the ones that are listed.
+    let err = explain_empty_topic(&path, "/camera/image_raw", ros2::IMAGE_TYPE);
+    match &err {
+        Error::EmptyTopic {
+            reason, present, ..
+        } => {
+            assert!(
+                reason.contains("has no topic `/camera/image_raw`"),
+                "{reason}"
+            );
+            assert_eq!(present, &["/cam (sensor_msgs/msg/Image, 3)"]);
+        }
+        other => panic!("expected EmptyTopic, got {other}"),
+    }
+    // A topic of another type.
+    let text = explain_empty_topic(&path, "/cam", ros2::IMU_TYPE).to_string();
+    assert!(
+        text.contains("carries 3 messages of type sensor_msgs/msg/Image"),
+        "{text}"
+    );
+}
+
+#[test]
+fn image_data_shorter_than_step_times_height_is_skipped_with_a_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("short.mcap");
+    let mut w = mcap::Writer::new(std::io::BufWriter::new(
+        std::fs::File::create(&path).unwrap(),
+    ))
+    .unwrap();
+    let schema = w.add_schema(ros2::IMAGE_TYPE, "ros2msg", b"").unwrap();
+    let cam = w
+        .add_channel(schema, "/cam", "cdr", &Default::default())
+        .unwrap();
+    let img = ros2::RosImage {
+        height: 4,
+        width: 4,
+        encoding: "mono8".into(),
+        step: 4,
+        data: vec![0; 10], // 16 needed
+        ..ros2::RosImage::default()
+    };
+    let data = ros2::to_cdr(ros2::IMAGE_TYPE, &img).unwrap();
+    let header = mcap::records::MessageHeader {
+        channel_id: cam,
+        sequence: 0,
+        log_time: 0,
+        publish_time: 0,
+    };
+    w.write_to_known_channel(&header, &data).unwrap();
+    w.finish().unwrap();
+    let mut reader = McapReader::open(&path).unwrap();
+    assert_eq!(reader.by_ref().count(), 0);
+    let text = hal::mcap_log::explain_empty_topic(&path, "/cam", ros2::IMAGE_TYPE).to_string();
+    assert!(text.contains("skipped 1 undecodable"), "{text}");
+}

@@ -117,7 +117,7 @@ pub use solver::{
     StepRecord, TemplateInfo,
 };
 pub use template::{GradientKind, PixelSelection, Rect};
-pub use tracker::{Tracker, TrackerParams};
+pub use tracker::{MIN_LEVEL_SIDE, Tracker, TrackerParams};
 pub use warp::{
     Affine, Homography, HomographyGeometry, MAX_WARP_PARAMS, Rotation, Translation, Warp,
     WarpJacobian,

@@ -40,7 +40,7 @@ impl Default for TrackerParams {
 }
 
 /// Smallest rectangle side (pixels) accepted at a pyramid level.
-const MIN_LEVEL_SIDE: usize = 4;
+pub const MIN_LEVEL_SIDE: usize = 4;
 
 /// Levels `1..n_levels` of the Gaussian pyramid of `base` into `levels` (each
 /// [`GrayImage::pyr_down_into`] of the one before: the levels of

@@ -75,11 +75,14 @@ pub struct InputReport {
     pub sequences: Vec<SequenceResult>,
     /// Stabilizer speed (fps of push time).
     pub fps_stabilizer: f64,
-    /// Files written.
+    /// Files written, by their names in the output folder.
     pub files: Vec<String>,
     /// Why the input ended before its end, when a frame could not be read or had another
     /// size than the first: the outputs then cover the `frames` read before it.
     pub stopped_early: Option<String>,
+    /// What the input fell short of although it ended normally: undecodable images of
+    /// the MCAP topic that were skipped, or fewer frames than a video's header states.
+    pub shortfall: Option<String>,
 }
 
 /// File name endings that `-o` (an output folder) is refused with: a user who writes
@@ -90,7 +93,7 @@ const FILE_LIKE_OUTPUT_ENDINGS: [&str; 12] = [
 
 /// `out` must name a folder: an existing directory, or a new path whose name does not end
 /// like a file of [`FILE_LIKE_OUTPUT_ENDINGS`].
-pub(super) fn check_output_folder(out: &Path) -> Result<()> {
+pub fn check_output_folder(out: &Path) -> Result<()> {
     if out.is_dir() {
         return Ok(());
     }
@@ -124,6 +127,14 @@ pub fn stabilize_input(opts: &InputOptions) -> Result<InputReport> {
         .with_context(|| format!("cannot create {}", opts.out.display()))?;
     let mut source = FrameSource::open(&opts.input, opts.topic.as_deref(), opts.fps)?;
     let fps = source.fps_hz();
+    if opts.rolling_shutter_readout_s > 1.0 / fps {
+        bail!(
+            "--rolling-shutter-ms {} ms is longer than a frame at {fps:.2} fps ({:.2} ms): \
+             the readout of a frame ends before the next one starts",
+            opts.rolling_shutter_readout_s * 1e3,
+            1e3 / fps
+        );
+    }
     let Some(first) = source.next_frame()? else {
         bail!("{} holds no frames", opts.input.display());
     };
@@ -274,21 +285,29 @@ pub fn stabilize_input(opts: &InputOptions) -> Result<InputReport> {
         };
     }
     progress.finish_and_clear();
+    let stopped_by_limit = opts.max_frames.is_some_and(|m| n >= m);
+    let shortfall = if stopped_early.is_none() && !stopped_by_limit {
+        source.shortfall(n)
+    } else {
+        None
+    };
     if let Some(wr) = writer {
         wr.finish()?;
     }
+    // Names inside the output folder: the folder is renamed into place at the end.
+    let name = |p: &Path| p.strip_prefix(&opts.out).unwrap_or(p).display().to_string();
     let mut files = Vec::new();
     files.push(if use_frames {
-        frames_dir.display().to_string()
+        name(&frames_dir)
     } else {
-        video_path.display().to_string()
+        name(&video_path)
     });
     let p = opts.out.join("metrics.csv");
     std::fs::write(&p, &csv)?;
-    files.push(p.display().to_string());
+    files.push(name(&p));
     let p = opts.out.join("orientation_tum.txt");
     hal::tum::write_orientations_tum(&p, &orientations, fps)?;
-    files.push(p.display().to_string());
+    files.push(name(&p));
     let p = opts.out.join(format!("{stem}.gcsv"));
     let video_name = opts
         .input
@@ -300,10 +319,10 @@ pub fn stabilize_input(opts: &InputOptions) -> Result<InputReport> {
         readout_s: Some(opts.rolling_shutter_readout_s),
     };
     hal::gcsv::write_gcsv(&p, &orientations, fps, &header)?;
-    files.push(p.display().to_string());
+    files.push(name(&p));
     let p = opts.out.join("metrics.png");
     plot_input_metrics(&plot, out_stream, &opts.input.display().to_string(), &p)?;
-    files.push(p.display().to_string());
+    files.push(name(&p));
     let summary = |m: &SequenceMetrics, mode: Stream| SequenceResult::from_metrics(&stem, mode, m);
     let report = InputReport {
         binary: "amc-stabilize",
@@ -325,6 +344,7 @@ pub fn stabilize_input(opts: &InputOptions) -> Result<InputReport> {
         },
         files,
         stopped_early,
+        shortfall,
     };
     write_json(&opts.out.join("results.json"), &report)?;
     Ok(report)

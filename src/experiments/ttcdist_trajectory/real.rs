@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow};
 use embodied_core::image::GrayImage;
-use hal::calib::{Calibration, read_calibration, read_euroc_sensor_yaml};
+use hal::calib::{Calibration, read_calibration};
 use hal::msg::{ImuSample, Message, Pose};
 use indicatif::ProgressBar;
 use lk_tracker::Rect;
@@ -72,6 +72,8 @@ pub struct RealRun {
     pub ate: Option<AteReport>,
     /// ATE (cm), repeated for convenience.
     pub ate_cm: Option<f64>,
+    /// Why there is no ATE although there is ground truth (the alignment failed).
+    pub ate_error: Option<String>,
     /// Fraction of frames with a position.
     pub coverage: f64,
     /// Frames whose push failed.
@@ -80,7 +82,7 @@ pub struct RealRun {
     pub first_error: Option<String>,
     /// Pipeline frames per second (one thread).
     pub fps: f64,
-    /// The TUM file written, if any.
+    /// The TUM file written, if any (its name in the output folder).
     pub tum: Option<PathBuf>,
 }
 
@@ -110,14 +112,7 @@ pub struct RealResults {
 /// # Errors
 /// When the file cannot be read or parsed.
 pub fn read_intrinsics(path: &Path) -> Result<Calibration> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("reading the intrinsics {}", path.display()))?;
-    let calib = if text.contains("intrinsics:") && text.contains("resolution:") {
-        read_euroc_sensor_yaml(path)
-    } else {
-        read_calibration(path)
-    };
-    calib.map_err(|e| anyhow!("{e}"))
+    read_calibration(path).with_context(|| format!("reading --intrinsics {}", path.display()))
 }
 
 /// Runs the pipeline over a recording and writes `results.json` and the TUM files.
@@ -180,7 +175,8 @@ pub fn run_real(source: &Source, config: &RealConfig) -> Result<RealResults> {
             let mut imu = Vec::new();
             let mut truth = Vec::new();
             let mut images = 0usize;
-            for record in hal::mcap_log::McapReader::open(path).map_err(|e| anyhow!("{e}"))? {
+            let mut pass1 = hal::mcap_log::McapReader::open(path).map_err(|e| anyhow!("{e}"))?;
+            for record in pass1.by_ref() {
                 let record = record.map_err(|e| anyhow!("{e}"))?;
                 match record.message {
                     Message::Imu(s) if record.topic == *imu_topic => imu.push(s),
@@ -189,6 +185,29 @@ pub fn run_real(source: &Source, config: &RealConfig) -> Result<RealResults> {
                     }
                     Message::Image(_) if record.topic == *image_topic => images += 1,
                     _ => {}
+                }
+            }
+            let empty = |topic: &str, wanted: &str| {
+                anyhow!(
+                    "{}",
+                    hal::mcap_log::explain_empty_topic(path, topic, wanted)
+                )
+            };
+            if images == 0 {
+                return Err(empty(image_topic, hal::ros2::IMAGE_TYPE));
+            }
+            if imu.is_empty() {
+                return Err(empty(imu_topic, hal::ros2::IMU_TYPE));
+            }
+            if let (Some(topic), true) = (pose_topic, truth.is_empty()) {
+                return Err(empty(topic, hal::ros2::POSE_STAMPED_TYPE));
+            }
+            for topic in [Some(image_topic), Some(imu_topic), pose_topic.as_ref()]
+                .into_iter()
+                .flatten()
+            {
+                if let Some(note) = hal::mcap_log::skipped_summary(pass1.warnings(), topic) {
+                    eprintln!("ttcdist-trajectory: warning: {note}");
                 }
             }
             imu.sort_by_key(|s: &ImuSample| s.stamp_ns);
@@ -248,6 +267,7 @@ fn run_stream(
     let (t0_ns, first) = frames
         .next()
         .ok_or_else(|| anyhow!("{name}: no frames"))??;
+    let first_dims = first.dimensions();
     prepare(first, &mut image)?;
     anyhow::ensure!(
         image.dimensions() == (w, h),
@@ -282,6 +302,19 @@ fn run_stream(
             break;
         }
         let (stamp_ns, img) = item?;
+        if img.dimensions() != first_dims {
+            anyhow::bail!(
+                "{name}: frame {} (stamp {stamp_ns} ns) is {} x {}, the first was {} x {}: \
+                 the camera's resolution changed in the middle of the recording; cut the \
+                 recording there (--max-frames {}) or split it",
+                stamps.len(),
+                img.width(),
+                img.height(),
+                first_dims.0,
+                first_dims.1,
+                stamps.len()
+            );
+        }
         if stamp_ns <= *stamps.last().unwrap_or(&i64::MIN) {
             continue;
         }
@@ -325,9 +358,24 @@ fn run_stream(
             .iter()
             .filter_map(|e| e.position.map(|p| (e.t_s, Vector3::from(p))))
             .unzip();
-        let ate = (truth.len() >= 3 && t.len() >= 3)
-            .then(|| evaluate_ate(&t, &p, &truth_t, &truth_p).ok())
-            .flatten();
+        // With ground truth, an alignment that fails is reported, not taken for "none".
+        let (ate, ate_error) = if truth.is_empty() {
+            (None, None)
+        } else if truth.len() < 3 || t.len() < 3 {
+            (
+                None,
+                Some(format!(
+                    "{} estimated and {} ground-truth positions; the alignment needs 3 of each",
+                    t.len(),
+                    truth.len()
+                )),
+            )
+        } else {
+            match evaluate_ate(&t, &p, &truth_t, &truth_p) {
+                Ok(a) => (Some(a), None),
+                Err(e) => (None, Some(crate::report::error_chain(&e))),
+            }
+        };
         let tum = match &config.out {
             Some(dir) => {
                 let path = dir.join(format!("{}.tum", constraint_name(run.constraint)));
@@ -340,7 +388,7 @@ fn run_stream(
                     })
                     .collect();
                 hal::tum::write_tum(&path, &poses).map_err(|e| anyhow!("{e}"))?;
-                Some(path)
+                path.file_name().map(PathBuf::from)
             }
             None => None,
         };
@@ -348,6 +396,7 @@ fn run_stream(
             constraint: constraint_name(run.constraint),
             ate_cm: ate.as_ref().map(|a| a.ate_cm),
             ate,
+            ate_error,
             coverage: t.len() as f64 / (run.frames.max(2) - 1) as f64,
             failed_frames: run.failed_frames,
             first_error: run.first_error.clone(),

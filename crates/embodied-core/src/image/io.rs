@@ -13,12 +13,30 @@ fn io_err(path: &Path, source: ::image::ImageError) -> Error {
     }
 }
 
+/// The largest image, in pixels, that the loaders decode: 64 Mpx (8192 x 8192), above
+/// any camera frame the experiments read. A file's header names its size before any
+/// pixel is decoded, so a small file that claims a huge image (a PNG of 20000 x 20000
+/// black pixels compresses to a few hundred KB) is refused without allocating for it.
+pub const MAX_PIXELS: u64 = 1 << 26;
+
 fn open_dynamic(path: &Path) -> Result<::image::DynamicImage> {
-    let reader = ::image::ImageReader::open(path)
+    use ::image::ImageDecoder as _;
+    let decoder = ::image::ImageReader::open(path)
         .map_err(|e| io_err(path, ::image::ImageError::IoError(e)))?
         .with_guessed_format()
-        .map_err(|e| io_err(path, ::image::ImageError::IoError(e)))?;
-    reader.decode().map_err(|e| io_err(path, e))
+        .map_err(|e| io_err(path, ::image::ImageError::IoError(e)))?
+        .into_decoder()
+        .map_err(|e| io_err(path, e))?;
+    let (width, height) = decoder.dimensions();
+    if u64::from(width) * u64::from(height) > MAX_PIXELS {
+        return Err(Error::ImageTooLarge {
+            path: path.to_path_buf(),
+            width,
+            height,
+            max_pixels: MAX_PIXELS,
+        });
+    }
+    ::image::DynamicImage::from_decoder(decoder).map_err(|e| io_err(path, e))
 }
 
 fn dims_u32(path: &Path, width: usize, height: usize) -> Result<(u32, u32)> {
@@ -52,7 +70,8 @@ fn from_decoded<T>(path: &Path, width: u32, height: u32, data: Vec<T>) -> Result
 /// [`Image::<[u8; 3]>::to_gray`] (at the file's precision). Alpha is ignored.
 ///
 /// # Errors
-/// [`Error::ImageIo`] with the path if the file cannot be opened or decoded.
+/// [`Error::ImageIo`] with the path if the file cannot be opened or decoded;
+/// [`Error::ImageTooLarge`] above [`MAX_PIXELS`].
 pub fn load_gray(path: impl AsRef<Path>) -> Result<GrayImage> {
     let path = path.as_ref();
     let dynimg = open_dynamic(path)?;
@@ -92,7 +111,8 @@ pub fn save_gray(path: impl AsRef<Path>, img: &GrayImage) -> Result<()> {
 /// three equal channels, 16-bit files are reduced to 8 bits, alpha is ignored.
 ///
 /// # Errors
-/// [`Error::ImageIo`] with the path if the file cannot be opened or decoded.
+/// [`Error::ImageIo`] with the path if the file cannot be opened or decoded;
+/// [`Error::ImageTooLarge`] above [`MAX_PIXELS`].
 pub fn load_rgb(path: impl AsRef<Path>) -> Result<RgbImage> {
     let path = path.as_ref();
     let dynimg = open_dynamic(path)?;

@@ -28,7 +28,7 @@ mod pyramid;
 mod resample;
 mod sample;
 
-pub use io::{load_gray, load_rgb, save_gray, save_rgb};
+pub use io::{MAX_PIXELS, load_gray, load_rgb, save_gray, save_rgb};
 pub use pyramid::GaussianPyramid;
 
 /// A `width x height` raster of pixels of type `T`, stored row-major.

@@ -33,8 +33,10 @@ use crate::msg::{ImuUnits, Message, TactileFrame};
 use crate::ros2::{self, GrayEncoding};
 use crate::{Error, Result};
 
+mod topic_check;
 mod topic_stats;
 
+pub use topic_check::{explain_empty_topic, skipped_summary};
 pub use topic_stats::{TopicStats, topic_stats};
 
 /// Channel metadata key that marks image topics carrying [`TactileFrame`]s.

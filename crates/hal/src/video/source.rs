@@ -9,8 +9,9 @@ use std::path::Path;
 use embodied_core::image::RgbImage;
 
 use super::{ColorMode, Ffmpeg, FrameFolder, VideoReader};
-use crate::mcap_log::{McapReader, topic_stats};
+use crate::mcap_log::{McapReader, explain_empty_topic, skipped_summary, topic_stats};
 use crate::msg::Message;
+use crate::ros2::IMAGE_TYPE;
 use crate::{Error, Result};
 
 /// Where the frames come from.
@@ -25,6 +26,26 @@ enum Input {
         topic: String,
         count: usize,
     },
+}
+
+/// A EuRoC / ASL dataset's `cam0` (from the folder holding `mav0`, or `mav0`): its image
+/// folder and the frame rate of its stamps; `None` for any other folder.
+fn euroc_cam0(input: &Path) -> Option<(std::path::PathBuf, Option<f64>)> {
+    let is_euroc = input.join("mav0").is_dir()
+        || (input.file_name().is_some_and(|n| n == "mav0") && input.join("cam0").is_dir());
+    if !is_euroc {
+        return None;
+    }
+    let data = crate::euroc::Euroc::open(input).ok()?;
+    let cam = data.cameras.iter().find(|c| c.name == "cam0")?;
+    let folder = cam.frames.first()?.1.parent()?.to_path_buf();
+    let rate = match (cam.frames.first(), cam.frames.last()) {
+        (Some(a), Some(b)) if b.0 > a.0 => {
+            Some((cam.frames.len() - 1) as f64 / ((b.0 - a.0) as f64 * 1e-9))
+        }
+        _ => None,
+    };
+    Some((folder, rate))
 }
 
 /// RGB frames, one after another, from a video file, a frame folder or an MCAP image
@@ -70,8 +91,13 @@ impl FrameSource {
             ));
         }
         if input.is_dir() {
+            // A EuRoC dataset: its cam0 frames at the rate of their stamps.
+            let (dir, fps_hz) = match euroc_cam0(input) {
+                Some((dir, rate)) => (dir, rate.unwrap_or(fps_hz)),
+                None => (input.to_path_buf(), fps_hz),
+            };
             // An empty folder is refused by `FrameFolder::open`.
-            let folder = FrameFolder::open(input, fps_hz)?;
+            let folder = FrameFolder::open(&dir, fps_hz)?;
             return Ok(Self {
                 input: Input::Folder { folder, next: 0 },
                 fps_hz,
@@ -83,9 +109,10 @@ impl FrameSource {
         if is_mcap {
             let (stats, _) = topic_stats(input)?;
             let stat = match topic {
-                Some(t) => stats.iter().find(|s| s.name == t).ok_or_else(|| {
-                    Error::invalid("topic", format!("{} has no topic `{t}`", input.display()))
-                })?,
+                Some(t) => match stats.iter().find(|s| s.name == t) {
+                    Some(s) if s.type_name == IMAGE_TYPE => s,
+                    _ => return Err(explain_empty_topic(input, t, IMAGE_TYPE)),
+                },
                 None => stats
                     .iter()
                     .find(|s| s.type_name.ends_with("Image"))
@@ -127,6 +154,20 @@ impl FrameSource {
             Input::Video(r) => r.frame_count(),
             Input::Folder { folder, .. } => Some(folder.len()),
             Input::Mcap { count, .. } => Some(*count),
+        }
+    }
+
+    /// What the stream skipped or fell short of, to report after it ended: images of the
+    /// MCAP topic skipped as undecodable (the count and the first reason), or a video
+    /// whose header states more frames than were read (`read` frames).
+    pub fn shortfall(&self, read: usize) -> Option<String> {
+        match &self.input {
+            Input::Video(r) => r
+                .frame_count()
+                .filter(|&n| n > read)
+                .map(|n| format!("the video's header states {n} frames, it held {read}")),
+            Input::Folder { .. } => None,
+            Input::Mcap { reader, topic, .. } => skipped_summary(reader.warnings(), topic),
         }
     }
 
