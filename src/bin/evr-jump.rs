@@ -83,7 +83,7 @@ fn run() -> Result<()> {
         args.quick,
         args.seed,
         4,
-        |settings| evr_jump::reproduce(settings),
+        evr_jump::reproduce,
     )
 }
 

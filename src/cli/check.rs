@@ -120,9 +120,9 @@ pub fn parse_rect(s: &str) -> Result<lk_tracker::Rect, String> {
         .map(|p| p.trim().parse::<usize>())
         .collect::<Result<_, _>>()
         .map_err(|_| format!("`{s}` is not x,y,w,h in whole, non-negative pixels"))?;
-    match v.as_slice() {
-        &[x, y, w, h] if w > 0 && h > 0 => Ok(lk_tracker::Rect::new(x, y, w, h)),
-        &[_, _, _, _] => Err(format!("`{s}`: the width and height must be positive")),
+    match *v.as_slice() {
+        [x, y, w, h] if w > 0 && h > 0 => Ok(lk_tracker::Rect::new(x, y, w, h)),
+        [_, _, _, _] => Err(format!("`{s}`: the width and height must be positive")),
         _ => Err(format!("`{s}` is not x,y,w,h (4 integers)")),
     }
 }

@@ -69,7 +69,7 @@ pub enum OutputError {
 /// arguments).
 #[derive(Debug, Clone, Default, clap::Args)]
 pub struct OutArgs {
-    /// Output folder (default: results/<binary>). Replaced only at the end of a run;
+    /// Output folder (default: results/BINARY). Replaced only at the end of a run;
     /// see "Output" below.
     #[arg(short = 'o', long = "out", value_name = "DIR")]
     pub out: Option<PathBuf>,

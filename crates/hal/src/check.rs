@@ -195,7 +195,7 @@ pub fn check_log(path: impl AsRef<Path>) -> Result<Vec<Problem>> {
         }
         let imu = tracks.entry("imu0".into()).or_default();
         for s in &ds.imu {
-            imu.push(s.stamp_ns, finite(&Message::Imu(s.clone())));
+            imu.push(s.stamp_ns, finite(&Message::Imu(*s)));
         }
         let truth = tracks
             .entry("state_groundtruth_estimate0".into())

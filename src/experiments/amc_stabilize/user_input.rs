@@ -92,7 +92,7 @@ const FILE_LIKE_OUTPUT_ENDINGS: [&str; 12] = [
 ];
 
 /// `out` must name a folder: an existing directory, or a new path whose name does not end
-/// like a file of [`FILE_LIKE_OUTPUT_ENDINGS`].
+/// like a video, MCAP, image, CSV or JSON file.
 pub fn check_output_folder(out: &Path) -> Result<()> {
     if out.is_dir() {
         return Ok(());
