@@ -6,7 +6,7 @@
 
 use anyhow::Result;
 use clap::Parser;
-use embodied::cli::{self, OutArgs, flag};
+use embodied::cli::{self, RunArgs, flag};
 use embodied::experiments::evr_clear;
 
 /// Uncalibrated clearing (Fig. 3.6) on a simulated RoboMaster-like base: the robot
@@ -17,16 +17,11 @@ use embodied::experiments::evr_clear;
 /// Reproduces the opening half of Table 3.2 (12.5, 25, 37.5 cm at 150 cm, b = 0.5, 1, 2)
 /// and sweeps openings from 0.7x to 1.5x the body's width. Writes results.json and
 /// figures (Figs. 3.7, 3.8) into --out.
+///
+/// --quick: Small settings (b = 1, the 37.5 cm opening, one sweep point, a 384x216 camera): for tests and CI.
 #[derive(Parser, Debug)]
 #[command(name = "evr-clear", version, about, long_about, after_help = cli::AFTER_HELP, allow_negative_numbers = true)]
 struct Args {
-    /// Small settings (b = 1, the 37.5 cm opening, one sweep point, a 384x216 camera):
-    /// for tests and CI.
-    #[arg(long)]
-    quick: bool,
-    /// Seed of the image noise and opening placement.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
     /// Trials per Table 3.2 cell, at least 1 (default 5, 1 with --quick).
     #[arg(long)]
     trials: Option<usize>,
@@ -36,25 +31,20 @@ struct Args {
     #[arg(long, default_value_t = 0.0)]
     turning_radius_cm: f64,
     #[command(flatten)]
-    out: OutArgs,
+    run: RunArgs,
 }
 
 fn run() -> Result<()> {
     let args = Args::parse();
     let trials = flag("--trials", "").count(
-        args.trials.unwrap_or(if args.quick { 1 } else { 5 }),
+        args.trials.unwrap_or(if args.run.quick { 1 } else { 5 }),
         1,
         usize::MAX,
     )?;
     let radius_cm = flag("--turning-radius-cm", "cm").within(args.turning_radius_cm, 0.0, 20.0)?;
-    cli::run_experiment(
-        "evr-clear",
-        &args.out,
-        args.quick,
-        args.seed,
-        2,
-        |settings| evr_clear::run(settings, trials, radius_cm / 100.0),
-    )
+    cli::run_experiment("evr-clear", &args.run, 2, |settings| {
+        evr_clear::run(settings, trials, radius_cm / 100.0)
+    })
 }
 
 fn main() -> std::process::ExitCode {

@@ -10,7 +10,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
-use embodied::cli::{self, OutArgs, OutFile, flag};
+use embodied::cli::{self, OutFile, RunArgs, flag};
 use embodied::experiments::evr_jump;
 
 /// Uncalibrated jumping: a robot that knows neither its mass, leg strength, actuator lag,
@@ -18,19 +18,15 @@ use embodied::experiments::evr_jump;
 /// identifies its legs, the distance and gravity in the unit of its own leg command
 /// (3.23, 3.17) and jumps with a minimum-total-variation push (3.24, 3.25). By default
 /// runs the sweeps of Figs. 3.11/3.12 and writes results.json and figures into --out.
+///
+/// --quick: Small settings (two gaps and the quantization offsets): for tests and CI.
 #[derive(Parser, Debug)]
 #[command(name = "evr-jump", version, about, long_about, after_help = cli::AFTER_HELP)]
 struct Args {
     #[command(subcommand)]
     command: Option<Command>,
-    /// Small settings (two gaps and the quantization offsets): for tests and CI.
-    #[arg(long)]
-    quick: bool,
-    /// Seed of the renderer's noise.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
     #[command(flatten)]
-    out: OutArgs,
+    run: RunArgs,
 }
 
 #[derive(Subcommand, Debug)]
@@ -77,14 +73,7 @@ fn run() -> Result<()> {
         );
         return Ok(());
     }
-    cli::run_experiment(
-        "evr-jump",
-        &args.out,
-        args.quick,
-        args.seed,
-        4,
-        evr_jump::reproduce,
-    )
+    cli::run_experiment("evr-jump", &args.run, 4, evr_jump::reproduce)
 }
 
 fn main() -> std::process::ExitCode {

@@ -6,7 +6,7 @@
 
 use anyhow::Result;
 use clap::Parser;
-use embodied::cli::{self, OutArgs, flag};
+use embodied::cli::{self, RunArgs, flag};
 use embodied::experiments::evr_touch;
 
 /// Uncalibrated touching (Fig. 3.2) on a simulated RoboMaster-like base: an open-loop
@@ -17,37 +17,28 @@ use embodied::experiments::evr_touch;
 /// the starts where the oscillation would hit the target) and the target-width half of
 /// Table 3.2 (3.75, 7.5, 15 cm at 150 cm). Writes results.json and the figures
 /// (Figs. 3.3-3.5, 3.9) into --out and prints our table beside the dissertation's.
+///
+/// --quick: Small settings (one cell, one trial, a 384x216 camera): for tests and CI.
 #[derive(Parser, Debug)]
 #[command(name = "evr-touch", version, about, long_about, after_help = cli::AFTER_HELP)]
 struct Args {
-    /// Small settings (one cell, one trial, a 384x216 camera): for tests and CI.
-    #[arg(long)]
-    quick: bool,
-    /// Seed of the image noise and target placement.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
     /// Trials per cell, at least 1 (default 5, 1 with --quick).
     #[arg(long)]
     trials: Option<usize>,
     #[command(flatten)]
-    out: OutArgs,
+    run: RunArgs,
 }
 
 fn run() -> Result<()> {
     let args = Args::parse();
     let trials = flag("--trials", "").count(
-        args.trials.unwrap_or(if args.quick { 1 } else { 5 }),
+        args.trials.unwrap_or(if args.run.quick { 1 } else { 5 }),
         1,
         usize::MAX,
     )?;
-    cli::run_experiment(
-        "evr-touch",
-        &args.out,
-        args.quick,
-        args.seed,
-        2,
-        |settings| evr_touch::run(settings, trials),
-    )
+    cli::run_experiment("evr-touch", &args.run, 2, |settings| {
+        evr_touch::run(settings, trials)
+    })
 }
 
 fn main() -> std::process::ExitCode {

@@ -10,7 +10,7 @@ use std::time::Instant;
 
 use anyhow::Result;
 use clap::Parser;
-use embodied::cli::{self, OutArgs};
+use embodied::cli::{self, RunArgs};
 use embodied::experiments::{ALL, Headline, Settings};
 use embodied::report::{Table, machine_description, write_json};
 use serde::Serialize;
@@ -23,17 +23,13 @@ use serde::Serialize;
 /// and the others still run. The same experiments run alone, with all their options, as
 /// their own binaries (`ttcdist-trajectory --help`, ...). Exits 1 when an experiment
 /// failed or measured nothing (the summary says which).
+///
+/// --quick: Small settings (each experiment's `--quick`): a smoke run in minutes.
 #[derive(Parser, Debug)]
 #[command(name = "reproduce", version, about, long_about, after_help = cli::AFTER_HELP)]
 struct Args {
-    /// Small settings (each experiment's `--quick`): a smoke run in minutes.
-    #[arg(long)]
-    quick: bool,
-    /// Seed passed to every experiment.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
     #[command(flatten)]
-    out: OutArgs,
+    run: RunArgs,
     /// Run only the experiments whose name contains this (repeatable).
     #[arg(long)]
     only: Vec<String>,
@@ -91,13 +87,13 @@ fn run() -> Result<()> {
             args.only
         );
     }
-    let out = args.out.prepare_or("results")?;
+    let out = args.run.out.prepare_or("results")?;
     let mut outcomes = Vec::new();
     for e in selected {
         eprintln!("== {} ({})", e.name, e.reproduces);
         let settings = Settings {
-            quick: args.quick,
-            seed: args.seed,
+            quick: args.run.quick,
+            seed: args.run.seed,
             out: out.path().join(e.name),
         };
         let start = Instant::now();
@@ -168,8 +164,12 @@ fn run() -> Result<()> {
     }
     println!(
         "Summary{} (seed {}; {})",
-        if args.quick { ", quick settings" } else { "" },
-        args.seed,
+        if args.run.quick {
+            ", quick settings"
+        } else {
+            ""
+        },
+        args.run.seed,
         machine_description()
     );
     print!("{}", table.render());
@@ -177,8 +177,8 @@ fn run() -> Result<()> {
         println!("[{}] {n}", k + 1);
     }
     let summary = Summary {
-        quick: args.quick,
-        seed: args.seed,
+        quick: args.run.quick,
+        seed: args.run.seed,
         machine: machine_description(),
         experiments: outcomes,
     };

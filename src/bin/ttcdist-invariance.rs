@@ -8,7 +8,7 @@
 
 use anyhow::Result;
 use clap::Parser;
-use embodied::cli::{self, OutArgs, flag};
+use embodied::cli::{self, RunArgs, flag};
 use embodied::experiments::ttcdist_invariance::{
     InvarianceParams, headlines, print_table, run_all,
 };
@@ -21,17 +21,13 @@ use embodied::experiments::ttcdist_invariance::{
 ///
 /// The robot is a double integrator behind a 0.2 s transport delay and a 0.15 s
 /// first-order lag. Phi comes from the target's projected corners with pixel noise.
+///
+/// --quick: Shorter closed-loop time (12 s instead of 20 s).
 #[derive(Parser, Debug)]
 #[command(name = "ttcdist-invariance", version, about, long_about, after_help = cli::AFTER_HELP, allow_negative_numbers = true)]
 struct Args {
-    /// Shorter closed-loop time (12 s instead of 20 s).
-    #[arg(long)]
-    quick: bool,
-    /// Seed of the pixel and IMU noise.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
     #[command(flatten)]
-    out: OutArgs,
+    run: RunArgs,
     /// Actuator gains to try (repeatable, each 0.1 to 10); default 1 and 2.
     #[arg(long = "b")]
     gains: Vec<f64>,
@@ -39,15 +35,15 @@ struct Args {
 
 fn run() -> Result<()> {
     let args = Args::parse();
-    let mut params = InvarianceParams::new(args.quick);
+    let mut params = InvarianceParams::new(args.run.quick);
     if !args.gains.is_empty() {
         for &b in &args.gains {
             flag("--b", "").within(b, 0.1, 10.0)?;
         }
         params.gains = args.gains.clone();
     }
-    let out = args.out.prepare_or("results/ttcdist-invariance")?;
-    let runs = run_all(&params, args.seed, args.quick, out.path())?;
+    let out = args.run.out.prepare_or("results/ttcdist-invariance")?;
+    let runs = run_all(&params, args.run.seed, args.run.quick, out.path())?;
     let dir = out.commit()?;
     print_table(&runs);
     for h in headlines(&runs, &params) {

@@ -10,7 +10,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::{Parser, ValueEnum};
-use embodied::cli::{self, OutArgs, flag};
+use embodied::cli::{self, RunArgs, flag};
 use embodied::experiments::ttcdist_trajectory::real::{RealConfig, Source, run_real};
 use embodied::experiments::ttcdist_trajectory::{
     Constraint, PhiSlant, PipelineParams, SyntheticConfig, constraint_name, headlines,
@@ -42,17 +42,13 @@ use lk_tracker::Rect;
 /// not be aligned.
 ///
 /// Without -o nothing is written.
+///
+/// --quick: Small settings for a smoke test: two 4 s sequences, no supersampling.
 #[derive(Parser, Debug)]
 #[command(name = "ttcdist-trajectory", version, about, long_about, after_help = cli::AFTER_HELP)]
 struct Args {
-    /// Small settings for a smoke test: two 4 s sequences, no supersampling.
-    #[arg(long)]
-    quick: bool,
-    /// Seed of the scenes, motions, image noise and IMU noise.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
     #[command(flatten)]
-    out: OutArgs,
+    run: RunArgs,
     /// Number of synthetic sequences (1-10, from seq1).
     #[arg(long, default_value_t = 10)]
     sequences: usize,
@@ -143,7 +139,7 @@ fn run() -> Result<()> {
         }),
         (None, None) => None,
     };
-    let out = args.out.prepare()?;
+    let out = args.run.out.prepare()?;
     if let Some(source) = source {
         let config = RealConfig {
             constraints,
@@ -190,7 +186,7 @@ fn run() -> Result<()> {
         }
         return real_outcome(&r);
     }
-    let mut config = SyntheticConfig::new(args.quick, args.seed);
+    let mut config = SyntheticConfig::new(args.run.quick, args.run.seed);
     config.sequences = sequences;
     config.constraints = constraints;
     config.params = params;

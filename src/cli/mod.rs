@@ -13,6 +13,22 @@ use std::process::ExitCode;
 pub use check::{FlagError, flag};
 pub use output::{OutArgs, OutDir, OutFile, OutputError};
 
+/// `--quick`, `--seed N`, `-o/--out DIR` and `--force`: the flags every experiment binary
+/// shares, spelt and documented once (each binary's description says what its `--quick`
+/// settings are).
+#[derive(Debug, Clone, clap::Args)]
+pub struct RunArgs {
+    /// Small settings for tests and CI (the description above says which).
+    #[arg(long)]
+    pub quick: bool,
+    /// Seed of every random thing in the run: the same seed gives the same numbers.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub out: OutArgs,
+}
+
 /// The `--help` epilogue of every binary: exit status and output policy (docs/cli.md).
 pub const AFTER_HELP: &str = "\
 Exit status: 0 done; 1 ran to the end but produced no estimate or only part of one, or \
@@ -66,23 +82,21 @@ pub fn require_estimates(headlines: &[crate::experiments::Headline]) -> anyhow::
 }
 
 /// The body of an experiment binary (evr-touch, evr-clear, evr-jump, ...): prepares
-/// `out` (default `results/<name>`), runs `experiment` with the settings, commits the
+/// `run.out` (default `results/<name>`), runs `experiment` with the settings, commits the
 /// folder, prints the headline table (values with `decimals` decimals) and returns exit
 /// status 1 when no headline has a value ([`require_estimates`]).
 pub fn run_experiment(
     name: &str,
-    out: &OutArgs,
-    quick: bool,
-    seed: u64,
+    run: &RunArgs,
     decimals: usize,
     experiment: impl FnOnce(
         &crate::experiments::Settings,
     ) -> anyhow::Result<Vec<crate::experiments::Headline>>,
 ) -> anyhow::Result<()> {
-    let dir = out.prepare_or(&format!("results/{name}"))?;
+    let dir = run.out.prepare_or(&format!("results/{name}"))?;
     let settings = crate::experiments::Settings {
-        quick,
-        seed,
+        quick: run.quick,
+        seed: run.seed,
         out: dir.path().to_path_buf(),
     };
     let headlines = experiment(&settings)?;
