@@ -121,6 +121,20 @@ fn parent_of(path: &Path) -> PathBuf {
     }
 }
 
+/// Whether `dir` may be replaced without `--force`: it is empty, holds [`MARKER`], or
+/// holds only folders that do (`results/` after `evr-touch` and `evr-clear` wrote
+/// `results/evr-touch` and `results/evr-clear`, replaced by `reproduce -o results`).
+fn is_earlier_output(dir: &Path) -> bool {
+    if dir.join(MARKER).exists() {
+        return true;
+    }
+    std::fs::read_dir(dir).is_ok_and(|entries| {
+        entries
+            .filter_map(Result::ok)
+            .all(|e| e.path().join(MARKER).exists())
+    })
+}
+
 impl OutDir {
     /// Checks `dir` before any work and creates the fresh folder beside it that the run
     /// writes into: `dir` must be missing, empty, an earlier run's output (it holds
@@ -135,8 +149,7 @@ impl OutDir {
                     path: dir.to_path_buf(),
                 });
             }
-            let empty = std::fs::read_dir(dir).map_or(true, |mut d| d.next().is_none());
-            if !force && !empty && !dir.join(MARKER).exists() {
+            if !force && !is_earlier_output(dir) {
                 return Err(OutputError::ForeignFolder {
                     flag,
                     path: dir.to_path_buf(),
@@ -328,6 +341,25 @@ mod tests {
         assert!(matches!(
             OutDir::prepare(&file, true),
             Err(OutputError::NotAFolder { .. })
+        ));
+    }
+
+    #[test]
+    fn a_folder_of_earlier_outputs_is_an_earlier_output_and_a_mixed_one_is_not() {
+        let tmp = tempfile::tempdir().unwrap();
+        let results = tmp.path().join("results");
+        for name in ["evr-touch", "evr-clear"] {
+            OutDir::prepare(&results.join(name), false)
+                .unwrap()
+                .commit()
+                .unwrap();
+        }
+        assert!(is_earlier_output(&results));
+        std::fs::write(results.join("notes.txt"), "mine").unwrap();
+        assert!(!is_earlier_output(&results));
+        assert!(matches!(
+            OutDir::prepare(&results, false),
+            Err(OutputError::ForeignFolder { .. })
         ));
     }
 
