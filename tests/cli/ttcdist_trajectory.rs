@@ -367,3 +367,50 @@ fn euroc_and_mcap_modes_estimate_a_trajectory_and_score_it_against_the_ground_tr
     run(LOG_INFO, [data.path().as_os_str(), "--check".as_ref()])
         .fails(1, "--check found 1 problems");
 }
+
+/// Class 2 (docs/cli.md): an MCAP image topic whose frames change size part-way is
+/// refused at the first frame of the new size, named with both sizes.
+#[test]
+fn frames_that_change_size_mid_stream_are_refused_naming_the_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let mcap = dir.path().join("resized.mcap");
+    let mut log = McapRecorder::create(&mcap, RecorderOptions::default()).unwrap();
+    let big = embodied_core::texture::natural_texture(160, 120, 5).unwrap();
+    let small = embodied_core::texture::natural_texture(80, 60, 5).unwrap();
+    let t0 = 1_000_000_000i64;
+    for k in 0..400i64 {
+        let stamp_ns = t0 + k * 5_000_000;
+        let imu = ImuSample::si(stamp_ns, Vector3::zeros(), Vector3::new(0.0, 0.0, 9.81));
+        log.write("/imu", &Message::Imu(imu)).unwrap();
+        if k % 10 == 0 {
+            let image = if k < 30 { big.clone() } else { small.clone() };
+            let frame = ImageFrame {
+                stamp_ns,
+                camera_id: "cam".into(),
+                image: FrameImage::Gray(image),
+            };
+            log.write("/cam", &Message::Image(frame)).unwrap();
+        }
+    }
+    log.finish().unwrap();
+    let yaml = dir.path().join("camera_info.yaml");
+    std::fs::write(
+        &yaml,
+        "image_width: 160\nimage_height: 120\ncamera_matrix:\n  rows: 3\n  cols: 3\n  data: [100, 0, 79.5, 0, 100, 59.5, 0, 0, 1]\n",
+    )
+    .unwrap();
+    let args = [
+        "--mcap".as_ref(),
+        mcap.as_os_str(),
+        "--image-topic".as_ref(),
+        "/cam".as_ref(),
+        "--imu-topic".as_ref(),
+        "/imu".as_ref(),
+        "--intrinsics".as_ref(),
+        yaml.as_os_str(),
+    ];
+    run(TRAJECTORY, args).fails(
+        2,
+        "frame 3 (stamp 1150000000 ns) is 80 x 60, the first was 160 x 120",
+    );
+}
