@@ -49,6 +49,34 @@ fn plan_from_a_csv_of_our_world_lands_when_replayed_from_the_json() {
 }
 
 #[test]
+fn an_mcap_log_of_our_world_plans_the_same_jump_as_its_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let wp = JumpWorldParams {
+        line_distance_m: 2.0,
+        ..JumpWorldParams::default()
+    };
+    let mut world = JumpWorld::new(wp).unwrap();
+    let (fy, cy) = world.fy_cy_px();
+    let m = measure(&mut world, &MeasureParams::new(fy, cy)).unwrap();
+    let (csv, mcap) = (dir.path().join("log.csv"), dir.path().join("log.mcap"));
+    std::fs::write(&csv, m.log.to_csv()).unwrap();
+    m.log.write_mcap(&mcap, m.log_start_ns).unwrap();
+    let (a, b) = (
+        plan_from_log(&csv, 70.0).unwrap(),
+        plan_from_log(&mcap, 70.0).unwrap(),
+    );
+    // The CSV rounds u and phi to its printed digits; the MCAP keeps every bit.
+    assert!(
+        (a.d_embodied / b.d_embodied - 1.0).abs() < 1e-6,
+        "{} vs {}",
+        a.d_embodied,
+        b.d_embodied
+    );
+    assert!((a.v_launch / b.v_launch - 1.0).abs() < 1e-6);
+    assert_eq!(a.ctrl.len(), b.ctrl.len());
+}
+
+#[test]
 fn malformed_csv_is_refused_naming_the_line() {
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("bad.csv");

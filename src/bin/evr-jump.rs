@@ -33,10 +33,12 @@ struct Args {
 enum Command {
     /// Plans a jump from a CSV log `t_s,u,phi` (one row per control step, phi empty
     /// between frames, time 0 four seconds before the oscillation) and writes the JSON
-    /// plan (`dt_s`, `ctrl`, `d_embodied`, `g_bias`, `v_launch`, `d_m`, `qp_ms`). MCAP
-    /// logs are not read yet: convert them to this CSV.
+    /// plan (`dt_s`, `ctrl`, `d_embodied`, `g_bias`, `v_launch`, `d_m`, `qp_ms`). A
+    /// `.mcap` log carries the same signals as `std_msgs/msg/Float64MultiArray` on
+    /// `/evr_jump/u` (value `leg`, every control step) and `/evr_jump/phi` (value `phi`,
+    /// every camera frame), stamped by the log time.
     Plan {
-        /// The measurement log (CSV).
+        /// The measurement log (CSV, or MCAP by its `.mcap` extension).
         #[arg(long)]
         log: PathBuf,
         /// Launch angle above the horizontal (deg, strictly between 0 and 90).

@@ -65,6 +65,15 @@ pub enum Error {
         duration_s: f64,
     },
 
+    /// An MCAP measurement log does not hold the signals (see `log_mcap`).
+    #[error("measurement log, topic {topic}: {reason}")]
+    InvalidMcap {
+        /// The topic at fault.
+        topic: String,
+        /// What is wrong.
+        reason: String,
+    },
+
     /// The procedure lost the line, or the robot lacks a device it needs.
     #[error("measurement procedure: {0}")]
     Procedure(String),

@@ -12,6 +12,7 @@
 //! | [`plan`] | projectile and the minimum-total-variation push | (3.24), (3.25) |
 //! | [`line`](mod@line) | colour-threshold row of the red line: `phi` | 3.4.4 |
 //! | [`log`] | the `(t, u, phi)` measurement log and its CSV form | 3.4.4 |
+//! | [`log_mcap`] | the same log as ROS 2 MCAP: topics `/evr_jump/u` and `/evr_jump/phi` | 3.4.4 |
 //! | [`procedure`] | lift-off, climb, PID oscillation, tilt and open-loop jump against `hal` | 3.4.4 |
 //!
 //! See `docs/evr-jump.md` for the equation-to-code map and the choices made, and
@@ -32,6 +33,7 @@ mod error;
 pub mod identify;
 pub mod line;
 pub mod log;
+pub mod log_mcap;
 pub mod plan;
 pub mod procedure;
 

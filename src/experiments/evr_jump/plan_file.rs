@@ -33,11 +33,19 @@ pub struct PlanFile {
     pub qp_ms: f64,
 }
 
-/// Identifies and plans from the CSV log at `log_path` (time 0 four seconds before the
+/// Identifies and plans from the CSV log at `log_path` (or, for a `.mcap` file, the
+/// same signals on `/evr_jump/u` and `/evr_jump/phi`, see `evr_jump::log_mcap`) (time 0 four seconds before the
 /// oscillation; `d_m` from the oscillation's peak-to-peak `phi`).
 pub fn plan_from_log(log_path: &Path, launch_angle_deg: f64) -> Result<PlanFile> {
-    let log = MeasurementLog::read_csv(log_path)
-        .with_context(|| format!("reading {}", log_path.display()))?;
+    let is_mcap = log_path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("mcap"));
+    let log = if is_mcap {
+        MeasurementLog::read_mcap(log_path)
+    } else {
+        MeasurementLog::read_csv(log_path)
+    }
+    .with_context(|| format!("reading {}", log_path.display()))?;
     let params = IdentifyParams::default();
     let id = identify(&log, &params).context("identifying the leg, the distance and gravity")?;
     let ptp = log
