@@ -48,10 +48,12 @@
 
 pub mod align;
 pub mod camera;
+pub mod check;
 mod error;
 pub mod gather;
 pub mod image;
 pub mod lsq;
+mod macros;
 pub mod qp;
 pub mod signal;
 pub mod so3;

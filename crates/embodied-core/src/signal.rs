@@ -6,6 +6,8 @@
 //! Times are `f64` seconds (`t_s`), periods `dt_s`, frequencies `_hz`. Every function
 //! validates its input and returns an [`Error`] instead of panicking or producing NaN.
 
+use crate::check::positive as check_positive;
+use crate::error::check_len;
 use crate::{Error, Result};
 
 // ---------------------------------------------------------------------------------------
@@ -105,29 +107,6 @@ fn check_finite<V: Sample>(what: &'static str, values: &[V]) -> Result<()> {
     match values.iter().position(|v| !v.all_finite()) {
         Some(index) => Err(Error::NonFinite { what, index }),
         None => Ok(()),
-    }
-}
-
-fn check_positive(name: &'static str, value: f64) -> Result<()> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::invalid(
-            name,
-            format!("must be positive and finite, got {value}"),
-        ))
-    }
-}
-
-fn check_len(what: &'static str, expected: usize, got: usize) -> Result<()> {
-    if expected == got {
-        Ok(())
-    } else {
-        Err(Error::DimensionMismatch {
-            what,
-            expected,
-            got,
-        })
     }
 }
 
@@ -566,23 +545,6 @@ impl LowPass {
         self.y = self.a * y + (1.0 - self.a) * u;
         y
     }
-
-    /// Filters a slice from the current state: `y[k]` for each `u[k]`.
-    pub fn filter(&mut self, u: &[f64]) -> Vec<f64> {
-        u.iter().map(|&v| self.step(v)).collect()
-    }
-
-    /// [`filter`](Self::filter) into `y`. Allocates nothing.
-    ///
-    /// # Errors
-    /// [`Error::DimensionMismatch`] if `y.len() != u.len()` (the state is untouched).
-    pub fn filter_into(&mut self, u: &[f64], y: &mut [f64]) -> Result<()> {
-        check_len("filter output", u.len(), y.len())?;
-        for (o, &v) in y.iter_mut().zip(u) {
-            *o = self.step(v);
-        }
-        Ok(())
-    }
 }
 
 /// First-order high-pass, defined as the input minus the [`LowPass`] of the same cutoff:
@@ -639,24 +601,33 @@ impl HighPass {
     pub fn step(&mut self, u: f64) -> f64 {
         u - self.low.step(u)
     }
-
-    /// Filters a slice from the current state.
-    pub fn filter(&mut self, u: &[f64]) -> Vec<f64> {
-        u.iter().map(|&v| self.step(v)).collect()
-    }
-
-    /// [`filter`](Self::filter) into `y`. Allocates nothing.
-    ///
-    /// # Errors
-    /// [`Error::DimensionMismatch`] if `y.len() != u.len()` (the state is untouched).
-    pub fn filter_into(&mut self, u: &[f64], y: &mut [f64]) -> Result<()> {
-        check_len("filter output", u.len(), y.len())?;
-        for (o, &v) in y.iter_mut().zip(u) {
-            *o = self.step(v);
-        }
-        Ok(())
-    }
 }
+
+/// The slice methods of a filter with `step(&mut self, u: f64) -> f64`.
+macro_rules! filter_slices {
+    ($($filter:ty),*) => {$(
+        impl $filter {
+            /// Filters a slice from the current state: `y[k]` for each `u[k]`.
+            pub fn filter(&mut self, u: &[f64]) -> Vec<f64> {
+                u.iter().map(|&v| self.step(v)).collect()
+            }
+
+            /// [`filter`](Self::filter) into `y`. Allocates nothing.
+            ///
+            /// # Errors
+            /// [`Error::DimensionMismatch`] if `y.len() != u.len()` (the state is untouched).
+            pub fn filter_into(&mut self, u: &[f64], y: &mut [f64]) -> Result<()> {
+                check_len("filter output", u.len(), y.len())?;
+                for (o, &v) in y.iter_mut().zip(u) {
+                    *o = self.step(v);
+                }
+                Ok(())
+            }
+        }
+    )*};
+}
+
+filter_slices!(LowPass, HighPass);
 
 // ---------------------------------------------------------------------------------------
 // Bank of exponential impulse responses

@@ -1,40 +1,19 @@
 //! The one error type of `embodied-sim`.
 
-/// Result alias of `embodied-sim`.
-pub type Result<T, E = Error> = std::result::Result<T, E>;
+embodied_core::crate_error! {
+    /// Everything that can go wrong in `embodied-sim`. None of these is a panic.
+    #[non_exhaustive]
+    pub enum Error {
+        /// An error of `embodied-core` (image or camera construction).
+        #[error("embodied-core: {0}")]
+        Core(#[from] embodied_core::Error),
 
-/// Everything that can go wrong in `embodied-sim`. None of these is a panic.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum Error {
-    /// A parameter is outside its domain (a zero size, a negative rate, a NaN pose, ...).
-    #[error("invalid argument `{name}`: {reason}")]
-    InvalidArgument {
-        /// The parameter's name, as in the function signature or struct field.
-        name: &'static str,
-        /// What is wrong with it and what is expected instead.
-        reason: String,
-    },
-
-    /// An error of `embodied-core` (image or camera construction).
-    #[error("embodied-core: {0}")]
-    Core(#[from] embodied_core::Error),
-
-    /// parry could not compute a contact between two shapes.
-    #[error("contact query between the robot and `{solid}` is unsupported by parry")]
-    ContactUnsupported {
-        /// The name of the scene solid.
-        solid: String,
-    },
-}
-
-impl Error {
-    /// An [`Error::InvalidArgument`].
-    pub(crate) fn invalid(name: &'static str, reason: impl Into<String>) -> Self {
-        Error::InvalidArgument {
-            name,
-            reason: reason.into(),
-        }
+        /// parry could not compute a contact between two shapes.
+        #[error("contact query between the robot and `{solid}` is unsupported by parry")]
+        ContactUnsupported {
+            /// The name of the scene solid.
+            solid: String,
+        },
     }
 }
 

@@ -20,6 +20,7 @@
 //! (`imu0/sensor.yaml`: 1.9393e-5 rad/s^2/sqrt(Hz) and 3.0e-3 m/s^3/sqrt(Hz)), the values
 //! VIO systems are usually run with for a MEMS IMU of this class.
 
+use embodied_core::check::non_negative;
 use hal::msg::ImuSample;
 use nalgebra::Vector3;
 use rand::SeedableRng;
@@ -206,12 +207,7 @@ impl<T: Trajectory> SimImu<T> {
             ("accel_noise_density", n.accel_noise_density),
             ("accel_bias_random_walk", n.accel_bias_random_walk),
         ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::invalid(
-                    name,
-                    format!("must be finite and >= 0, got {v}"),
-                ));
-            }
+            non_negative(name, v)?;
         }
         let finite = params.time_offset_s.is_finite()
             && params.gravity_mps2.iter().all(|c| c.is_finite())

@@ -9,6 +9,7 @@
 use std::sync::Arc;
 
 use embodied_core::camera::Camera as CameraCalibration;
+use embodied_core::check::non_negative;
 use hal::msg::{FrameImage, ImageFrame, Pose};
 use hal::traits::{Camera, Clock, Imu, Robot};
 
@@ -70,12 +71,7 @@ impl SimCameraParams {
                 format!("must be positive, got {}", self.fps),
             ));
         }
-        if !(self.line_time_s.is_finite() && self.line_time_s >= 0.0) {
-            return Err(Error::invalid(
-                "line_time_s",
-                format!("must be finite and >= 0, got {}", self.line_time_s),
-            ));
-        }
+        non_negative("line_time_s", self.line_time_s)?;
         if self.buffer_frames == 0 {
             return Err(Error::invalid(
                 "buffer_frames",

@@ -7,6 +7,7 @@
 //! along -z, sees the texture upright (camera x right, y down, z forward). Both sides of
 //! a plane are visible.
 
+use embodied_core::check::positive_in;
 use embodied_core::image::{GrayImage, RgbImage};
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
@@ -48,17 +49,6 @@ fn check_pose(name: &'static str, pose: &Isometry3<f64>) -> Result<()> {
     }
 }
 
-fn check_length(name: &'static str, v: f64) -> Result<()> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::invalid(
-            name,
-            format!("must be positive and finite (m), got {v}"),
-        ))
-    }
-}
-
 fn check_rgb(rgb: [f32; 3]) -> Result<()> {
     if rgb.iter().all(|c| c.is_finite() && (0.0..=1.0).contains(c)) {
         Ok(())
@@ -93,8 +83,8 @@ impl Plane {
         rgb: [f32; 3],
     ) -> Result<Self> {
         check_pose("world_from_plane", &world_from_plane)?;
-        check_length("width_m", width_m)?;
-        check_length("height_m", height_m)?;
+        positive_in("width_m", width_m, "m")?;
+        positive_in("height_m", height_m, "m")?;
         check_rgb(rgb)?;
         Ok(Self {
             world_from_plane,
@@ -114,18 +104,16 @@ impl Plane {
         image: GrayImage,
         metres_per_texel: f64,
     ) -> Result<Self> {
-        check_pose("world_from_plane", &world_from_plane)?;
-        check_length("metres_per_texel", metres_per_texel)?;
-        let (w, h) = image.dimensions();
-        Ok(Self {
+        let size = image.dimensions();
+        Self::textured(
             world_from_plane,
-            half_width_m: 0.5 * w as f64 * metres_per_texel,
-            half_height_m: 0.5 * h as f64 * metres_per_texel,
-            material: Material::GrayTexture {
+            size,
+            metres_per_texel,
+            Material::GrayTexture {
                 image,
                 metres_per_texel,
             },
-        })
+        )
     }
 
     /// An RGB-textured rectangle (a photograph), laid out as [`Plane::textured_gray`].
@@ -137,17 +125,32 @@ impl Plane {
         image: RgbImage,
         metres_per_texel: f64,
     ) -> Result<Self> {
+        let size = image.dimensions();
+        Self::textured(
+            world_from_plane,
+            size,
+            metres_per_texel,
+            Material::RgbTexture {
+                image,
+                metres_per_texel,
+            },
+        )
+    }
+
+    /// A rectangle of `size` texels of `metres_per_texel` each, with its texture.
+    fn textured(
+        world_from_plane: Isometry3<f64>,
+        (w, h): (usize, usize),
+        metres_per_texel: f64,
+        material: Material,
+    ) -> Result<Self> {
         check_pose("world_from_plane", &world_from_plane)?;
-        check_length("metres_per_texel", metres_per_texel)?;
-        let (w, h) = image.dimensions();
+        positive_in("metres_per_texel", metres_per_texel, "m")?;
         Ok(Self {
             world_from_plane,
             half_width_m: 0.5 * w as f64 * metres_per_texel,
             half_height_m: 0.5 * h as f64 * metres_per_texel,
-            material: Material::RgbTexture {
-                image,
-                metres_per_texel,
-            },
+            material,
         })
     }
 
@@ -303,7 +306,7 @@ impl Scene {
         }
         check_pose("world_from_box", &world_from_box)?;
         for &h in half_extents_m.iter() {
-            check_length("half_extents_m", h)?;
+            positive_in("half_extents_m", h, "m")?;
         }
         let h = half_extents_m;
         // Each face: (rotation box_from_face whose z is the face normal, offset, w, h).

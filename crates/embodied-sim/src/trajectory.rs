@@ -18,6 +18,7 @@
 
 use std::f64::consts::TAU;
 
+use embodied_core::check::{non_negative, positive as check_positive};
 use embodied_core::so3;
 use nalgebra::{Isometry3, Translation3, Vector3};
 use rand::{Rng, SeedableRng};
@@ -199,17 +200,6 @@ fn uniform(rng: &mut ChaCha8Rng, lo: f64, hi: f64) -> f64 {
     lo + (hi - lo) * rng.random::<f64>()
 }
 
-fn check_positive(name: &'static str, v: f64) -> Result<()> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::invalid(
-            name,
-            format!("must be positive and finite, got {v}"),
-        ))
-    }
-}
-
 fn check_range(name: &'static str, lo: f64, hi: f64) -> Result<()> {
     if lo.is_finite() && hi.is_finite() && 0.0 < lo && lo <= hi {
         Ok(())
@@ -285,12 +275,7 @@ pub fn hand_held_fixating(params: &HandHeldParams, seed: u64) -> Result<Sinusoid
         ("axial_amplitude_m", params.axial_amplitude_m),
         ("roll_amplitude_rad", params.roll_amplitude_rad),
     ] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(Error::invalid(
-                name,
-                format!("must be finite and >= 0, got {v}"),
-            ));
-        }
+        non_negative(name, v)?;
     }
     let dir = params.view_direction;
     let n = dir.norm();

@@ -274,31 +274,13 @@ impl Message {
     }
 }
 
-impl From<ImageFrame> for Message {
-    fn from(m: ImageFrame) -> Self {
-        Message::Image(m)
-    }
-}
-impl From<ImuSample> for Message {
-    fn from(m: ImuSample) -> Self {
-        Message::Imu(m)
-    }
-}
-impl From<Pose> for Message {
-    fn from(m: Pose) -> Self {
-        Message::Pose(m)
-    }
-}
-impl From<Control> for Message {
-    fn from(m: Control) -> Self {
-        Message::Control(m)
-    }
-}
-impl From<TactileFrame> for Message {
-    fn from(m: TactileFrame) -> Self {
-        Message::Tactile(m)
-    }
-}
+embodied_core::enum_from!(Message {
+    Image(ImageFrame),
+    Imu(ImuSample),
+    Pose(Pose),
+    Control(Control),
+    Tactile(TactileFrame),
+});
 
 #[cfg(test)]
 mod tests {

@@ -1,10 +1,8 @@
 //! The Kannala–Brandt (equidistant) fisheye, as OpenCV's `cv::fisheye` defines it.
 
-use nalgebra::{Matrix2x3, Matrix3, Vector2, Vector3};
+use nalgebra::{Matrix2x3, Vector2, Vector3};
 
-use super::{
-    check_finite, check_focal, check_pixel, check_point, k_of, not_projectable, not_unprojectable,
-};
+use super::{Intrinsics, check_pixel, check_point, not_projectable, not_unprojectable};
 use crate::{Error, Result};
 
 /// The Kannala–Brandt (equidistant) fisheye model, as OpenCV's `cv::fisheye` and ROS's
@@ -18,10 +16,7 @@ use crate::{Error, Result};
 /// ([`KannalaBrandt::theta_max_rad`]), where it is one-to-one.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct KannalaBrandt {
-    fx: f64,
-    fy: f64,
-    cx: f64,
-    cy: f64,
+    pub(super) intrinsics: Intrinsics,
     k: [f64; 4],
     theta_max: f64,
     theta_d_max: f64,
@@ -41,10 +36,7 @@ impl KannalaBrandt {
     /// [`Error::InvalidArgument`] unless the focal lengths are positive and finite and the
     /// principal point and coefficients are finite.
     pub fn new(fx: f64, fy: f64, cx: f64, cy: f64, k: [f64; 4]) -> Result<Self> {
-        check_focal("fx", fx)?;
-        check_focal("fy", fy)?;
-        check_finite("cx", cx)?;
-        check_finite("cy", cy)?;
+        let intrinsics = Intrinsics::new(fx, fy, cx, cy)?;
         if let Some(i) = k.iter().position(|c| !c.is_finite()) {
             return Err(Error::invalid(
                 "k",
@@ -52,10 +44,7 @@ impl KannalaBrandt {
             ));
         }
         let mut model = Self {
-            fx,
-            fy,
-            cx,
-            cy,
+            intrinsics,
             k,
             theta_max: std::f64::consts::PI,
             theta_d_max: 0.0,
@@ -107,26 +96,6 @@ impl KannalaBrandt {
         1.0 + t2 * (3.0 * k1 + t2 * (5.0 * k2 + t2 * (7.0 * k3 + t2 * 9.0 * k4)))
     }
 
-    /// Horizontal focal length (pixels).
-    pub fn fx(&self) -> f64 {
-        self.fx
-    }
-
-    /// Vertical focal length (pixels).
-    pub fn fy(&self) -> f64 {
-        self.fy
-    }
-
-    /// Principal point column (pixels).
-    pub fn cx(&self) -> f64 {
-        self.cx
-    }
-
-    /// Principal point row (pixels).
-    pub fn cy(&self) -> f64 {
-        self.cy
-    }
-
     /// Distortion coefficients `[k1, k2, k3, k4]`.
     pub fn k(&self) -> [f64; 4] {
         self.k
@@ -142,12 +111,6 @@ impl KannalaBrandt {
     /// model's image; pixels at or beyond it are not unprojectable.
     pub fn theta_d_max(&self) -> f64 {
         self.theta_d_max
-    }
-
-    /// The linear part `[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]`, which maps distorted
-    /// normalized coordinates `(xd, yd, 1)` to pixels (not camera rays to pixels).
-    pub fn k_matrix(&self) -> Matrix3<f64> {
-        k_of(self.fx, self.fy, self.cx, self.cy)
     }
 
     /// `r`, `theta`, `s = theta_d / r` and whether the small-`r` limit was used, for a finite

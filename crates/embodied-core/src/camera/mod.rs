@@ -12,10 +12,11 @@
 //! value is usable: [`Pinhole::new`], [`KannalaBrandt::new`], [`RadTan::new`],
 //! [`Camera::new`].
 
-use nalgebra::{Matrix3, Vector2, Vector3};
+use nalgebra::{Vector2, Vector3};
 
 use crate::{Error, Result};
 
+mod intrinsics;
 mod kannala_brandt;
 pub mod lens32;
 mod model;
@@ -23,54 +24,27 @@ mod pinhole;
 mod radtan;
 mod undistort;
 
+pub use intrinsics::Intrinsics;
 pub use kannala_brandt::KannalaBrandt;
 pub use model::{Camera, CameraModel};
 pub use pinhole::{Pinhole, focal_for_hfov};
 pub use radtan::RadTan;
 pub use undistort::UndistortMap;
 
-/// Checks that a focal length (pixels) is positive and finite.
-fn check_focal(name: &'static str, f: f64) -> Result<()> {
-    if f.is_finite() && f > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::invalid(
-            name,
-            format!("focal length must be positive and finite (pixels), got {f}"),
-        ))
-    }
-}
-
-/// Checks that a principal-point coordinate (pixels) is finite.
-fn check_finite(name: &'static str, c: f64) -> Result<()> {
-    if c.is_finite() {
-        Ok(())
-    } else {
-        Err(Error::invalid(
-            name,
-            format!("principal point must be finite (pixels), got {c}"),
-        ))
-    }
-}
-
 /// Checks that a camera-frame point is finite.
 fn check_point(p: &Vector3<f64>) -> Result<()> {
-    match p.iter().position(|c| !c.is_finite()) {
-        Some(index) => Err(Error::NonFinite {
-            what: "point",
-            index,
-        }),
-        None => Ok(()),
-    }
+    check_all_finite("point", p.as_slice())
 }
 
 /// Checks that a pixel is finite.
 fn check_pixel(px: &Vector2<f64>) -> Result<()> {
-    match px.iter().position(|c| !c.is_finite()) {
-        Some(index) => Err(Error::NonFinite {
-            what: "pixel",
-            index,
-        }),
+    check_all_finite("pixel", px.as_slice())
+}
+
+/// [`Error::NonFinite`] at the first non-finite entry of `values`.
+fn check_all_finite(what: &'static str, values: &[f64]) -> Result<()> {
+    match values.iter().position(|c| !c.is_finite()) {
+        Some(index) => Err(Error::NonFinite { what, index }),
         None => Ok(()),
     }
 }
@@ -90,24 +64,4 @@ fn not_unprojectable(px: &Vector2<f64>, reason: &'static str) -> Error {
         v: px.y,
         reason,
     }
-}
-
-/// The linear intrinsics matrix `[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]`.
-fn k_of(fx: f64, fy: f64, cx: f64, cy: f64) -> Matrix3<f64> {
-    Matrix3::new(fx, 0.0, cx, 0.0, fy, cy, 0.0, 0.0, 1.0)
-}
-
-/// Its inverse, in closed form.
-fn k_inv_of(fx: f64, fy: f64, cx: f64, cy: f64) -> Matrix3<f64> {
-    Matrix3::new(
-        1.0 / fx,
-        0.0,
-        -cx / fx,
-        0.0,
-        1.0 / fy,
-        -cy / fy,
-        0.0,
-        0.0,
-        1.0,
-    )
 }

@@ -16,23 +16,11 @@ pub enum CameraModel {
     RadTan(RadTan),
 }
 
-impl From<Pinhole> for CameraModel {
-    fn from(p: Pinhole) -> Self {
-        CameraModel::Pinhole(p)
-    }
-}
-
-impl From<KannalaBrandt> for CameraModel {
-    fn from(k: KannalaBrandt) -> Self {
-        CameraModel::KannalaBrandt(k)
-    }
-}
-
-impl From<RadTan> for CameraModel {
-    fn from(m: RadTan) -> Self {
-        CameraModel::RadTan(m)
-    }
-}
+crate::enum_from!(CameraModel {
+    Pinhole(Pinhole),
+    KannalaBrandt(KannalaBrandt),
+    RadTan(RadTan),
+});
 
 impl CameraModel {
     /// The same lens seen through an image box-downsampled by `factor` (as
@@ -118,7 +106,7 @@ impl CameraModel {
     /// `pixel' ~ K R K^-1 pixel`; `None` for a distorted model (fisheye or
     /// radial-tangential, even with all coefficients zero), where no such matrix exists.
     pub fn pinhole_k(&self) -> Option<Matrix3<f64>> {
-        self.as_pinhole().map(Pinhole::k_matrix)
+        self.as_pinhole().map(|p| p.k_matrix())
     }
 
     /// The pinhole model, if this is one.

@@ -1,8 +1,8 @@
 //! The ideal pinhole camera and the focal length for a field of view.
 
-use nalgebra::{Matrix2x3, Matrix3, Vector2, Vector3};
+use nalgebra::{Matrix2x3, Vector2, Vector3};
 
-use super::{check_finite, check_focal, check_pixel, check_point, k_inv_of, k_of, not_projectable};
+use super::{Intrinsics, check_pixel, check_point, not_projectable};
 use crate::{Error, Result};
 
 /// The focal length (pixels) of a pinhole camera `width_px` wide whose horizontal field
@@ -27,10 +27,7 @@ pub fn focal_for_hfov(width_px: usize, hfov_rad: f64) -> Result<f64> {
 /// The ideal pinhole camera: pixel = `(fx x / z + cx, fy y / z + cy)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pinhole {
-    fx: f64,
-    fy: f64,
-    cx: f64,
-    cy: f64,
+    pub(super) intrinsics: Intrinsics,
 }
 
 impl Pinhole {
@@ -40,11 +37,9 @@ impl Pinhole {
     /// [`Error::InvalidArgument`] unless the focal lengths are positive and finite and the
     /// principal point is finite.
     pub fn new(fx: f64, fy: f64, cx: f64, cy: f64) -> Result<Self> {
-        check_focal("fx", fx)?;
-        check_focal("fy", fy)?;
-        check_finite("cx", cx)?;
-        check_finite("cy", cy)?;
-        Ok(Self { fx, fy, cx, cy })
+        Ok(Self {
+            intrinsics: Intrinsics::new(fx, fy, cx, cy)?,
+        })
     }
 
     /// The square-pixel pinhole of a `width x height` image with horizontal field of view
@@ -63,38 +58,6 @@ impl Pinhole {
             0.5 * (width as f64 - 1.0),
             0.5 * (height as f64 - 1.0),
         )
-    }
-
-    /// Horizontal focal length (pixels).
-    pub fn fx(&self) -> f64 {
-        self.fx
-    }
-
-    /// Vertical focal length (pixels).
-    pub fn fy(&self) -> f64 {
-        self.fy
-    }
-
-    /// Principal point column (pixels).
-    pub fn cx(&self) -> f64 {
-        self.cx
-    }
-
-    /// Principal point row (pixels).
-    pub fn cy(&self) -> f64 {
-        self.cy
-    }
-
-    /// The intrinsics matrix `K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]`, so that
-    /// `pixel ~ K * point` in homogeneous coordinates, and the rotation-only warp is
-    /// `pixel' ~ K R K^-1 pixel`.
-    pub fn k_matrix(&self) -> Matrix3<f64> {
-        k_of(self.fx, self.fy, self.cx, self.cy)
-    }
-
-    /// `K^-1` in closed form (see [`Pinhole::k_matrix`]).
-    pub fn k_inv_matrix(&self) -> Matrix3<f64> {
-        k_inv_of(self.fx, self.fy, self.cx, self.cy)
     }
 
     /// The pixel of a camera-frame point.

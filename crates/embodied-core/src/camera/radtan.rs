@@ -1,10 +1,8 @@
 //! OpenCV's radial-tangential model (ROS `plumb_bob`), inverted by damped Newton steps.
 
-use nalgebra::{Matrix2, Matrix2x3, Matrix3, Vector2, Vector3};
+use nalgebra::{Matrix2, Matrix2x3, Vector2, Vector3};
 
-use super::{
-    check_finite, check_focal, check_pixel, check_point, k_of, not_projectable, not_unprojectable,
-};
+use super::{Intrinsics, check_pixel, check_point, not_projectable, not_unprojectable};
 use crate::{Error, Result};
 
 /// OpenCV's standard radial-tangential distortion model: ROS `plumb_bob`, Kalibr/EuRoC
@@ -29,10 +27,7 @@ use crate::{Error, Result};
 /// not unprojectable, as the fisheye refuses `theta >= theta_max`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RadTan {
-    fx: f64,
-    fy: f64,
-    cx: f64,
-    cy: f64,
+    pub(super) intrinsics: Intrinsics,
     d: [f64; 5],
     r_max: f64,
 }
@@ -64,10 +59,7 @@ impl RadTan {
     /// [`Error::InvalidArgument`] unless the focal lengths are positive and finite and the
     /// principal point and coefficients are finite.
     pub fn new(fx: f64, fy: f64, cx: f64, cy: f64, d: [f64; 5]) -> Result<Self> {
-        check_focal("fx", fx)?;
-        check_focal("fy", fy)?;
-        check_finite("cx", cx)?;
-        check_finite("cy", cy)?;
+        let intrinsics = Intrinsics::new(fx, fy, cx, cy)?;
         if let Some(i) = d.iter().position(|c| !c.is_finite()) {
             return Err(Error::invalid(
                 "d",
@@ -78,10 +70,7 @@ impl RadTan {
             ));
         }
         let mut model = Self {
-            fx,
-            fy,
-            cx,
-            cy,
+            intrinsics,
             d,
             r_max: f64::INFINITY,
         };
@@ -155,26 +144,6 @@ impl RadTan {
         (self.distort(x, y), j)
     }
 
-    /// Horizontal focal length (pixels).
-    pub fn fx(&self) -> f64 {
-        self.fx
-    }
-
-    /// Vertical focal length (pixels).
-    pub fn fy(&self) -> f64 {
-        self.fy
-    }
-
-    /// Principal point column (pixels).
-    pub fn cx(&self) -> f64 {
-        self.cx
-    }
-
-    /// Principal point row (pixels).
-    pub fn cy(&self) -> f64 {
-        self.cy
-    }
-
     /// Distortion coefficients in OpenCV's order `[k1, k2, p1, p2, k3]`.
     pub fn coefficients(&self) -> [f64; 5] {
         self.d
@@ -201,12 +170,6 @@ impl RadTan {
     /// the model does not fold).
     pub fn theta_max_rad(&self) -> f64 {
         self.r_max.atan()
-    }
-
-    /// The linear part `[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]`, which maps distorted
-    /// normalized coordinates `(xd, yd, 1)` to pixels (not camera rays to pixels).
-    pub fn k_matrix(&self) -> Matrix3<f64> {
-        k_of(self.fx, self.fy, self.cx, self.cy)
     }
 
     /// The undistorted normalized point `(X / Z, Y / Z)` of a projectable point.

@@ -3,6 +3,7 @@
 use nalgebra::{Rotation3, Vector2};
 
 use super::Camera;
+use crate::error::check_len;
 use crate::image::Image;
 use crate::{Error, Result};
 
@@ -270,21 +271,10 @@ impl UndistortMap {
     /// [`Error::DimensionMismatch`] when `source` is not the size of the map's source
     /// camera or `out` is not the size of its target.
     pub fn apply_into(&self, source: &Image<f32>, fill: f32, out: &mut Image<f32>) -> Result<()> {
-        let check = |what, expected, got| {
-            if expected == got {
-                Ok(())
-            } else {
-                Err(Error::DimensionMismatch {
-                    what,
-                    expected,
-                    got,
-                })
-            }
-        };
-        check("source image width", self.source_width, source.width())?;
-        check("source image height", self.source_height, source.height())?;
-        check("output image width", self.width, out.width())?;
-        check("output image height", self.height, out.height())?;
+        check_len("source image width", self.source_width, source.width())?;
+        check_len("source image height", self.source_height, source.height())?;
+        check_len("output image width", self.width, out.width())?;
+        check_len("output image height", self.height, out.height())?;
         let (sw, sh) = (self.source_width, self.source_height);
         let taps = self.taps.get_or_init(|| self.source_taps());
         let d = source.as_slice();

@@ -395,26 +395,32 @@ fn points_behind_or_at_the_camera_are_errors() {
     ));
 }
 
+/// `project` and `project_jacobian` refuse a point with a NaN or infinite coordinate,
+/// naming the coordinate.
+fn assert_non_finite_points_are_errors(cam: &Camera) {
+    for (i, p) in [
+        Vector3::new(f64::NAN, 0.0, 1.0),
+        Vector3::new(0.0, f64::INFINITY, 1.0),
+        Vector3::new(0.0, 0.0, f64::NEG_INFINITY),
+    ]
+    .iter()
+    .enumerate()
+    {
+        assert!(matches!(
+            cam.project(p),
+            Err(Error::NonFinite { what: "point", index }) if index == i
+        ));
+        assert!(matches!(
+            cam.project_jacobian(p),
+            Err(Error::NonFinite { .. })
+        ));
+    }
+}
+
 #[test]
 fn non_finite_inputs_are_errors() {
     for cam in [pinhole_camera(), wide_fisheye_camera()] {
-        for (i, p) in [
-            Vector3::new(f64::NAN, 0.0, 1.0),
-            Vector3::new(0.0, f64::INFINITY, 1.0),
-            Vector3::new(0.0, 0.0, f64::NEG_INFINITY),
-        ]
-        .iter()
-        .enumerate()
-        {
-            assert!(matches!(
-                cam.project(p),
-                Err(Error::NonFinite { what: "point", index }) if index == i
-            ));
-            assert!(matches!(
-                cam.project_jacobian(p),
-                Err(Error::NonFinite { .. })
-            ));
-        }
+        assert_non_finite_points_are_errors(&cam);
         assert!(matches!(
             cam.unproject(&Vector2::new(10.0, f64::NAN)),
             Err(Error::NonFinite {

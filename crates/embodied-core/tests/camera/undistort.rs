@@ -34,30 +34,45 @@ fn undistort_map_with_a_rotation_about_y_shifts_the_centre_by_fx_tan() {
     assert!((f64::from(v) - 240.0).abs() <= 1e-4);
 }
 
-#[test]
-fn fisheye_to_pinhole_map_sends_each_ray_to_the_same_ray() {
-    let source = circular_camera();
-    let target = Camera::pinhole_with_hfov(320, 240, 100f64.to_radians()).unwrap();
-    let rotations = [None, Some(so3::exp(&Vector3::new(0.05, -0.1, 0.2)))];
+/// Every sampled pixel of the `320 x 240` target maps to a source pixel whose ray is the
+/// target pixel's ray (rotated by `target_from_source`), for no rotation and for `rotation`.
+fn assert_map_sends_each_ray_to_the_same_ray(
+    source: &Camera,
+    target: &Camera,
+    rotation: Vector3<f64>,
+) {
+    let rotations = [None, Some(so3::exp(&rotation))];
     for target_from_source in rotations {
-        let map = UndistortMap::new(&source, &target, target_from_source.as_ref()).unwrap();
-        // 100 degrees is well inside the circular fisheye's range: every target pixel has a source.
+        let map = UndistortMap::new(source, target, target_from_source.as_ref()).unwrap();
+        // The target's field of view is inside the source's range: every target pixel has a
+        // source.
         assert_eq!(map.valid_count(), 320 * 240);
         let source_from_target = target_from_source.map_or(Rotation3::identity(), |r| r.inverse());
         for y in (0..240).step_by(7) {
             for x in (0..320).step_by(5) {
                 let [u, v] = map.get(x, y).unwrap();
                 let s = Vector2::new(f64::from(u), f64::from(v));
-                assert!(source.contains(&s));
+                assert!(source.contains(&s), "({x}, {y}) -> {s:?}");
                 let seen = source.unproject(&s).unwrap();
                 let want = source_from_target
                     * target.unproject(&Vector2::new(x as f64, y as f64)).unwrap();
-                // f32 map entries (~6e-5 px at 800 px) over fx ~ 286 px: ~2e-7 rad.
+                // f32 map entries (~6e-5 px at 800 px) over fx >= 286 px: ~2e-7 rad.
                 let angle = seen.cross(&want).norm().atan2(seen.dot(&want));
                 assert!(angle <= 1e-6, "({x}, {y}): {angle:e} rad");
             }
         }
     }
+}
+
+#[test]
+fn fisheye_to_pinhole_map_sends_each_ray_to_the_same_ray() {
+    // 100 degrees is well inside the circular fisheye's range.
+    let target = Camera::pinhole_with_hfov(320, 240, 100f64.to_radians()).unwrap();
+    assert_map_sends_each_ray_to_the_same_ray(
+        &circular_camera(),
+        &target,
+        Vector3::new(0.05, -0.1, 0.2),
+    );
 }
 
 #[test]
@@ -318,23 +333,7 @@ fn radtan_errors_on_points_behind_non_finite_input_and_bad_arguments() {
             Err(Error::NotProjectable { .. })
         ));
     }
-    for (i, p) in [
-        Vector3::new(f64::NAN, 0.0, 1.0),
-        Vector3::new(0.0, f64::INFINITY, 1.0),
-        Vector3::new(0.0, 0.0, f64::NEG_INFINITY),
-    ]
-    .iter()
-    .enumerate()
-    {
-        assert!(matches!(
-            cam.project(p),
-            Err(Error::NonFinite { what: "point", index }) if index == i
-        ));
-        assert!(matches!(
-            cam.project_jacobian(p),
-            Err(Error::NonFinite { .. })
-        ));
-    }
+    assert_non_finite_points_are_errors(&cam);
     for (i, px) in [
         Vector2::new(f64::NAN, 10.0),
         Vector2::new(10.0, f64::NEG_INFINITY),
@@ -365,28 +364,13 @@ fn radtan_errors_on_points_behind_non_finite_input_and_bad_arguments() {
 
 #[test]
 fn radtan_to_pinhole_map_sends_each_ray_to_the_same_ray() {
-    let source = radtan_camera();
+    // 60 degrees is inside the source's validity radius.
     let target = Camera::pinhole_with_hfov(320, 240, 60f64.to_radians()).unwrap();
-    let rotations = [None, Some(so3::exp(&Vector3::new(0.02, -0.03, 0.1)))];
-    for target_from_source in rotations {
-        let map = UndistortMap::new(&source, &target, target_from_source.as_ref()).unwrap();
-        // 60 degrees is inside the source's validity radius: every target pixel has a source.
-        assert_eq!(map.valid_count(), 320 * 240);
-        let source_from_target = target_from_source.map_or(Rotation3::identity(), |r| r.inverse());
-        for y in (0..240).step_by(7) {
-            for x in (0..320).step_by(5) {
-                let [u, v] = map.get(x, y).unwrap();
-                let s = Vector2::new(f64::from(u), f64::from(v));
-                assert!(source.contains(&s), "({x}, {y}) -> {s:?}");
-                let seen = source.unproject(&s).unwrap();
-                let want = source_from_target
-                    * target.unproject(&Vector2::new(x as f64, y as f64)).unwrap();
-                // f32 map entries (~6e-5 px at 640 px) over fx ~ 500 px: ~1e-7 rad.
-                let angle = seen.cross(&want).norm().atan2(seen.dot(&want));
-                assert!(angle <= 1e-6, "({x}, {y}): {angle:e} rad");
-            }
-        }
-    }
+    assert_map_sends_each_ray_to_the_same_ray(
+        &radtan_camera(),
+        &target,
+        Vector3::new(0.02, -0.03, 0.1),
+    );
     // A target wider than the folding source's validity radius gets NaN beyond it.
     let source = folding_radtan_camera();
     let target = Camera::pinhole_with_hfov(101, 101, 120f64.to_radians()).unwrap();

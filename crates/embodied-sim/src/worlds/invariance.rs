@@ -16,6 +16,7 @@
 use std::collections::VecDeque;
 
 use embodied_core::camera::Pinhole;
+use embodied_core::check;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
@@ -138,12 +139,7 @@ impl InvarianceWorldParams {
             ("target_side_m", self.view.side_m),
         ];
         for (name, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(Error::invalid(
-                    name,
-                    format!("must be positive and finite, got {v}"),
-                ));
-            }
+            check::positive(name, v)?;
         }
         let non_negative = [
             ("delay_s", self.actuator.delay_s),
@@ -152,12 +148,7 @@ impl InvarianceWorldParams {
             ("pixel_noise_px", self.noise.pixel_noise_px),
         ];
         for (name, v) in non_negative {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::invalid(
-                    name,
-                    format!("must be finite and >= 0, got {v}"),
-                ));
-            }
+            check::non_negative(name, v)?;
         }
         Ok(())
     }
@@ -226,12 +217,7 @@ impl InvarianceWorld {
                 format!("must be finite, got {gain_b}"),
             ));
         }
-        if !(start_distance_m.is_finite() && start_distance_m > 0.0) {
-            return Err(Error::invalid(
-                "start_distance_m",
-                format!("must be positive and finite, got {start_distance_m}"),
-            ));
-        }
+        check::positive("start_distance_m", start_distance_m)?;
         let f = params.view.focal_px;
         let camera = Pinhole::new(
             f,

@@ -1,8 +1,9 @@
 //! The benchmark's camera and rendering settings ([`BenchmarkConfig`]).
 
 use embodied_core::camera::{Camera, KannalaBrandt};
+use embodied_core::check::require;
 
-use crate::{Error, Result};
+use crate::Result;
 
 use super::*;
 
@@ -109,75 +110,66 @@ impl BenchmarkConfig {
     }
 
     pub(super) fn validate(&self) -> Result<()> {
-        if self.width < 8 || self.height < 8 {
-            return Err(Error::invalid(
-                "width/height",
-                format!(
-                    "need at least 8 x 8 pixels, got {} x {}",
-                    self.width, self.height
-                ),
-            ));
-        }
-        if !(self.texel_scale.is_finite() && self.texel_scale >= 1.0) {
-            return Err(Error::invalid(
-                "texel_scale",
-                format!("must be >= 1, got {}", self.texel_scale),
-            ));
-        }
-        if !(self.fps.is_finite() && self.fps > 0.0) {
-            return Err(Error::invalid(
-                "fps",
-                format!("must be positive, got {}", self.fps),
-            ));
-        }
-        if !(self.duration_s.is_finite() && self.duration_s > 0.0) {
-            return Err(Error::invalid(
-                "duration_s",
-                format!("must be positive, got {}", self.duration_s),
-            ));
-        }
-        if !(self.readout_s.is_finite() && self.readout_s >= 0.0 && self.readout_s < 1.0 / self.fps)
-        {
-            return Err(Error::invalid(
-                "readout_s",
+        require(self.width >= 8 && self.height >= 8, "width/height", || {
+            format!(
+                "need at least 8 x 8 pixels, got {} x {}",
+                self.width, self.height
+            )
+        })?;
+        require(
+            self.texel_scale.is_finite() && self.texel_scale >= 1.0,
+            "texel_scale",
+            || format!("must be >= 1, got {}", self.texel_scale),
+        )?;
+        require(self.fps.is_finite() && self.fps > 0.0, "fps", || {
+            format!("must be positive, got {}", self.fps)
+        })?;
+        require(
+            self.duration_s.is_finite() && self.duration_s > 0.0,
+            "duration_s",
+            || format!("must be positive, got {}", self.duration_s),
+        )?;
+        require(
+            self.readout_s.is_finite() && self.readout_s >= 0.0 && self.readout_s < 1.0 / self.fps,
+            "readout_s",
+            || {
                 format!(
                     "must lie in [0, 1/fps) = [0, {:.4}) s, got {}",
                     1.0 / self.fps,
                     self.readout_s
-                ),
-            ));
-        }
-        if !(self.exposure_s.is_finite()
-            && self.exposure_s >= 0.0
-            && self.exposure_s <= 1.0 / self.fps)
-        {
-            return Err(Error::invalid(
-                "exposure_s",
+                )
+            },
+        )?;
+        require(
+            self.exposure_s.is_finite()
+                && self.exposure_s >= 0.0
+                && self.exposure_s <= 1.0 / self.fps,
+            "exposure_s",
+            || {
                 format!(
                     "must lie in [0, 1/fps] = [0, {:.4}] s, got {}",
                     1.0 / self.fps,
                     self.exposure_s
-                ),
-            ));
-        }
-        if !(1..=64).contains(&self.exposure_samples) {
-            return Err(Error::invalid(
-                "exposure_samples",
-                format!("must lie in 1..=64, got {}", self.exposure_samples),
-            ));
-        }
-        if !(self.corrupted_rows_per_frame.is_finite()
-            && self.corrupted_rows_per_frame >= 0.0
-            && self.corrupted_rows_per_frame <= self.height as f64)
-        {
-            return Err(Error::invalid(
-                "corrupted_rows_per_frame",
+                )
+            },
+        )?;
+        require(
+            (1..=64).contains(&self.exposure_samples),
+            "exposure_samples",
+            || format!("must lie in 1..=64, got {}", self.exposure_samples),
+        )?;
+        require(
+            self.corrupted_rows_per_frame.is_finite()
+                && self.corrupted_rows_per_frame >= 0.0
+                && self.corrupted_rows_per_frame <= self.height as f64,
+            "corrupted_rows_per_frame",
+            || {
                 format!(
                     "must lie in [0, height], got {}",
                     self.corrupted_rows_per_frame
-                ),
-            ));
-        }
+                )
+            },
+        )?;
         Ok(())
     }
 

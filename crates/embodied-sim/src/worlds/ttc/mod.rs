@@ -23,6 +23,7 @@
 use std::f64::consts::TAU;
 
 use embodied_core::camera::{Camera, Pinhole};
+use embodied_core::check::{positive as check_positive, require};
 use embodied_core::image::GrayImage;
 use embodied_core::texture::natural_texture;
 use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector2, Vector3};
@@ -240,19 +241,20 @@ impl SequenceMotion {
         let scale = spec.length_m / path_length(&unit, spec.duration_s).max(1e-9);
         params.lateral_amplitude_m *= scale;
         params.axial_amplitude_m *= scale;
-        if 2.0 * params.axial_amplitude_m > spec.distance_m - 0.4 {
-            return Err(Error::invalid(
-                "length_m",
+        require(
+            !(2.0 * params.axial_amplitude_m > spec.distance_m - 0.4),
+            "length_m",
+            || {
                 format!(
                     "{} m in {} s needs axial swings of up to {:.2} m at {} m from the patch; \
-                         give a larger distance_m, a longer duration or a shorter length",
+give a larger distance_m, a longer duration or a shorter length",
                     spec.length_m,
                     spec.duration_s,
                     2.0 * params.axial_amplitude_m,
                     spec.distance_m
-                ),
-            ));
-        }
+                )
+            },
+        )?;
         let trajectory = hand_held_fixating(&params, motion_seed)?;
         Ok(Self {
             trajectory,
@@ -315,17 +317,6 @@ fn path_length<T: Trajectory>(traj: &T, duration_s: f64) -> f64 {
         .sum()
 }
 
-fn check_positive(name: &'static str, v: f64) -> Result<()> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::invalid(
-            name,
-            format!("must be positive and finite, got {v}"),
-        ))
-    }
-}
-
 impl TtcSequence {
     /// Builds the sequence of `spec` with `config`.
     ///
@@ -340,27 +331,24 @@ impl TtcSequence {
         check_positive("patch_width_m", spec.patch_width_m)?;
         check_positive("focal_px", config.focal_px)?;
         check_positive("fps", config.fps)?;
-        if config.width < 16 || config.height < 16 {
-            return Err(Error::invalid(
-                "width/height",
+        require(
+            config.width >= 16 && config.height >= 16,
+            "width/height",
+            || {
                 format!(
                     "need at least 16x16 pixels, got {}x{}",
                     config.width, config.height
-                ),
-            ));
-        }
-        if config.supersample == 0 || config.supersample > 8 {
-            return Err(Error::invalid(
-                "supersample",
-                format!("must be in 1..=8, got {}", config.supersample),
-            ));
-        }
-        if !(config.noise_sigma.is_finite() && config.noise_sigma >= 0.0) {
-            return Err(Error::invalid(
-                "noise_sigma",
-                format!("must be finite and >= 0, got {}", config.noise_sigma),
-            ));
-        }
+                )
+            },
+        )?;
+        require((1..=8).contains(&config.supersample), "supersample", || {
+            format!("must be in 1..=8, got {}", config.supersample)
+        })?;
+        require(
+            config.noise_sigma.is_finite() && config.noise_sigma >= 0.0,
+            "noise_sigma",
+            || format!("must be finite and >= 0, got {}", config.noise_sigma),
+        )?;
         let SequenceMotion {
             trajectory,
             target_m: target,
@@ -500,12 +488,11 @@ impl TtcSequence {
             Error::invalid("sequence", "the patch is behind the camera in frame 0")
         })?;
         let (w, h) = (self.config.width, self.config.height);
-        if size_px == 0 || size_px > w || size_px > h {
-            return Err(Error::invalid(
-                "size_px",
-                format!("window of {size_px} px does not fit {w}x{h}"),
-            ));
-        }
+        require(
+            !(size_px == 0 || size_px > w || size_px > h),
+            "size_px",
+            || format!("window of {size_px} px does not fit {w}x{h}"),
+        )?;
         let half = size_px as f64 / 2.0;
         let x = (c.x - half + 0.5).round().clamp(0.0, (w - size_px) as f64) as usize;
         let y = (c.y - half + 0.5).round().clamp(0.0, (h - size_px) as f64) as usize;
@@ -579,12 +566,9 @@ impl TtcSequence {
     /// # Errors
     /// [`Error::InvalidArgument`] for an index past the last frame.
     pub fn render_frame_into(&self, index: usize, out: &mut GrayImage) -> Result<()> {
-        if index >= self.frames {
-            return Err(Error::invalid(
-                "index",
-                format!("frame {index} of {} frames", self.frames),
-            ));
-        }
+        require(index < self.frames, "index", || {
+            format!("frame {index} of {} frames", self.frames)
+        })?;
         let (w, h) = (self.config.width, self.config.height);
         if out.dimensions() != (w, h) {
             *out = GrayImage::new(w, h, 0.0)?;
