@@ -2,6 +2,7 @@
 //! `N_avg`, the view filter's `a` and `b`, the margins, the re-centring threshold) and
 //! the rotation solver's settings, which the dissertation leaves open.
 
+use embodied_core::check::non_negative;
 use lk_tracker::{PixelSelection, SolverParams, TrackerParams};
 use serde::{Deserialize, Serialize};
 
@@ -278,12 +279,7 @@ impl StabilizerParams {
             ("alpha_a_per_dt", self.alpha_a_per_dt),
             ("alpha_b_per_dt", self.alpha_b_per_dt),
         ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(Error::invalid(
-                    name,
-                    format!("must be finite and >= 0, got {v}"),
-                ));
-            }
+            non_negative(name, v)?;
         }
         if !(self.margin.is_finite() && (0.0..0.5).contains(&self.margin)) {
             return Err(Error::invalid(

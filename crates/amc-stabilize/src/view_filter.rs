@@ -9,6 +9,7 @@
 //! (for `|w| > (1 - a) / b`, about 83° at 60 fps, the unclamped filter would overshoot
 //! the estimate); the dissertation's values never reach the clamp in normal use.
 
+use embodied_core::check::non_negative;
 use embodied_core::so3;
 use nalgebra::Rotation3;
 
@@ -32,12 +33,7 @@ impl ViewFilter {
         if !(a.is_finite() && (0.0..=1.0).contains(&a)) {
             return Err(Error::invalid("a", format!("must be in [0, 1], got {a}")));
         }
-        if !(b.is_finite() && b >= 0.0) {
-            return Err(Error::invalid(
-                "b",
-                format!("must be finite and >= 0, got {b}"),
-            ));
-        }
+        non_negative("b", b)?;
         Ok(Self {
             a,
             b,

@@ -47,25 +47,30 @@ fn push_into_allocates_nothing_after_warm_up() {
         let params = StabilizerParams {
             mode,
             output,
-            downsample: 2,
-            parallel: Parallelism::Serial,
             rotation: RotationParams {
                 pyramid_levels: levels,
                 warm_start: warm,
                 ..RotationParams::default()
             },
-            ..StabilizerParams::default()
+            ..serial_half_res()
         };
         assert_no_allocation_after_warm_up(cam, &frames, params, &format!("{levels} levels"));
     }
     // The rolling-shutter warp, its re-rendered templates and the velocity offset.
     let params = StabilizerParams {
-        downsample: 2,
-        parallel: Parallelism::Serial,
         rolling_shutter_readout_s: 0.008,
-        ..StabilizerParams::default()
+        ..serial_half_res()
     };
     assert_no_allocation_after_warm_up(cam, &frames, params, "rolling shutter");
+}
+
+/// Half resolution (`downsample: 2`) on one thread, the setting every case starts from.
+fn serial_half_res() -> StabilizerParams {
+    StabilizerParams {
+        downsample: 2,
+        parallel: Parallelism::Serial,
+        ..StabilizerParams::default()
+    }
 }
 
 /// Pushes `frames` (the first 8 warm up: the template is built, the window fills over
@@ -112,25 +117,21 @@ fn fisheye_push_into_allocates_nothing_after_warm_up() {
         let params = StabilizerParams {
             mode,
             output,
-            downsample: 2,
-            parallel: Parallelism::Serial,
             rotation: RotationParams {
                 pyramid_levels: 2,
                 ..RotationParams::default()
             },
-            ..StabilizerParams::default()
+            ..serial_half_res()
         };
         assert_no_allocation_after_warm_up(cam, &frames, params, "fisheye");
     }
     let params = StabilizerParams {
-        downsample: 2,
-        parallel: Parallelism::Serial,
         rolling_shutter_readout_s: 0.008,
         rotation: RotationParams {
             pyramid_levels: 2,
             ..RotationParams::default()
         },
-        ..StabilizerParams::default()
+        ..serial_half_res()
     };
     assert_no_allocation_after_warm_up(cam, &frames, params, "fisheye rolling shutter");
 }

@@ -53,6 +53,14 @@ fn pinhole_camera() -> Camera {
     Camera::new(192, 108, Pinhole::new(111.0, 111.0, 95.5, 53.5).unwrap()).unwrap()
 }
 
+/// The default parameters at half resolution (`downsample: 2`), the tests' usual setting.
+fn half_res() -> StabilizerParams {
+    StabilizerParams {
+        downsample: 2,
+        ..StabilizerParams::default()
+    }
+}
+
 fn orientation_error_rms_deg(truth: &[Rotation3<f64>], est: &[[f64; 4]]) -> f64 {
     let r0 = truth[0];
     let mut s = 0.0;
@@ -69,10 +77,7 @@ fn pure_rotation_shake_is_estimated_to_below_0_2_deg_rms() {
     let world = World::new(11);
     let cam = pinhole_camera();
     let fps = 60.0;
-    let params = StabilizerParams {
-        downsample: 2,
-        ..StabilizerParams::default()
-    };
+    let params = half_res();
     let mut stab = Stabilizer::new(cam, fps, params).unwrap();
     assert_eq!(stab.processing_size(), (96, 54));
     // Margins round(0.125 * 96) = 12 and round(0.125 * 54) = 7 px per side.
@@ -126,8 +131,7 @@ fn saccade_mode_holds_the_view_and_removes_image_motion() {
     let fps = 60.0;
     let params = StabilizerParams {
         mode: Mode::Saccade,
-        downsample: 2,
-        ..StabilizerParams::default()
+        ..half_res()
     };
     let mut stab = Stabilizer::new(cam, fps, params).unwrap();
     let mut in_metrics = metrics::SequenceMetrics::new(fps).unwrap();
@@ -185,8 +189,7 @@ fn saccades_recentre_the_view_when_valid_pixels_fall_below_the_threshold() {
     let fps = 60.0;
     let params = StabilizerParams {
         mode: Mode::Saccade,
-        downsample: 2,
-        ..StabilizerParams::default()
+        ..half_res()
     };
     let mut stab = Stabilizer::new(cam, fps, params).unwrap();
     let mut saccades = 0;
@@ -226,10 +229,9 @@ fn saccade_output_equals_the_direct_average_while_the_view_is_fixed() {
     let cam = pinhole_camera();
     let params = StabilizerParams {
         mode: Mode::Saccade,
-        downsample: 2,
         recenter_valid_fraction: 0.0,
         n_avg: 4,
-        ..StabilizerParams::default()
+        ..half_res()
     };
     let mut stab = Stabilizer::new(cam, 60.0, params).unwrap();
     let src_cam = *stab.processing_camera();
@@ -286,16 +288,14 @@ fn full_resolution_output_follows_the_low_resolution_estimate() {
     let world = World::new(2);
     let cam = pinhole_camera();
     let params = StabilizerParams {
-        downsample: 2,
         output: OutputSize::Full,
-        ..StabilizerParams::default()
+        ..half_res()
     };
     let mut stab = Stabilizer::new(cam, 60.0, params).unwrap();
     assert_eq!(stab.output_size(), (192, 108));
     let crop = StabilizerParams {
-        downsample: 2,
         output: OutputSize::FullCrop,
-        ..StabilizerParams::default()
+        ..half_res()
     };
     assert_eq!(
         Stabilizer::new(cam, 60.0, crop).unwrap().output_size(),
@@ -328,10 +328,7 @@ fn fisheye_input_is_undistorted_and_tracked() {
     let fe = KannalaBrandt::new(90.0, 90.0, 95.5, 53.5, [0.02, -0.01, 0.0, 0.0]).unwrap();
     let cam = Camera::new(320, 180, fe).unwrap();
     let fps = 60.0;
-    let params = StabilizerParams {
-        downsample: 2,
-        ..StabilizerParams::default()
-    };
+    let params = half_res();
     let mut stab = Stabilizer::new(cam, fps, params).unwrap();
     let n = 20;
     let truth: Vec<_> = (0..n).map(|i| shake(i, fps)).collect();
@@ -473,10 +470,7 @@ fn bad_input_is_an_error() {
 fn push_into_reuses_the_output_and_matches_push() {
     let world = World::new(8);
     let cam = pinhole_camera();
-    let params = StabilizerParams {
-        downsample: 2,
-        ..StabilizerParams::default()
-    };
+    let params = half_res();
     let mut a = Stabilizer::new(cam, 60.0, params.clone()).unwrap();
     let mut b = Stabilizer::new(cam, 60.0, params).unwrap();
     let mut out = b.output_buffer();
@@ -504,12 +498,11 @@ fn velocity_warm_start_tracks_a_steady_turn_with_fewer_iterations() {
     let frames: Vec<_> = truth.iter().map(|r| world.render(&cam, r)).collect();
     let run = |warm: LkWarmStart| {
         let params = StabilizerParams {
-            downsample: 2,
             rotation: RotationParams {
                 warm_start: warm,
                 ..RotationParams::default()
             },
-            ..StabilizerParams::default()
+            ..half_res()
         };
         let mut stab = Stabilizer::new(cam, fps, params).unwrap();
         let (mut est, mut iters) = (Vec::new(), 0usize);
@@ -554,21 +547,13 @@ fn the_finest_level_uses_every_second_row_by_default() {
     let mut errors = Vec::new();
     for step in [2, 1] {
         let params = StabilizerParams {
-            downsample: 2,
             rotation: RotationParams {
                 finest_row_step: step,
                 ..RotationParams::default()
             },
-            ..StabilizerParams::default()
+            ..half_res()
         };
-        assert_eq!(
-            step == 2,
-            params
-                == StabilizerParams {
-                    downsample: 2,
-                    ..StabilizerParams::default()
-                }
-        );
+        assert_eq!(step == 2, params == half_res());
         let mut stab = Stabilizer::new(cam, fps, params).unwrap();
         let est: Vec<_> = frames
             .iter()

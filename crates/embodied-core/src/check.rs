@@ -67,13 +67,16 @@ pub fn require(
 }
 
 /// Defines a crate's `Error` enum with the shared `InvalidArgument { name, reason }` variant
-/// first, then the variants given; also the `Result<T, E = Error>` alias, the crate-private
+/// first (named `InvalidParameter` after a leading `invalid_parameter;`), then the variants
+/// given; also the `Result<T, E = Error>` alias, the crate-private
 /// shorthand `Error::invalid(name, reason)` and the `From<InvalidArgument>` the checks of
-/// [`check`](crate::check) need. The calling crate depends on `thiserror`.
+/// [`check`](crate::check) need. The caller derives `thiserror::Error` itself (so that
+/// `#[error(transparent)]` variants resolve in its own scope).
 ///
 /// ```
 /// embodied_core::crate_error! {
 ///     /// Everything that can go wrong here.
+///     #[derive(Debug, thiserror::Error)]
 ///     #[non_exhaustive]
 ///     pub enum Error {
 ///         /// The device did not answer.
@@ -95,15 +98,36 @@ macro_rules! crate_error {
         $(#[$meta:meta])*
         pub enum Error { $($variants:tt)* }
     ) => {
+        $crate::crate_error! {
+            @variant InvalidArgument "invalid argument `{name}`: {reason}";
+            $(#[$meta])*
+            pub enum Error { $($variants)* }
+        }
+    };
+    (
+        invalid_parameter;
+        $(#[$meta:meta])*
+        pub enum Error { $($variants:tt)* }
+    ) => {
+        $crate::crate_error! {
+            @variant InvalidParameter "invalid parameter `{name}`: {reason}";
+            $(#[$meta])*
+            pub enum Error { $($variants)* }
+        }
+    };
+    (
+        @variant $invalid:ident $message:literal;
+        $(#[$meta:meta])*
+        pub enum Error { $($variants:tt)* }
+    ) => {
         /// Result alias of this crate.
         pub type Result<T, E = Error> = ::std::result::Result<T, E>;
 
         $(#[$meta])*
-        #[derive(Debug, thiserror::Error)]
         pub enum Error {
             /// A parameter is outside its domain (a zero size, a negative rate, a NaN, ...).
-            #[error("invalid argument `{name}`: {reason}")]
-            InvalidArgument {
+            #[error($message)]
+            $invalid {
                 /// The parameter's name, as in the function signature or struct field.
                 name: &'static str,
                 /// What is wrong with it and what is expected instead.
@@ -113,10 +137,10 @@ macro_rules! crate_error {
         }
 
         impl Error {
-            /// Shorthand for [`Error::InvalidArgument`].
+            /// Shorthand for the invalid-argument variant.
             #[allow(dead_code)]
             pub(crate) fn invalid(name: &'static str, reason: impl Into<String>) -> Self {
-                Error::InvalidArgument {
+                Error::$invalid {
                     name,
                     reason: reason.into(),
                 }
@@ -125,7 +149,7 @@ macro_rules! crate_error {
 
         impl From<$crate::check::InvalidArgument> for Error {
             fn from(e: $crate::check::InvalidArgument) -> Self {
-                Error::InvalidArgument {
+                Error::$invalid {
                     name: e.name,
                     reason: e.reason,
                 }

@@ -8,6 +8,7 @@ use std::path::PathBuf;
 
 crate::crate_error! {
     /// Everything that can go wrong in `embodied-core`. None of these is a panic.
+    #[derive(Debug, thiserror::Error)]
     #[non_exhaustive]
     pub enum Error {
         /// Two inputs that must agree in size do not.

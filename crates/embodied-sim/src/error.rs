@@ -2,6 +2,7 @@
 
 embodied_core::crate_error! {
     /// Everything that can go wrong in `embodied-sim`. None of these is a panic.
+    #[derive(Debug, thiserror::Error)]
     #[non_exhaustive]
     pub enum Error {
         /// An error of `embodied-core` (image or camera construction).

@@ -120,6 +120,9 @@ impl ActuatorEstimate {
 fn filtered_track(basis: &BasisFunction, u: &[f64], dt: f64, t0: f64) -> Result<InputTrack> {
     let n = u.len();
     let mut tr = InputTrack::new();
+    // Grid interval k, from u0 to u1.
+    let step =
+        |k: usize, u0, u1| Segment::new(t0 + k as f64 * dt, t0 + (k + 1) as f64 * dt, u0, u1);
     match *basis {
         BasisFunction::FirstOrder { tau_s } => {
             // Exact ZOH discretization of y' = (u - y)/tau with unit DC gain.
@@ -127,12 +130,7 @@ fn filtered_track(basis: &BasisFunction, u: &[f64], dt: f64, t0: f64) -> Result<
             let mut y = 0.0;
             for (k, &uk) in u.iter().enumerate() {
                 let y1 = a * y + (1.0 - a) * uk;
-                tr.push(Segment {
-                    t0_s: t0 + k as f64 * dt,
-                    t1_s: t0 + (k + 1) as f64 * dt,
-                    u0: y,
-                    u1: y1,
-                })?;
+                tr.push(step(k, y, y1))?;
                 y = y1;
             }
         }
@@ -140,12 +138,7 @@ fn filtered_track(basis: &BasisFunction, u: &[f64], dt: f64, t0: f64) -> Result<
             let d = (delay_s / dt).round() as usize;
             for k in 0..n {
                 let v = if k >= d { u[k - d] } else { 0.0 };
-                tr.push(Segment {
-                    t0_s: t0 + k as f64 * dt,
-                    t1_s: t0 + (k + 1) as f64 * dt,
-                    u0: v,
-                    u1: v,
-                })?;
+                tr.push(step(k, v, v))?;
             }
         }
     }

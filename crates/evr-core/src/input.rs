@@ -23,6 +23,13 @@ pub struct Segment {
     pub u1: f64,
 }
 
+impl Segment {
+    /// `u` from `u0` at `t0_s` to `u1` at `t1_s`.
+    pub fn new(t0_s: f64, t1_s: f64, u0: f64, u1: f64) -> Self {
+        Self { t0_s, t1_s, u0, u1 }
+    }
+}
+
 /// Contiguous segments of one input channel, oldest first.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct InputTrack {

@@ -247,19 +247,11 @@ impl Runner {
             };
         }
         // Z (distance) decreases when accelerating toward the scene.
-        self.z_window.push_input(Segment {
-            t0_s: t0,
-            t1_s: t1,
-            u0: -a[0],
-            u1: -a[0] * decay,
-        })?;
+        self.z_window
+            .push_input(Segment::new(t0, t1, -a[0], -a[0] * decay))?;
         // The target's lateral position relative to the camera moves opposite to it.
-        self.x_window.push_input(Segment {
-            t0_s: t0,
-            t1_s: t1,
-            u0: -a[1],
-            u1: -a[1] * decay,
-        })?;
+        self.x_window
+            .push_input(Segment::new(t0, t1, -a[1], -a[1] * decay))?;
         if let Some(dr) = &mut self.dr {
             let (az, ax) = (-a[0], -a[1]);
             dr[0] += dr[1] * h + 0.5 * az * h * h;

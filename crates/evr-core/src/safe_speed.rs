@@ -11,15 +11,11 @@ use crate::error::{Error, Result};
 /// # Errors
 /// [`Error::InvalidArgument`] on non-positive or non-finite arguments.
 pub fn from_target_size(speed_mps: f64, target_m: f64, d_over_b: f64) -> Result<f64> {
-    for (name, v) in [
+    all_positive([
         ("speed_mps", speed_mps),
         ("target_m", target_m),
         ("d_over_b", d_over_b),
-    ] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(Error::invalid(name, format!("must be positive, got {v}")));
-        }
-    }
+    ])?;
     Ok(speed_mps / target_m * d_over_b)
 }
 
@@ -31,16 +27,22 @@ pub fn from_target_size(speed_mps: f64, target_m: f64, d_over_b: f64) -> Result<
 /// # Errors
 /// [`Error::InvalidArgument`] on non-positive or non-finite arguments.
 pub fn from_max_force(alpha: f64, decel_time_s: f64, u_max: f64) -> Result<f64> {
-    for (name, v) in [
+    all_positive([
         ("alpha", alpha),
         ("decel_time_s", decel_time_s),
         ("u_max", u_max),
-    ] {
+    ])?;
+    Ok(alpha * decel_time_s * u_max)
+}
+
+/// `Ok` when every value is finite and `> 0`, else the first offender's error.
+fn all_positive<const N: usize>(values: [(&'static str, f64); N]) -> Result<()> {
+    for (name, v) in values {
         if !(v.is_finite() && v > 0.0) {
             return Err(Error::invalid(name, format!("must be positive, got {v}")));
         }
     }
-    Ok(alpha * decel_time_s * u_max)
+    Ok(())
 }
 
 #[cfg(test)]

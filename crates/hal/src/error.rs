@@ -8,6 +8,7 @@ use std::path::PathBuf;
 
 embodied_core::crate_error! {
     /// Everything that can go wrong in `hal`. None of these is a panic.
+    #[derive(Debug, thiserror::Error)]
     #[non_exhaustive]
     pub enum Error {
         /// Opening, reading or writing a file or folder failed.

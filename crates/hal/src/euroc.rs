@@ -196,12 +196,7 @@ fn read_rows<T>(
 ) -> Result<Vec<T>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
     let mut out = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let line_no = i + 1;
-        let line = line.trim();
-        if line.is_empty() || line.starts_with('#') {
-            continue;
-        }
+    for (line_no, line) in crate::text::data_lines(&text) {
         let fields: Vec<&str> = line.split(',').collect();
         if fields.len() < min_fields {
             return Err(Error::parse(

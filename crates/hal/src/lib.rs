@@ -53,6 +53,7 @@ pub mod mcap_log;
 pub mod msg;
 pub mod replay;
 pub mod ros2;
+mod text;
 pub mod traits;
 pub mod tum;
 pub mod video;

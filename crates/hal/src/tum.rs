@@ -60,12 +60,7 @@ pub fn parse_seconds(s: &str) -> Option<i64> {
 /// quaternion is zero or non-finite.
 pub fn parse_tum(text: &str, path: &Path, frame_id: &str) -> Result<Vec<Pose>> {
     let mut poses = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let line_no = i + 1;
-        let line = line.trim();
-        if line.is_empty() || line.starts_with('#') {
-            continue;
-        }
+    for (line_no, line) in crate::text::data_lines(text) {
         let fields: Vec<&str> = line
             .split(|c: char| c.is_whitespace() || c == ',')
             .filter(|f| !f.is_empty())

@@ -360,35 +360,21 @@ fn run<W: Warp>(
     config: &BasinConfig,
     from_matrix: impl Fn(&Problem<W>, &Matrix3<f64>) -> Result<W>,
 ) -> Result<Vec<BasinPoint>> {
-    let mut solver = None;
-    let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0xBA51_0000);
     let c = problem.rect_centre();
-    let mut out = Vec::with_capacity(config.magnitudes.len());
-    for &m in &config.magnitudes {
-        let mut errors = Vec::with_capacity(config.trials);
-        let mut successes = 0;
-        for t in 0..config.trials {
-            let truth = if perturbation == Perturbation::Corners {
-                let id = W::identity(&problem.geometry);
-                let mut p = id.params();
-                for d in p.chunks_exact_mut(2) {
-                    let (dx, dy) = direction(&mut rng);
-                    d[0] = m * dx;
-                    d[1] = m * dy;
-                }
-                W::from_params(&problem.geometry, &p)?
-            } else {
-                from_matrix(problem, &planar_matrix(perturbation, m, c, &mut rng))?
-            };
-            let (ok, err) = solve_trial(problem, &truth, config, &mut solver, t as u64)?;
-            if ok && err < config.success_px {
-                successes += 1;
+    sweep(problem, config, |m, rng| {
+        if perturbation == Perturbation::Corners {
+            let id = W::identity(&problem.geometry);
+            let mut p = id.params();
+            for d in p.chunks_exact_mut(2) {
+                let (dx, dy) = direction(rng);
+                d[0] = m * dx;
+                d[1] = m * dy;
             }
-            errors.push(err);
+            W::from_params(&problem.geometry, &p)
+        } else {
+            from_matrix(problem, &planar_matrix(perturbation, m, c, rng))
         }
-        out.push(summarize(m, errors, successes));
-    }
-    Ok(out)
+    })
 }
 
 fn run_rotation(
@@ -396,29 +382,41 @@ fn run_rotation(
     perturbation: Perturbation,
     config: &BasinConfig,
 ) -> Result<Vec<BasinPoint>> {
+    let cam = problem.geometry;
+    sweep(problem, config, |m, rng| {
+        let w = match perturbation {
+            Perturbation::Shift => {
+                // Principal point moves by (fx wy, -fy wx).
+                let (dx, dy) = direction(rng);
+                Vector3::new(-m * dy / cam.fy(), m * dx / cam.fx(), 0.0)
+            }
+            _ => {
+                // Uniform axis on the sphere.
+                let z: f64 = rng.random_range(-1.0..1.0);
+                let (c, s) = direction(rng);
+                let r = (1.0 - z * z).sqrt();
+                Vector3::new(r * c, r * s, z) * m
+            }
+        };
+        Rotation::from_params(&cam, w.as_slice())
+    })
+}
+
+/// For each magnitude `m` of the config, `config.trials` trials from the truths
+/// `truth(m, rng)` (one seeded stream over the whole sweep), summarized.
+fn sweep<W: Warp>(
+    problem: &Problem<W>,
+    config: &BasinConfig,
+    mut truth: impl FnMut(f64, &mut ChaCha8Rng) -> Result<W>,
+) -> Result<Vec<BasinPoint>> {
     let mut solver = None;
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ 0xBA51_0000);
-    let cam = problem.geometry;
     let mut out = Vec::with_capacity(config.magnitudes.len());
     for &m in &config.magnitudes {
         let mut errors = Vec::with_capacity(config.trials);
         let mut successes = 0;
         for t in 0..config.trials {
-            let w = match perturbation {
-                Perturbation::Shift => {
-                    // Principal point moves by (fx wy, -fy wx).
-                    let (dx, dy) = direction(&mut rng);
-                    Vector3::new(-m * dy / cam.fy(), m * dx / cam.fx(), 0.0)
-                }
-                _ => {
-                    // Uniform axis on the sphere.
-                    let z: f64 = rng.random_range(-1.0..1.0);
-                    let (c, s) = direction(&mut rng);
-                    let r = (1.0 - z * z).sqrt();
-                    Vector3::new(r * c, r * s, z) * m
-                }
-            };
-            let truth = Rotation::from_params(&cam, w.as_slice())?;
+            let truth = truth(m, &mut rng)?;
             let (ok, err) = solve_trial(problem, &truth, config, &mut solver, t as u64)?;
             if ok && err < config.success_px {
                 successes += 1;

@@ -7,6 +7,7 @@
 //! up to interpolation. Points whose pre-image falls outside the scene are set to 0.5.
 
 use embodied_core::camera::Pinhole;
+use embodied_core::check::non_negative;
 use embodied_core::image::GrayImage;
 use embodied_core::texture::{fractal_noise, natural_texture};
 use rand::SeedableRng;
@@ -133,12 +134,7 @@ impl Scene {
 /// # Errors
 /// [`Error::InvalidParameter`] unless `sigma` is finite and `>= 0`.
 pub fn gaussian_blur(img: &GrayImage, sigma: f64) -> Result<GrayImage> {
-    if !(sigma.is_finite() && sigma >= 0.0) {
-        return Err(Error::invalid(
-            "sigma",
-            format!("must be finite and >= 0, got {sigma}"),
-        ));
-    }
+    non_negative("sigma", sigma)?;
     if sigma == 0.0 {
         return Ok(img.clone());
     }

@@ -560,15 +560,7 @@ impl<W: Warp, const C: usize> pulp::WithSimd for FillOp<'_, W, C> {
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _simd: S) -> Sums {
-        fill_impl::<W, C>(
-            self.tpl,
-            self.template,
-            self.rect,
-            self.warp_id,
-            self.gradient,
-            self.photometric,
-            self.all,
-        )
+        fill_impl(self)
     }
 }
 
@@ -640,15 +632,16 @@ fn run_values(
 
 /// The body of [`TemplateData::fill`].
 #[inline(always)]
-fn fill_impl<W: Warp, const C: usize>(
-    tpl: &mut TemplateData,
-    template: &GrayImage,
-    rect: Rect,
-    warp_id: &W,
-    gradient: GradientKind,
-    photometric: bool,
-    all: bool,
-) -> Sums {
+fn fill_impl<W: Warp, const C: usize>(op: FillOp<'_, W, C>) -> Sums {
+    let FillOp {
+        tpl,
+        template,
+        rect,
+        warp_id,
+        gradient,
+        photometric,
+        all,
+    } = op;
     let n_warp = W::NUM_PARAMS.min(C);
     let photometric = photometric && n_warp + 2 <= C;
     // Runs (first pixel index, rectangle row, rectangle column, length).

@@ -179,6 +179,21 @@ impl WindowSolver {
         Ok(power)
     }
 
+    /// [`gate`](Self::gate) then [`prepare`](Self::prepare): the excitation power and
+    /// `J{a}` of the window.
+    fn excited_window(
+        &mut self,
+        axis: usize,
+        accel: &[f64],
+        h_s: f64,
+        len: usize,
+        params: &WindowParams,
+    ) -> Result<(f64, &[f64])> {
+        let power = Self::gate(axis, accel, params)?;
+        self.prepare(accel, h_s, len)?;
+        Ok((power, &self.j[..accel.len()]))
+    }
+
     /// Phi-constraint (2.8) along `axis` (0 = x, 1 = y, 2 = z): `phi_col[k]` is
     /// `Phi_i3(t_k) - d_i3` relative to the window start (0 at `k = 0`), `accel[k]` is
     /// `a^m_i(t_k)`, samples `h_s` apart.
@@ -194,10 +209,8 @@ impl WindowSolver {
         h_s: f64,
         params: &WindowParams,
     ) -> Result<AxisSolution> {
-        let power = Self::gate(axis, accel, params)?;
-        self.prepare(accel, h_s, phi_col.len())?;
+        let (power, j) = self.excited_window(axis, accel, h_s, phi_col.len(), params)?;
         let n = accel.len();
-        let j = &self.j[..n];
         let cols = |k: usize| {
             let t = k as f64 * h_s;
             [phi_col[k], -t, 0.5 * t * t]
@@ -227,10 +240,8 @@ impl WindowSolver {
         h_s: f64,
         params: &WindowParams,
     ) -> Result<AxisSolution> {
-        let power = Self::gate(axis, accel, params)?;
-        self.prepare(accel, h_s, effect.len())?;
+        let (power, j) = self.excited_window(axis, accel, h_s, effect.len(), params)?;
         let n = accel.len();
-        let j = &self.j[..n];
         let cols = |k: usize| {
             let t = k as f64 * h_s;
             [effect[k], 0.5 * t * t, 0.0]

@@ -71,6 +71,12 @@ pub enum Error {
 /// `Result` with [`Error`].
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
+impl From<embodied_core::check::InvalidArgument> for Error {
+    fn from(e: embodied_core::check::InvalidArgument) -> Self {
+        Self::invalid(e.name, e.reason)
+    }
+}
+
 impl Error {
     pub(crate) fn invalid(name: &'static str, reason: impl Into<String>) -> Self {
         Self::InvalidArgument {

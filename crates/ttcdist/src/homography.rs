@@ -128,6 +128,12 @@ pub fn phi_from_affine(a: &Affine2, centre0: [f64; 2]) -> Result<PhiSample> {
     let s = det.sqrt();
     let c = apply(a, centre0);
     let z_ratio = 1.0 / s;
+    phi_sample(c, centre0, z_ratio)
+}
+
+/// The sample of Phi for the patch centre `c` (current frame) of `centre0` (first frame)
+/// at depth ratio `Z/Z0 = z_ratio`: `column = (c z_ratio - centre0, z_ratio)`.
+fn phi_sample(c: [f64; 2], centre0: [f64; 2], z_ratio: f64) -> Result<PhiSample> {
     let column = [
         c[0] * z_ratio - centre0[0],
         c[1] * z_ratio - centre0[1],
@@ -137,6 +143,22 @@ pub fn phi_from_affine(a: &Affine2, centre0: [f64; 2]) -> Result<PhiSample> {
         return Err(Error::invalid("affine homography", "non-finite Phi"));
     }
     Ok(PhiSample { column, centre: c })
+}
+
+/// The affine approximation of the homography `h` at the normalized point `x0`: its
+/// Jacobian there, `A_lin = (H_2x2 - f h_3^T) / w` with `(f, 1) w = H (x0, 1)`, and the
+/// translation that maps `x0` exactly to `f`.
+pub fn affine_of_homography_at(h: &nalgebra::Matrix3<f64>, x0: [f64; 2]) -> Affine2 {
+    let xh = h * nalgebra::Vector3::new(x0[0], x0[1], 1.0);
+    let f = [xh.x / xh.z, xh.y / xh.z];
+    let mut a = [[0.0; 3]; 2];
+    for i in 0..2 {
+        for j in 0..2 {
+            a[i][j] = (h[(i, j)] - f[i] * h[(2, j)]) / xh.z;
+        }
+        a[i][2] = f[i] - a[i][0] * x0[0] - a[i][1] * x0[1];
+    }
+    a
 }
 
 /// How Phi is read from the affine homography's linear part (2.3).
@@ -177,15 +199,7 @@ pub fn phi_from_affine_slanted(a: &Affine2, centre0: [f64; 2], q: [f64; 2]) -> R
         ));
     }
     let z_ratio = (k / det).sqrt();
-    let column = [
-        c[0] * z_ratio - centre0[0],
-        c[1] * z_ratio - centre0[1],
-        z_ratio,
-    ];
-    if column.iter().chain(c.iter()).any(|v| !v.is_finite()) {
-        return Err(Error::invalid("affine homography", "non-finite Phi"));
-    }
-    Ok(PhiSample { column, centre: c })
+    phi_sample(c, centre0, z_ratio)
 }
 
 /// Online least-squares estimate of the plane's depth gradient `q` of
@@ -438,16 +452,7 @@ mod tests {
             1.0,
         ) * (nalgebra::Matrix3::identity()
             - nalgebra::Vector3::from(c) * nalgebra::Vector3::from(p).transpose());
-        let xh = h * nalgebra::Vector3::new(x0[0], x0[1], 1.0);
-        let f = [xh.x / xh.z, xh.y / xh.z];
-        let mut a = [[0.0; 3]; 2];
-        for i in 0..2 {
-            for j in 0..2 {
-                a[i][j] = (h[(i, j)] - f[i] * h[(2, j)]) / xh.z;
-            }
-            a[i][2] = f[i] - a[i][0] * x0[0] - a[i][1] * x0[1];
-        }
-        a
+        affine_of_homography_at(&h, x0)
     }
 
     #[test]

@@ -3,7 +3,7 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use ttcdist::Error;
-use ttcdist::constraints::{WindowParams, WindowSolver, tau_effect_into};
+use ttcdist::constraints::{AxisSolution, WindowParams, WindowSolver, tau_effect_into};
 
 const H: f64 = 0.01;
 const N: usize = 201;
@@ -77,6 +77,23 @@ fn still() -> Poly {
     }
 }
 
+/// The window's `Z0` and gravity along `axis` are the simulated `P[2]` and `G[axis]` to
+/// 1e-6 relative.
+fn assert_depth_and_gravity(sol: &AxisSolution, axis: usize) {
+    assert!(
+        rel(sol.z0, P[2]) < 1e-6,
+        "axis {axis}: z0 {} vs {}",
+        sol.z0,
+        P[2]
+    );
+    assert!(
+        rel(sol.g, G[axis]) < 1e-6,
+        "axis {axis}: g {} vs {}",
+        sol.g,
+        G[axis]
+    );
+}
+
 #[test]
 fn phi_constraint_recovers_depth_velocity_gravity_on_each_axis() {
     for axis in 0..3 {
@@ -87,18 +104,7 @@ fn phi_constraint_recovers_depth_velocity_gravity_on_each_axis() {
         let sol = s
             .solve_phi(axis, &phi[axis], &acc[axis], H, &WindowParams::default())
             .unwrap();
-        assert!(
-            rel(sol.z0, P[2]) < 1e-6,
-            "axis {axis}: z0 {} vs {}",
-            sol.z0,
-            P[2]
-        );
-        assert!(
-            rel(sol.g, G[axis]) < 1e-6,
-            "axis {axis}: g {} vs {}",
-            sol.g,
-            G[axis]
-        );
+        assert_depth_and_gravity(&sol, axis);
         assert!(
             rel(sol.dz0, -excited().v) < 1e-6,
             "axis {axis}: dz0 {}",
@@ -149,18 +155,7 @@ fn tau_constraint_recovers_depth_and_gravity_on_each_axis() {
             )
             .unwrap();
         // Phi is integrated from F (a rational function): O(h^4) quadrature error.
-        assert!(
-            rel(sol.z0, P[2]) < 1e-6,
-            "axis {axis}: z0 {} vs {}",
-            sol.z0,
-            P[2]
-        );
-        assert!(
-            rel(sol.g, G[axis]) < 1e-6,
-            "axis {axis}: g {} vs {}",
-            sol.g,
-            G[axis]
-        );
+        assert_depth_and_gravity(&sol, axis);
     }
 }
 

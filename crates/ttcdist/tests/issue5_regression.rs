@@ -15,6 +15,7 @@ use embodied_sim::scene::camera_looking_at;
 use embodied_sim::trajectory::{Sinusoid, SinusoidTrajectory, Trajectory};
 use lk_tracker::Status;
 use nalgebra::{Matrix3, Vector3};
+use ttcdist::homography::affine_of_homography_at;
 use ttcdist::{Constraint, EstimateMode, Estimator, PhiSlant, PipelineParams};
 
 const GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
@@ -82,15 +83,7 @@ fn worst_depth_error(
         }
         let c = r0.inverse_transform_vector(&(traj.world_from_body(t).translation.vector - c0));
         let h: Matrix3<f64> = Matrix3::identity() - c * p.transpose();
-        let xh = h * Vector3::new(x0[0], x0[1], 1.0);
-        let f = [xh.x / xh.z, xh.y / xh.z];
-        let mut a = [[0.0; 3]; 2];
-        for i in 0..2 {
-            for j in 0..2 {
-                a[i][j] = (h[(i, j)] - f[i] * h[(2, j)]) / xh.z;
-            }
-            a[i][2] = f[i] - a[i][0] * x0[0] - a[i][1] * x0[1];
-        }
+        let a = affine_of_homography_at(&h, x0);
         let e = est.push_affine(t, &a, Status::Converged).unwrap();
         if t > 3.0 {
             if let EstimateMode::Observed { axes: m } = e.mode {

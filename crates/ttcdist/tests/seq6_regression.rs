@@ -11,6 +11,16 @@ use lk_tracker::Rect;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use ttcdist::{Pipeline, PipelineParams};
 
+/// Renders frame 0 of `seq` into `img` and starts a pipeline (default parameters) on the
+/// sequence's 100 px patch window there; returns it and the window.
+fn pipeline_on_first_frame(seq: &TtcSequence, img: &mut GrayImage) -> (Pipeline, Rect) {
+    seq.render_frame_into(0, img).unwrap();
+    let (x, y, pw, ph) = seq.patch_window_px(100).unwrap();
+    let rect = Rect::new(x, y, pw, ph);
+    let p = Pipeline::new(*seq.pinhole(), img, 0.0, rect, PipelineParams::default()).unwrap();
+    (p, rect)
+}
+
 #[test]
 fn seq6_tracks_first_two_seconds_against_ground_truth() {
     let spec = table_2_1(1).into_iter().nth(5).unwrap();
@@ -18,16 +28,7 @@ fn seq6_tracks_first_two_seconds_against_ground_truth() {
     let seq = TtcSequence::new(spec, SequenceConfig::default()).unwrap();
     let (w, h) = (seq.config().width, seq.config().height);
     let mut img = GrayImage::new(w, h, 0.0).unwrap();
-    seq.render_frame_into(0, &mut img).unwrap();
-    let (x, y, pw, ph) = seq.patch_window_px(100).unwrap();
-    let mut p = Pipeline::new(
-        *seq.pinhole(),
-        &img,
-        0.0,
-        Rect::new(x, y, pw, ph),
-        PipelineParams::default(),
-    )
-    .unwrap();
+    let (mut p, rect) = pipeline_on_first_frame(&seq, &mut img);
     let k = *seq.pinhole();
     let centre_m = seq.patch_centre_m();
     let fixed_from_world = seq.world_from_camera(0.0).rotation.inverse();
@@ -39,7 +40,7 @@ fn seq6_tracks_first_two_seconds_against_ground_truth() {
     let z0 = true_depth(0.0);
     // The template centre differs from the projected patch centre by the rectangle's
     // rounding: a constant offset, measured at frame 0.
-    let c = Rect::new(x, y, pw, ph).corners();
+    let c = rect.corners();
     let rect_centre = [
         0.25 * (c[0][0] + c[1][0] + c[2][0] + c[3][0]),
         0.25 * (c[0][1] + c[1][1] + c[2][1] + c[3][1]),
@@ -93,16 +94,7 @@ fn a_bad_frame_does_not_poison_later_frames() {
     let (w, h) = (seq.config().width, seq.config().height);
     let mut img = GrayImage::new(w, h, 0.0).unwrap();
     let blank = GrayImage::new(w, h, 0.5).unwrap();
-    seq.render_frame_into(0, &mut img).unwrap();
-    let (x, y, pw, ph) = seq.patch_window_px(100).unwrap();
-    let mut p = Pipeline::new(
-        *seq.pinhole(),
-        &img,
-        0.0,
-        Rect::new(x, y, pw, ph),
-        PipelineParams::default(),
-    )
-    .unwrap();
+    let (mut p, _) = pipeline_on_first_frame(&seq, &mut img);
     let centre_m = seq.patch_centre_m();
     let fixed_from_world = seq.world_from_camera(0.0).rotation.inverse();
     let true_depth = |t_s: f64| {

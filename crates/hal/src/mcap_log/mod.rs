@@ -384,52 +384,59 @@ struct Warnings {
 
 impl Warnings {
     fn unknown(&mut self, topic: &str, schema_name: &str, message_encoding: &str) {
-        if let Some(&i) = self.unknown.get(topic) {
-            if let Some(Warning::UnknownType { skipped, .. }) = self.list.get_mut(i) {
-                *skipped += 1;
+        Self::count(&mut self.list, &mut self.unknown, topic, || {
+            Warning::UnknownType {
+                topic: topic.to_string(),
+                schema_name: schema_name.to_string(),
+                message_encoding: message_encoding.to_string(),
+                skipped: 1,
             }
-            return;
-        }
-        self.unknown.insert(topic.to_string(), self.list.len());
-        self.list.push(Warning::UnknownType {
-            topic: topic.to_string(),
-            schema_name: schema_name.to_string(),
-            message_encoding: message_encoding.to_string(),
-            skipped: 1,
         });
     }
 
     fn undecodable(&mut self, topic: &str, reason: String) {
-        if let Some(&i) = self.undecodable.get(topic) {
-            if let Some(Warning::Undecodable { skipped, .. }) = self.list.get_mut(i) {
-                *skipped += 1;
+        Self::count(&mut self.list, &mut self.undecodable, topic, || {
+            Warning::Undecodable {
+                topic: topic.to_string(),
+                reason,
+                skipped: 1,
             }
-            return;
-        }
-        self.undecodable.insert(topic.to_string(), self.list.len());
-        self.list.push(Warning::Undecodable {
-            topic: topic.to_string(),
-            reason,
-            skipped: 1,
         });
     }
 
     fn non_monotonic(&mut self, topic: &str, index: usize, previous_ns: i64, stamp_ns: i64) {
-        if let Some(&i) = self.non_monotonic.get(topic) {
-            if let Some(Warning::NonMonotonicStamps { count, .. }) = self.list.get_mut(i) {
-                *count += 1;
+        Self::count(&mut self.list, &mut self.non_monotonic, topic, || {
+            Warning::NonMonotonicStamps {
+                topic: topic.to_string(),
+                count: 1,
+                first_index: index,
+                previous_ns,
+                stamp_ns,
+            }
+        });
+    }
+
+    /// Adds one to the count of `topic`'s warning of this kind (`seen` maps a topic to its
+    /// place in `list`), or pushes the topic's `first` warning.
+    fn count(
+        list: &mut Vec<Warning>,
+        seen: &mut HashMap<String, usize>,
+        topic: &str,
+        first: impl FnOnce() -> Warning,
+    ) {
+        if let Some(&i) = seen.get(topic) {
+            if let Some(
+                Warning::UnknownType { skipped: n, .. }
+                | Warning::Undecodable { skipped: n, .. }
+                | Warning::NonMonotonicStamps { count: n, .. },
+            ) = list.get_mut(i)
+            {
+                *n += 1;
             }
             return;
         }
-        self.non_monotonic
-            .insert(topic.to_string(), self.list.len());
-        self.list.push(Warning::NonMonotonicStamps {
-            topic: topic.to_string(),
-            count: 1,
-            first_index: index,
-            previous_ns,
-            stamp_ns,
-        });
+        seen.insert(topic.to_string(), list.len());
+        list.push(first());
     }
 }
 

@@ -1,6 +1,8 @@
 //! [`SolverParams`] and the choices it holds: the per-pixel [`Loss`], the [`Photometric`]
 //! model and the line search's policies.
 
+use embodied_core::check::non_negative;
+
 use crate::template::{GradientKind, PixelSelection};
 use crate::{Error, Result};
 
@@ -166,22 +168,12 @@ impl Default for SolverParams {
 
 impl SolverParams {
     pub(super) fn check(&self) -> Result<()> {
-        let pos = |name: &'static str, v: f64| {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err(Error::invalid(
-                    name,
-                    format!("must be finite and >= 0, got {v}"),
-                ))
-            }
-        };
-        pos("step_tol_px", self.step_tol_px)?;
-        pos("loss_rel_tol", self.loss_rel_tol)?;
-        pos("photometric_tol", self.photometric_tol)?;
-        pos("stall_step_px", self.stall_step_px)?;
-        pos("min_hessian_ratio", self.min_hessian_ratio)?;
-        pos("min_gradient_rms", self.min_gradient_rms)?;
+        non_negative("step_tol_px", self.step_tol_px)?;
+        non_negative("loss_rel_tol", self.loss_rel_tol)?;
+        non_negative("photometric_tol", self.photometric_tol)?;
+        non_negative("stall_step_px", self.stall_step_px)?;
+        non_negative("min_hessian_ratio", self.min_hessian_ratio)?;
+        non_negative("min_gradient_rms", self.min_gradient_rms)?;
         if !(0.0..=1.0).contains(&self.min_valid_fraction) {
             return Err(Error::invalid(
                 "min_valid_fraction",

@@ -1,5 +1,6 @@
 //! Parameters of the chapter-2 pipeline and the choices it offers.
 
+use embodied_core::check::positive;
 use serde::{Deserialize, Serialize};
 
 use crate::homography::{PhiSlant, SlantModel};
@@ -94,20 +95,10 @@ impl Default for PipelineParams {
 
 impl PipelineParams {
     pub(crate) fn check(&self) -> Result<()> {
-        let pos = |name: &'static str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(Error::invalid(
-                    name,
-                    format!("must be positive and finite, got {v}"),
-                ))
-            }
-        };
-        pos("window_s", self.window_s)?;
-        pos("rate_hz", self.rate_hz)?;
-        pos("max_condition", self.max_condition)?;
-        pos("rate_fit_s", self.rate_fit_s)?;
+        positive("window_s", self.window_s)?;
+        positive("rate_hz", self.rate_hz)?;
+        positive("max_condition", self.max_condition)?;
+        positive("rate_fit_s", self.rate_fit_s)?;
         if !(self.excitation_threshold_mps2.is_finite() && self.excitation_threshold_mps2 >= 0.0) {
             return Err(Error::invalid(
                 "excitation_threshold_mps2",

@@ -8,7 +8,7 @@ use crate::Result;
 use super::*;
 
 /// Rendering settings shared by every sequence.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct BenchmarkConfig {
     /// Image width (pixels); the lens scales with it.
     pub width: usize,
