@@ -360,16 +360,16 @@ fn noisy_fisheye_and_pools() -> (Renderer, rayon::ThreadPool, rayon::ThreadPool)
 fn exposure_renders_do_not_depend_on_the_thread_count_and_crop_exactly() {
     let scene = room();
     let (r, one, three) = noisy_fisheye_and_pools();
-    let exposure = Shutter::Exposure {
+    let exposure = || Shutter::Exposure {
         pose_at: &exposure_pose,
         samples: 4,
     };
-    let a = one.install(|| r.render::<[u8; 3]>(&scene, exposure, None, 9).unwrap());
-    let b = three.install(|| r.render::<[u8; 3]>(&scene, exposure, None, 9).unwrap());
+    let a = one.install(|| r.render::<[u8; 3]>(&scene, exposure(), None, 9).unwrap());
+    let b = three.install(|| r.render::<[u8; 3]>(&scene, exposure(), None, 9).unwrap());
     assert_eq!(a, b);
     let region = Region::new(13, 7, 40, 30);
     let mut crop = RgbImage::new(1, 1, [0; 3]).unwrap();
-    r.render_into(&scene, exposure, Some(region), 9, &mut crop)
+    r.render_into(&scene, exposure(), Some(region), 9, &mut crop)
         .unwrap();
     for y in 0..region.height {
         for x in 0..region.width {
