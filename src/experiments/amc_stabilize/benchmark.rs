@@ -557,17 +557,7 @@ pub fn run_benchmark(opts: &BenchmarkOptions) -> Result<BenchmarkReport> {
         seed: opts.seed,
         quick: opts.quick,
         render: RenderSettings {
-            width: config.width,
-            height: config.height,
-            fps: config.fps,
-            duration_s: config.duration_s,
-            supersample: config.supersample,
-            noise_sigma: config.noise_sigma,
-            corrupted_rows_per_frame: config.corrupted_rows_per_frame,
-            readout_s: config.readout_s,
-            texel_scale: config.texel_scale,
-            exposure_s: config.exposure_s,
-            exposure_samples: config.exposure_samples,
+            config,
             camera: format!(
                 "Kannala-Brandt fx={:.1} fy={:.1} cx={:.1} cy={:.1} k=[-0.01, 0, 0, 0]",
                 k[(0, 0)],

@@ -3,6 +3,7 @@
 
 use amc_stabilize::StabilizerParams;
 use amc_stabilize::metrics::SequenceMetrics;
+use embodied_sim::worlds::flight::BenchmarkConfig;
 use serde::Serialize;
 
 use crate::experiments::Headline;
@@ -214,31 +215,14 @@ pub struct BenchmarkReport {
     pub rotation_only: bool,
 }
 
-/// [`BenchmarkConfig`](embodied_sim::worlds::flight::BenchmarkConfig) as JSON.
+/// The rendering settings as JSON: the world's [`BenchmarkConfig`], its fields at the top
+/// level, and the lens it implies.
 #[derive(Debug, Clone, Serialize)]
 pub struct RenderSettings {
-    /// Width (px).
-    pub width: usize,
-    /// Height (px).
-    pub height: usize,
-    /// Frame rate (Hz).
-    pub fps: f64,
-    /// Length of a sequence (s).
-    pub duration_s: f64,
-    /// Rays per pixel per axis.
-    pub supersample: usize,
-    /// Noise sigma (`[0, 1]`).
-    pub noise_sigma: f32,
-    /// Mean corrupted rows per frame.
-    pub corrupted_rows_per_frame: f64,
-    /// Rolling-shutter readout (s).
-    pub readout_s: f64,
-    /// Texture coarseness factor.
-    pub texel_scale: f64,
-    /// Exposure time per row (s; 0 = instantaneous, no motion blur).
-    pub exposure_s: f64,
-    /// Temporal samples per exposure.
-    pub exposure_samples: usize,
+    /// The world's settings (width, height, fps, duration_s, supersample, noise_sigma,
+    /// corrupted_rows_per_frame, readout_s, texel_scale, exposure_s, exposure_samples).
+    #[serde(flatten)]
+    pub config: BenchmarkConfig,
     /// The fisheye (`fx, fy, cx, cy, k1..k4`).
     pub camera: String,
 }

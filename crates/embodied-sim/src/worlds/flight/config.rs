@@ -100,7 +100,7 @@ impl BenchmarkConfig {
     /// horizontal and 153 deg diagonal field of view at 16:9.
     ///
     /// # Errors
-    /// [`Error::Core`] on a zero size.
+    /// [`crate::Error::Core`] on a zero size.
     pub fn camera(&self) -> Result<Camera> {
         let f = 560.0 * self.width as f64 / 1280.0;
         let cx = 0.5 * self.width as f64 - 0.5;

@@ -241,20 +241,19 @@ impl SequenceMotion {
         let scale = spec.length_m / path_length(&unit, spec.duration_s).max(1e-9);
         params.lateral_amplitude_m *= scale;
         params.axial_amplitude_m *= scale;
-        require(
-            !(2.0 * params.axial_amplitude_m > spec.distance_m - 0.4),
-            "length_m",
-            || {
+        if 2.0 * params.axial_amplitude_m > spec.distance_m - 0.4 {
+            return Err(Error::invalid(
+                "length_m",
                 format!(
                     "{} m in {} s needs axial swings of up to {:.2} m at {} m from the patch; \
-give a larger distance_m, a longer duration or a shorter length",
+                         give a larger distance_m, a longer duration or a shorter length",
                     spec.length_m,
                     spec.duration_s,
                     2.0 * params.axial_amplitude_m,
                     spec.distance_m
-                )
-            },
-        )?;
+                ),
+            ));
+        }
         let trajectory = hand_held_fixating(&params, motion_seed)?;
         Ok(Self {
             trajectory,
@@ -489,7 +488,7 @@ impl TtcSequence {
         })?;
         let (w, h) = (self.config.width, self.config.height);
         require(
-            !(size_px == 0 || size_px > w || size_px > h),
+            size_px != 0 && size_px <= w && size_px <= h,
             "size_px",
             || format!("window of {size_px} px does not fit {w}x{h}"),
         )?;
