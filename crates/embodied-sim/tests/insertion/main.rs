@@ -5,5 +5,6 @@
 
 mod common;
 mod contact_physics;
+mod locks;
 
 mod peg_in_hole;

@@ -198,6 +198,7 @@ pub fn assembly(shape: PegShape, params: &AssemblyParams) -> Result<Assembly> {
             depth_mm: params.depth_mm,
             wall_mm: 4.0,
             chamfer_mm: params.chamfer_mm,
+            face_rise_mm: 0.0,
         },
     )?;
     Ok(Assembly {
@@ -223,6 +224,7 @@ pub fn round_peg(
             depth_mm,
             wall_mm: 4.0,
             chamfer_mm: 0.0,
+            face_rise_mm: 0.0,
         },
     )?;
     Ok(Assembly {

@@ -8,6 +8,10 @@
 //! | [`grasp`] | the gel-pad grasp spring with Coulomb slip and the rate-limited arm |
 //! | [`shapes`] | compounds of convex pieces: extruded profiles, plates with a polygonal hole, chamfers |
 //! | [`assemblies`] | five peg-in-hole assemblies (round, square, keyed rectangle, D, triangle) |
+//! | [`locks`] | the four locks of chapter 4 with their keys and spring-loaded pins |
+//! | [`fixture`] | the registry of locks and assemblies by name |
+//! | [`protocol`] | the line protocol (JSON lines) through which an outside controller drives the world |
+//! | [`campaign`] | a seeded random campaign of scripted insertions: penetration and failure statistics |
 //! | [`world`] | the world: arm, grasp, object and fixture, ticked; ground truth for tests |
 //!
 //! Units: millimetres, newtons, radians inside (degrees only at the edges). Frame: the
@@ -15,14 +19,20 @@
 //! (`y = 0`); insertion is along `-y` (the dissertation's (4.2), `Y0 - d`).
 
 pub mod assemblies;
+pub mod campaign;
 pub mod contact;
+pub mod fixture;
 pub mod grasp;
+pub mod locks;
+pub mod protocol;
 pub mod shapes;
 pub mod solver;
 pub mod world;
 
 pub use contact::{Contact, ContactFinder};
+pub use fixture::{Fixture, Setup};
 pub use grasp::{Arm, ArmParams, Grasp, GraspParams};
+pub use locks::LockKind;
 pub use solver::{Potential, QuasiStaticSolver, SolverParams, TickInfo};
 pub use world::{InsertionWorld, Truth, WorldParams};
 

@@ -100,6 +100,36 @@ fn v3(x: f64, y: f64, z: f64) -> Vec3 {
     Vec3::new(x as f32, y as f32, z as f32)
 }
 
+/// A convex piece: the hull of `points` (fixture or object frame, mm).
+pub fn convex_piece(what: &'static str, points: &[[f64; 3]]) -> Result<(Pose, SharedShape)> {
+    let pts: Vec<Vec3> = points.iter().map(|p| v3(p[0], p[1], p[2])).collect();
+    Ok((Pose::IDENTITY, hull(what, &pts)?))
+}
+
+/// An axis-aligned box from corner `lo` to corner `hi` (mm).
+pub fn cuboid_piece(lo: [f64; 3], hi: [f64; 3]) -> Result<(Pose, SharedShape)> {
+    if !(0..3).all(|k| hi[k] > lo[k]) {
+        return Err(Error::Shape {
+            what: "box",
+            reason: format!("needs hi > lo on every axis, got {lo:?}..{hi:?}"),
+        });
+    }
+    let c = v3(
+        0.5 * (lo[0] + hi[0]),
+        0.5 * (lo[1] + hi[1]),
+        0.5 * (lo[2] + hi[2]),
+    );
+    let h = v3(
+        0.5 * (hi[0] - lo[0]),
+        0.5 * (hi[1] - lo[1]),
+        0.5 * (hi[2] - lo[2]),
+    );
+    Ok((
+        Pose::from_translation(c),
+        SharedShape::cuboid(h.x, h.y, h.z),
+    ))
+}
+
 fn hull(what: &'static str, points: &[Vec3]) -> Result<SharedShape> {
     SharedShape::convex_hull(points).ok_or_else(|| Error::Shape {
         what,
@@ -145,6 +175,9 @@ pub struct PlateParams {
     pub wall_mm: f64,
     /// 45-degree chamfer leg at the hole's edge (mm; 0 for a sharp edge).
     pub chamfer_mm: f64,
+    /// Height of the face at the wall's outer edge above the hole's edge (mm): > 0 a face
+    /// that slopes toward the opening, < 0 one that slopes away (a raised keyhole), 0 flat.
+    pub face_rise_mm: f64,
 }
 
 /// The convex pieces (in the fixture frame) of a plate at `y in [-depth, 0]` with the
@@ -154,12 +187,18 @@ pub fn plate_with_hole(hole: &[Point2], params: &PlateParams) -> Result<Vec<(Pos
         depth_mm,
         wall_mm,
         chamfer_mm,
+        face_rise_mm,
     } = *params;
-    if !(depth_mm > chamfer_mm && wall_mm > chamfer_mm && chamfer_mm >= 0.0) {
+    if !(depth_mm > chamfer_mm
+        && wall_mm > chamfer_mm
+        && chamfer_mm >= 0.0
+        && face_rise_mm.is_finite()
+        && depth_mm + face_rise_mm.min(0.0) > 0.0)
+    {
         return Err(Error::Shape {
             what: "plate",
             reason: format!(
-                "needs depth and wall > chamfer >= 0, got depth {depth_mm}, wall {wall_mm}, chamfer {chamfer_mm}"
+                "needs depth and wall > chamfer >= 0 and a face above the floor, got depth {depth_mm}, wall {wall_mm}, chamfer {chamfer_mm}, rise {face_rise_mm}"
             ),
         });
     }
@@ -181,15 +220,17 @@ pub fn plate_with_hole(hole: &[Point2], params: &PlateParams) -> Result<Vec<(Pos
             w = w.min(0.9 * dir.norm_squared() / -shrink);
         }
         let c = chamfer_mm.min(0.5 * w);
+        // The face rises linearly with the distance from the hole's edge.
+        let rise = |o: f64| face_rise_mm * o / wall_mm;
         let mut pts = Vec::with_capacity(10);
         for (v, mv) in [(a, m[i]), (b, m[j])] {
             let at = |o: f64, y: f64| v3(v.x + o * mv.x, y, v.y + o * mv.y);
             pts.push(at(0.0, -depth_mm));
             pts.push(at(w, -depth_mm));
-            pts.push(at(w, 0.0));
+            pts.push(at(w, rise(w)));
             if c > 0.0 {
                 pts.push(at(0.0, -c));
-                pts.push(at(c, 0.0));
+                pts.push(at(c, rise(c)));
             } else {
                 pts.push(at(0.0, 0.0));
             }

@@ -14,9 +14,34 @@ use parry3d::shape::Compound;
 
 use embodied_core::so3;
 
+use super::fixture::Setup;
 use super::grasp::{Arm, ArmParams, Grasp, GraspParams};
-use super::solver::{QuasiStaticSolver, SolverParams, TickInfo};
+use super::locks::SpringPins;
+use super::solver::{Potential, QuasiStaticSolver, SolverParams, TickInfo};
 use super::{Error, Result};
+
+/// Success margin of (4.3): inserted once the tip is within this of the full depth (mm).
+pub const INSERTED_MARGIN_MM: f64 = 0.5;
+
+/// The grasp spring and the lock's pins acting together on the object.
+struct GraspAndPins<'a> {
+    grasp: &'a Grasp,
+    pins: &'a SpringPins,
+}
+
+impl Potential for GraspAndPins<'_> {
+    fn quadratic_at(
+        &self,
+        world_from_object: &Isometry3<f64>,
+    ) -> (nalgebra::Matrix6<f64>, nalgebra::Vector6<f64>) {
+        let (p, g) = self.grasp.quadratic_at(world_from_object);
+        if self.pins.pins.is_empty() {
+            return (p, g);
+        }
+        let (pp, gp) = self.pins.quadratic_at(world_from_object);
+        (p + pp, g + gp)
+    }
+}
 
 /// World parameters (with `Default`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -59,6 +84,8 @@ pub struct Truth {
     pub slip_mm: Vector3<f64>,
     /// Deepest penetration seen in any substep so far (mm).
     pub max_penetration_mm: f64,
+    /// Deepest penetration among the substeps of the last tick (mm).
+    pub last_step_max_penetration_mm: f64,
     /// Substeps whose penetration stayed above the tolerance.
     pub flagged_substeps: usize,
     /// Substeps in which a convex program failed (counted among the flagged ones).
@@ -109,6 +136,8 @@ pub struct InsertionWorld {
     world_from_object: Isometry3<f64>,
     t_s: f64,
     truth: Truth,
+    pins: SpringPins,
+    depth_mm: f64,
 }
 
 impl std::fmt::Debug for InsertionWorld {
@@ -151,17 +180,51 @@ impl InsertionWorld {
             grasp,
             world_from_object,
             t_s: 0.0,
+            pins: SpringPins::none(),
+            depth_mm: f64::INFINITY,
             truth: Truth {
                 world_from_object,
                 insertion_depth_mm: -world_from_object.translation.vector.y,
                 contact_force_n: Vector3::zeros(),
                 slip_mm: Vector3::zeros(),
                 max_penetration_mm: 0.0,
+                last_step_max_penetration_mm: 0.0,
                 flagged_substeps: 0,
                 failed_substeps: 0,
                 substeps: 0,
             },
         })
+    }
+
+    /// A world for a lock or assembly [`Setup`] (see [`super::Fixture::build`]): the
+    /// grasp holds the object at the setup's pad centre, the setup's pins press on it,
+    /// and [`InsertionWorld::inserted`] compares with its depth.
+    pub fn from_setup(
+        setup: Setup,
+        mut params: WorldParams,
+        world_from_gripper: Isometry3<f64>,
+    ) -> Result<Self> {
+        params.grasp.pad_center_in_object_mm = setup.pad_center_in_object_mm;
+        let mut world = Self::new(setup.object, setup.fixture, params, world_from_gripper)?;
+        world.pins = setup.pins;
+        world.depth_mm = setup.depth_mm;
+        Ok(world)
+    }
+
+    /// The spring-loaded pins acting on the object (ground truth: tests, benchmarks).
+    pub fn pins(&self) -> &SpringPins {
+        &self.pins
+    }
+
+    /// Full insertion depth (mm; infinite when the world was not built from a setup).
+    pub fn depth_mm(&self) -> f64 {
+        self.depth_mm
+    }
+
+    /// Whether the tip is within [`INSERTED_MARGIN_MM`] of the full depth (4.3); ground
+    /// truth.
+    pub fn inserted(&self) -> bool {
+        self.truth.insertion_depth_mm > self.depth_mm - INSERTED_MARGIN_MM
     }
 
     /// Simulated time (s).
@@ -197,6 +260,7 @@ impl InsertionWorld {
             .ceil()
             .max(1.0) as usize;
         let mut last = None;
+        self.truth.last_step_max_penetration_mm = 0.0;
         for k in 1..=n {
             let s = k as f64 / n as f64;
             let gripper = start.lerp_slerp(&end, s);
@@ -222,6 +286,7 @@ impl InsertionWorld {
         t.contact_force_n = info.contact_force_n;
         t.slip_mm = self.grasp.slip_mm();
         t.max_penetration_mm = t.max_penetration_mm.max(info.penetration_mm);
+        t.last_step_max_penetration_mm = t.last_step_max_penetration_mm.max(info.penetration_mm);
         t.flagged_substeps += usize::from(info.flagged);
         t.failed_substeps += usize::from(info.solver_failed);
         t.substeps += 1;
@@ -229,12 +294,16 @@ impl InsertionWorld {
     }
 
     fn solve(&mut self) -> Result<TickInfo> {
+        let potential = GraspAndPins {
+            grasp: &self.grasp,
+            pins: &self.pins,
+        };
         let (pose, info) = self.solver.tick(
             &self.object,
             &self.world_from_object,
             &self.fixture,
             &self.world_from_fixture,
-            &self.grasp,
+            &potential,
         )?;
         self.world_from_object = pose;
         Ok(info)
