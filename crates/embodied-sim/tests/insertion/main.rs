@@ -3,8 +3,10 @@
 //! wedging, chamfers.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod campaign;
 mod common;
 mod contact_physics;
 mod locks;
+mod protocol;
 
 mod peg_in_hole;
