@@ -9,10 +9,10 @@
 use nalgebra::Vector3;
 
 use super::super::fixture::Setup;
-use super::super::shapes::{PlateParams, compound, convex_piece, cuboid_piece, plate_with_hole};
+use super::super::shapes::{PlateParams, convex_piece, cuboid_piece, plate_with_hole};
 use super::super::{Error, Result};
 use super::pins::{Dimple, KeyFace, Pin, PinSpring, SpringPins};
-use super::{HEAD_LENGTH_MM, check_common};
+use super::{HEAD_LENGTH_MM, check_common, lock_setup};
 
 /// Half the blade's thickness and height (mm).
 const HALF_T: f64 = 1.5;
@@ -154,13 +154,14 @@ pub fn build(params: &DimpledParams) -> Result<Setup> {
             }
         })
         .collect();
-    Ok(Setup {
-        object: compound("dimpled key", key)?,
-        fixture: compound("dimpled lock", body)?,
-        depth_mm: depth,
-        pins: SpringPins::new(vec![face(1.0), face(-1.0)], pins, params.spring)?,
-        pad_center_in_object_mm: Vector3::new(0.0, blade + 0.5 * HEAD_LENGTH_MM, 0.0),
-    })
+    lock_setup(
+        ["dimpled key", "dimpled lock"],
+        key,
+        body,
+        depth,
+        SpringPins::new(vec![face(1.0), face(-1.0)], pins, params.spring)?,
+        blade,
+    )
 }
 
 /// Half the blade's thickness (mm): a side pin's compression on the flat is this minus

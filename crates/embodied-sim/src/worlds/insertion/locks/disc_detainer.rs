@@ -6,17 +6,15 @@
 //! slopes in toward the keyhole, whose edge carries a small chamfer (L4 was the easiest
 //! lock).
 
-use nalgebra::Vector3;
-
 use parry3d::math::Pose;
 
 use super::super::Result;
 use super::super::fixture::Setup;
 use super::super::shapes::{
-    PlateParams, Point2, compound, cuboid_piece, offset_polygon, plate_with_hole, prism,
+    PlateParams, Point2, cuboid_piece, offset_polygon, plate_with_hole, prism,
 };
 use super::pins::SpringPins;
-use super::{HEAD_LENGTH_MM, check_common};
+use super::{HEAD_LENGTH_MM, check_common, lock_setup};
 
 /// Radius of the half-round blade (mm).
 const RADIUS: f64 = 3.0;
@@ -82,11 +80,12 @@ pub fn build(params: &DiscDetainerParams) -> Result<Setup> {
             face_rise_mm: params.face_rise_mm,
         },
     )?;
-    Ok(Setup {
-        object: compound("disc-detainer key", key)?,
-        fixture: compound("disc-detainer lock", body)?,
-        depth_mm: depth,
-        pins: SpringPins::none(),
-        pad_center_in_object_mm: Vector3::new(0.0, blade + 0.5 * HEAD_LENGTH_MM, 0.0),
-    })
+    lock_setup(
+        ["disc-detainer key", "disc-detainer lock"],
+        key,
+        body,
+        depth,
+        SpringPins::none(),
+        blade,
+    )
 }

@@ -22,7 +22,12 @@ pub mod tubular;
 
 pub use pins::{Dimple, KeyFace, Pin, PinContact, PinSpring, SpringPins};
 
+use nalgebra::Vector3;
+use parry3d::math::Pose;
+use parry3d::shape::SharedShape;
+
 use super::fixture::Setup;
+use super::shapes::compound;
 use super::{Error, Result};
 
 /// The four lock types.
@@ -88,4 +93,23 @@ fn check_common(clearance_mm: f64, depth_mm: f64, min_depth_mm: f64) -> Result<(
         ));
     }
     Ok(())
+}
+
+/// A lock's [`Setup`]: `names` of key and lock, their pieces, and the pads holding the
+/// middle of the key's head behind its `blade_mm` blade.
+fn lock_setup(
+    names: [&'static str; 2],
+    key: Vec<(Pose, SharedShape)>,
+    body: Vec<(Pose, SharedShape)>,
+    depth_mm: f64,
+    pins: SpringPins,
+    blade_mm: f64,
+) -> Result<Setup> {
+    Ok(Setup {
+        object: compound(names[0], key)?,
+        fixture: compound(names[1], body)?,
+        depth_mm,
+        pins,
+        pad_center_in_object_mm: Vector3::new(0.0, blade_mm + 0.5 * HEAD_LENGTH_MM, 0.0),
+    })
 }

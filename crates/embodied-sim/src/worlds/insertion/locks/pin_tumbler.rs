@@ -11,10 +11,10 @@
 use nalgebra::Vector3;
 
 use super::super::fixture::Setup;
-use super::super::shapes::{PlateParams, compound, convex_piece, cuboid_piece, plate_with_hole};
+use super::super::shapes::{PlateParams, convex_piece, cuboid_piece, plate_with_hole};
 use super::super::{Error, Result};
 use super::pins::{KeyFace, Pin, PinSpring, SpringPins};
-use super::{HEAD_LENGTH_MM, check_common};
+use super::{HEAD_LENGTH_MM, check_common, lock_setup};
 
 /// Half the blade's thickness (mm).
 const HALF_T: f64 = 1.0;
@@ -177,13 +177,14 @@ pub fn build(params: &PinTumblerParams) -> Result<Setup> {
             face: 0,
         })
         .collect();
-    Ok(Setup {
-        object: compound("pin-tumbler key", key)?,
-        fixture: compound("pin-tumbler lock", body)?,
-        depth_mm: depth,
-        pins: SpringPins::new(faces, pins, params.spring)?,
-        pad_center_in_object_mm: Vector3::new(0.0, blade + 0.5 * HEAD_LENGTH_MM, 0.0),
-    })
+    lock_setup(
+        ["pin-tumbler key", "pin-tumbler lock"],
+        key,
+        body,
+        depth,
+        SpringPins::new(faces, pins, params.spring)?,
+        blade,
+    )
 }
 
 /// Height of the cut edge under pin `k` at full depth (key frame `z`, mm): where the pin

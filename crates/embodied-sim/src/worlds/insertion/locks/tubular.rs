@@ -7,16 +7,15 @@
 //! polygons: the key's vertices on its circles, the lock's edges on its own, so the
 //! clearance is never below the nominal one.
 
-use nalgebra::Vector3;
 use parry3d::math::Pose;
 
 use super::super::fixture::Setup;
 use super::super::shapes::{
-    PlateParams, circle, compound, convex_piece, cuboid_piece, plate_with_hole, prism,
+    PlateParams, circle, convex_piece, cuboid_piece, plate_with_hole, prism,
 };
 use super::super::{Error, Result};
 use super::pins::SpringPins;
-use super::{HEAD_LENGTH_MM, check_common};
+use super::{HEAD_LENGTH_MM, check_common, lock_setup};
 
 /// Outer and inner radius of the key's tube (mm).
 const R_OUT: f64 = 4.5;
@@ -107,11 +106,12 @@ pub fn build(params: &TubularParams) -> Result<Setup> {
         [-TAB_HALF, -depth, R_IN - 2.0 * cl],
         [TAB_HALF, 0.0, R_OUT + 3.0 * cl],
     )?);
-    Ok(Setup {
-        object: compound("tubular key", key)?,
-        fixture: compound("tubular lock", body)?,
-        depth_mm: depth,
-        pins: SpringPins::none(),
-        pad_center_in_object_mm: Vector3::new(0.0, blade + 0.5 * HEAD_LENGTH_MM, 0.0),
-    })
+    lock_setup(
+        ["tubular key", "tubular lock"],
+        key,
+        body,
+        depth,
+        SpringPins::none(),
+        blade,
+    )
 }
