@@ -19,6 +19,8 @@
 //! rows, validates the input, and maps the solver's status to [`QpStatus`] or an
 //! [`Error`]. `P` must be symmetric positive semi-definite; entries are accumulated, so a
 //! quadratic term may be added in pieces.
+//! A program of fixed shape solved again and again (a control loop's) is a [`FixedQp`]:
+//! dense rows rewritten in place, one clarabel solver kept between solves.
 //!
 //! Accuracy: an interior-point method meets its tolerance on the duality gap. Where a
 //! constraint is active with a zero multiplier (a degenerate problem), the primal solution
@@ -42,10 +44,14 @@ use std::collections::BTreeMap;
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 
 use crate::{Error, Result};
+
+mod fixed;
+
+pub use fixed::{FixedQp, FixedQpSolution};
 
 /// How a QP that returned a solution was solved.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -367,12 +373,7 @@ impl Qp {
     /// solver stops for another reason (iteration limit, numerical trouble), and
     /// [`Error::InvalidArgument`] on invalid parameters.
     pub fn solve(&self, params: &QpParams) -> Result<QpSolution> {
-        if !(params.tolerance > 0.0 && params.tolerance < 1.0) {
-            return Err(Error::invalid(
-                "tolerance",
-                format!("must lie in (0, 1), got {}", params.tolerance),
-            ));
-        }
+        let settings = settings_for(params, true)?;
         let n = self.n;
         // P in CSC, upper triangle (clarabel's convention).
         let mut p_i = Vec::with_capacity(self.p_upper.len());
@@ -433,40 +434,11 @@ impl Qp {
                 .iter()
                 .map(|rhs| SupportedConeT::SecondOrderConeT(rhs.len())),
         );
-        let settings = DefaultSettingsBuilder::default()
-            .verbose(false)
-            .max_iter(params.max_iterations)
-            .tol_gap_abs(params.tolerance)
-            .tol_gap_rel(params.tolerance)
-            .tol_feas(params.tolerance)
-            .build()
-            .map_err(|e| Error::invalid("QpParams", e.to_string()))?;
         let mut solver = DefaultSolver::new(&p, &self.q, &a, &b, &cones, settings)
             .map_err(|e| Error::invalid("QP data", e.to_string()))?;
         solver.solve();
         let sol = &solver.solution;
-        let status = match sol.status {
-            SolverStatus::Solved => QpStatus::Solved,
-            SolverStatus::AlmostSolved if params.accept_almost_solved => QpStatus::AlmostSolved,
-            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                return Err(Error::QpInfeasible {
-                    kind: "primal infeasible (no point satisfies the constraints)",
-                    status: format!("{:?}", sol.status),
-                });
-            }
-            SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
-                return Err(Error::QpInfeasible {
-                    kind: "dual infeasible (the objective is unbounded below)",
-                    status: format!("{:?}", sol.status),
-                });
-            }
-            other => {
-                return Err(Error::QpUnsolved {
-                    status: format!("{other:?}"),
-                    iterations: sol.iterations,
-                });
-            }
-        };
+        let status = status_of(sol.status, params.accept_almost_solved, sol.iterations)?;
         let x = sol.x.clone();
         let mut nonnegativity_duals = vec![0.0; n];
         for (k, &var) in nonneg_vars.iter().enumerate() {
@@ -492,5 +464,54 @@ impl Qp {
             nonnegativity_duals,
             cone_duals,
         })
+    }
+}
+
+/// clarabel's settings for `params` (validated); `presolve` off keeps the problem's shape
+/// so that its data can be updated in place.
+fn settings_for(params: &QpParams, presolve: bool) -> Result<DefaultSettings<f64>> {
+    if !(params.tolerance > 0.0 && params.tolerance < 1.0) {
+        return Err(Error::invalid(
+            "tolerance",
+            format!("must lie in (0, 1), got {}", params.tolerance),
+        ));
+    }
+    DefaultSettingsBuilder::default()
+        .verbose(false)
+        .max_iter(params.max_iterations)
+        .tol_gap_abs(params.tolerance)
+        .tol_gap_rel(params.tolerance)
+        .tol_feas(params.tolerance)
+        .presolve_enable(presolve)
+        .input_sparse_dropzeros(false)
+        .build()
+        .map_err(|e| Error::invalid("QpParams", e.to_string()))
+}
+
+/// Maps clarabel's status to ours: a solution, or the error that says why there is none.
+fn status_of(
+    status: SolverStatus,
+    accept_almost_solved: bool,
+    iterations: u32,
+) -> Result<QpStatus> {
+    match status {
+        SolverStatus::Solved => Ok(QpStatus::Solved),
+        SolverStatus::AlmostSolved if accept_almost_solved => Ok(QpStatus::AlmostSolved),
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+            Err(Error::QpInfeasible {
+                kind: "primal infeasible (no point satisfies the constraints)",
+                status: format!("{status:?}"),
+            })
+        }
+        SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
+            Err(Error::QpInfeasible {
+                kind: "dual infeasible (the objective is unbounded below)",
+                status: format!("{status:?}"),
+            })
+        }
+        other => Err(Error::QpUnsolved {
+            status: format!("{other:?}"),
+            iterations,
+        }),
     }
 }

@@ -9,10 +9,9 @@
 //! contact Jacobian.
 
 use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
+use parry3d::bounding_volume::BoundingVolume;
 use parry3d::math::{Pose as ParryPose, Rot3, Vec3};
-use parry3d::query::{
-    ContactManifold, ContactManifoldsWorkspace, DefaultQueryDispatcher, PersistentQueryDispatcher,
-};
+use parry3d::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
 use parry3d::shape::Compound;
 
 use super::{Error, Result};
@@ -42,19 +41,23 @@ fn from_parry(v: Vec3) -> Vector3<f64> {
     Vector3::new(f64::from(v.x), f64::from(v.y), f64::from(v.z))
 }
 
-/// Finds the contacts of a held compound against a fixed compound; keeps parry's manifold
-/// workspace between calls so consecutive queries reuse their allocations.
+/// Finds the contacts of a held compound against a fixed compound. Each pair of convex
+/// pieces keeps its parry manifold between calls (its point buffer and the warm start of
+/// the convex-convex query), and the fixture's BVH (built with the compound) culls the
+/// pairs, so a query in steady state allocates nothing.
 pub struct ContactFinder {
     prediction_mm: f64,
+    /// One manifold per (object piece, fixture piece), row-major by object piece.
     manifolds: Vec<ContactManifold<(), ()>>,
-    workspace: Option<ContactManifoldsWorkspace>,
+    /// Piece counts `(object, fixture)` the manifolds were laid out for.
+    layout: (usize, usize),
 }
 
 impl std::fmt::Debug for ContactFinder {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("ContactFinder")
             .field("prediction_mm", &self.prediction_mm)
-            .field("manifolds", &self.manifolds.len())
+            .field("layout", &self.layout)
             .finish()
     }
 }
@@ -71,7 +74,7 @@ impl ContactFinder {
         Ok(Self {
             prediction_mm,
             manifolds: Vec::new(),
-            workspace: None,
+            layout: (0, 0),
         })
     }
 
@@ -91,35 +94,74 @@ impl ContactFinder {
         out: &mut Vec<Contact>,
     ) -> Result<()> {
         out.clear();
+        let (parts1, parts2) = (object.shapes(), fixture.shapes());
+        let layout = (parts1.len(), parts2.len());
+        if self.layout != layout {
+            self.manifolds.clear();
+            self.manifolds
+                .resize_with(layout.0 * layout.1, ContactManifold::new);
+            self.layout = layout;
+        }
         let pose1 = to_parry(world_from_object);
         let pose2 = to_parry(world_from_fixture);
-        let pos12 = pose1.inv_mul(&pose2);
-        DefaultQueryDispatcher
-            .contact_manifolds(
-                &pos12,
-                object,
-                fixture,
-                self.prediction_mm as f32,
-                &mut self.manifolds,
-                &mut self.workspace,
-            )
-            .map_err(|_| Error::ContactUnsupported)?;
-        for m in &self.manifolds {
-            let part1 = m.subshape_pos1().copied().unwrap_or(ParryPose::IDENTITY);
-            let world_from_part1 = pose1 * part1;
-            let normal = from_parry(world_from_part1.rotation * m.local_n1);
-            for p in &m.points {
-                if f64::from(p.dist) > self.prediction_mm {
+        let fixture_from_object = pose2.inv_mul(&pose1);
+        let prediction = self.prediction_mm as f32;
+        for (i, (part_pos1, part1)) in parts1.iter().enumerate() {
+            let fixture_from_part1 = fixture_from_object * *part_pos1;
+            let aabb = part1.compute_aabb(&fixture_from_part1).loosened(prediction);
+            let world_from_part1 = pose1 * *part_pos1;
+            for j in fixture.bvh().intersect_aabb(&aabb) {
+                let j = j as usize;
+                let Some((part_pos2, part2)) = parts2.get(j) else {
                     continue;
+                };
+                let manifold = &mut self.manifolds[i * layout.1 + j];
+                let part1_from_part2 = fixture_from_part1.inv_mul(part_pos2);
+                DefaultQueryDispatcher
+                    .contact_manifold_convex_convex(
+                        &part1_from_part2,
+                        part1.as_ref(),
+                        part2.as_ref(),
+                        None,
+                        None,
+                        prediction,
+                        manifold,
+                    )
+                    .map_err(|_| Error::ContactUnsupported)?;
+                let normal = from_parry(world_from_part1.rotation * manifold.local_n1);
+                for p in &manifold.points {
+                    if f64::from(p.dist) > self.prediction_mm {
+                        continue;
+                    }
+                    push_unique(
+                        out,
+                        Contact {
+                            point_mm: from_parry(world_from_part1.transform_point(p.local_p1)),
+                            normal,
+                            gap_mm: f64::from(p.dist),
+                        },
+                    );
                 }
-                out.push(Contact {
-                    point_mm: from_parry(world_from_part1.transform_point(p.local_p1)),
-                    normal,
-                    gap_mm: f64::from(p.dist),
-                });
             }
         }
         Ok(())
+    }
+}
+
+/// Two contacts closer than this (mm) with the same normal are one constraint.
+const SAME_POINT_MM: f64 = 1e-4;
+
+/// Adds `c` to `out` unless a contact at the same point with the same normal is there
+/// already (adjacent pieces and face clipping report shared points more than once; a
+/// repeated friction cone is the same constraint twice and only costs solver time). Of
+/// two such reports the smaller gap is kept.
+fn push_unique(out: &mut Vec<Contact>, c: Contact) {
+    let same = out.iter_mut().find(|o| {
+        (o.point_mm - c.point_mm).norm() < SAME_POINT_MM && o.normal.dot(&c.normal) > 1.0 - 1e-6
+    });
+    match same {
+        Some(o) => o.gap_mm = o.gap_mm.min(c.gap_mm),
+        None => out.push(c),
     }
 }
 

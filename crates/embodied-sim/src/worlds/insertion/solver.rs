@@ -24,7 +24,7 @@
 use nalgebra::{Isometry3, Matrix6, Vector3, Vector6};
 use parry3d::shape::Compound;
 
-use embodied_core::qp::{Qp, QpParams};
+use embodied_core::qp::{FixedQp, QpParams};
 
 use super::contact::{Contact, ContactFinder, apply_increment, jacobian_row};
 use super::{Error, Result};
@@ -74,6 +74,8 @@ pub struct TickInfo {
     pub solves: usize,
     /// Contact points in the last program.
     pub contacts: usize,
+    /// Interior-point iterations of all the tick's programs.
+    pub qp_iterations: u32,
     /// Deepest penetration after the tick (mm, >= 0).
     pub penetration_mm: f64,
     /// Whether the penetration is above the tolerance after every allowed solve, or the
@@ -93,6 +95,9 @@ pub struct QuasiStaticSolver {
     params: SolverParams,
     finder: ContactFinder,
     contacts: Vec<Contact>,
+    /// Contact Jacobian rows `[n, t1, t2]` of the last program, for its wrench.
+    rows: Vec<[[f64; 6]; 3]>,
+    programs: Programs,
 }
 
 /// Rotation increments count as `ROTATION_LENGTH_MM * |dtheta|` in the increment test.
@@ -123,6 +128,8 @@ impl QuasiStaticSolver {
             finder: ContactFinder::new(params.prediction_mm)?,
             params,
             contacts: Vec::new(),
+            rows: Vec::new(),
+            programs: Programs::default(),
         })
     }
 
@@ -157,6 +164,7 @@ impl QuasiStaticSolver {
         let mut info = TickInfo {
             solves: 0,
             contacts: 0,
+            qp_iterations: 0,
             penetration_mm: penetration(&self.contacts),
             flagged: false,
             solver_failed: false,
@@ -165,7 +173,12 @@ impl QuasiStaticSolver {
         };
         for _ in 0..self.params.max_solves {
             let (p, g) = potential.quadratic_at(&pose);
-            let (dq, force, torque) = match self.solve_once(&pose, &p, &g) {
+            let Solve {
+                dq,
+                force,
+                torque,
+                iterations,
+            } = match self.solve_once(&pose, &p, &g) {
                 Ok(answer) => answer,
                 Err(Error::Solver(_)) => {
                     info.solver_failed = true;
@@ -175,6 +188,7 @@ impl QuasiStaticSolver {
             };
             pose = apply_increment(&pose, &dq);
             info.solves += 1;
+            info.qp_iterations += iterations;
             info.contacts = self.contacts.len();
             info.contact_force_n = force;
             info.contact_torque_nmm = torque;
@@ -199,62 +213,98 @@ impl QuasiStaticSolver {
         Ok((pose, info))
     }
 
-    /// One convex program at `pose`; returns the increment and the contact wrench.
+    /// One convex program at `pose`; returns the increment, the contact wrench and the
+    /// interior-point iterations.
     fn solve_once(
-        &self,
+        &mut self,
         pose: &Isometry3<f64>,
         p: &Matrix6<f64>,
         g: &Vector6<f64>,
-    ) -> Result<([f64; 6], Vector3<f64>, Vector3<f64>)> {
+    ) -> Result<Solve> {
         let mu = self.params.friction;
         let origin = pose.translation.vector.into();
-        let mut qp = Qp::new(6)?;
+        let count = self.contacts.len();
+        let qp = self.programs.for_contacts(count, &self.params)?;
         for i in 0..6 {
             for j in i..6 {
-                let v = 0.5 * (p[(i, j)] + p[(j, i)]);
-                if v != 0.0 {
-                    qp.add_quadratic(i, j, v)?;
-                }
+                qp.set_quadratic(i, j, 0.5 * (p[(i, j)] + p[(j, i)]))?;
             }
-            qp.add_linear(i, g[i])?;
         }
-        let mut rows = Vec::with_capacity(self.contacts.len());
-        for c in &self.contacts {
+        qp.set_linear(g.as_slice())?;
+        self.rows.clear();
+        for (k, c) in self.contacts.iter().enumerate() {
             let (t1, t2) = tangents(&c.normal);
             let jn = jacobian_row(&c.point_mm, &origin, &c.normal);
             let j1 = jacobian_row(&c.point_mm, &origin, &t1);
             let j2 = jacobian_row(&c.point_mm, &origin, &t2);
-            let row_n: Vec<(usize, f64)> = jn.iter().copied().enumerate().collect();
-            let row_1: Vec<(usize, f64)> = j1.iter().map(|v| -mu * v).enumerate().collect();
-            let row_2: Vec<(usize, f64)> = j2.iter().map(|v| -mu * v).enumerate().collect();
-            qp.add_second_order_cone(&[&row_n, &row_1, &row_2], &[c.gap_mm, 0.0, 0.0])?;
-            rows.push([jn, j1, j2]);
+            qp.set_cone_row(k, 0, &jn, c.gap_mm)?;
+            qp.set_cone_row(k, 1, &j1.map(|v| -mu * v), 0.0)?;
+            qp.set_cone_row(k, 2, &j2.map(|v| -mu * v), 0.0)?;
+            self.rows.push([jn, j1, j2]);
         }
-        // Trust region |(dx, L dtheta)| <= prediction / 2: every contact that could close
-        // within one solve is already in the program (no tunnelling), and a sliding
-        // contact's relaxed separation mu |v_t| stays inside the prediction distance.
-        let radius = 0.5 * self.params.prediction_mm;
-        let trust: Vec<[(usize, f64); 1]> = (0..6)
-            .map(|i| [(i, if i < 3 { -1.0 } else { -ROTATION_LENGTH_MM })])
-            .collect();
-        let mut trust_rows: Vec<&[(usize, f64)]> = vec![&[]];
-        trust_rows.extend(trust.iter().map(|r| r.as_slice()));
-        qp.add_second_order_cone(&trust_rows, &[radius, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])?;
-        let sol = qp.solve(&self.params.qp).map_err(Error::Solver)?;
+        let sol = qp.solve().map_err(Error::Solver)?;
         let mut wrench = Vector6::zeros();
         // Contact generalized force = -sum_k A_k' z_k (stationarity of the program).
-        for (r, z) in rows.iter().zip(&sol.cone_duals) {
-            for k in 0..6 {
-                wrench[k] -= r[0][k] * z[0] - mu * (r[1][k] * z[1] + r[2][k] * z[2]);
+        for (k, r) in self.rows.iter().enumerate() {
+            let z = sol.cone_dual(k).unwrap_or(&[0.0; 3]);
+            for i in 0..6 {
+                wrench[i] -= r[0][i] * z[0] - mu * (r[1][i] * z[1] + r[2][i] * z[2]);
             }
         }
         let dq = [sol.x[0], sol.x[1], sol.x[2], sol.x[3], sol.x[4], sol.x[5]];
-        Ok((
+        Ok(Solve {
             dq,
-            Vector3::new(wrench[0], wrench[1], wrench[2]),
-            Vector3::new(wrench[3], wrench[4], wrench[5]),
-        ))
+            force: Vector3::new(wrench[0], wrench[1], wrench[2]),
+            torque: Vector3::new(wrench[3], wrench[4], wrench[5]),
+            iterations: sol.iterations,
+        })
     }
+}
+
+/// What one convex program gave: the increment, the contact wrench (world frame, N and
+/// N mm about the object's origin) and the interior-point iterations.
+struct Solve {
+    dq: [f64; 6],
+    force: Vector3<f64>,
+    torque: Vector3<f64>,
+    iterations: u32,
+}
+
+/// The tick's convex programs, one per number of contacts, each built on first use and
+/// then rewritten in place (so a tick allocates no program in steady state).
+#[derive(Debug, Default)]
+struct Programs {
+    by_contacts: Vec<Option<FixedQp>>,
+}
+
+impl Programs {
+    /// The program with `count` friction cones and the trust-region cone.
+    fn for_contacts(&mut self, count: usize, params: &SolverParams) -> Result<&mut FixedQp> {
+        if self.by_contacts.len() <= count {
+            self.by_contacts.resize_with(count + 1, || None);
+        }
+        match &mut self.by_contacts[count] {
+            Some(qp) => Ok(qp),
+            slot @ None => Ok(slot.insert(trust_region_program(count, params)?)),
+        }
+    }
+}
+
+/// A program with `count` friction cones and the trust-region cone
+/// `|(dx, L dtheta)| <= prediction / 2`: every contact that could close within one solve
+/// is already in the program (no tunnelling), and a sliding contact's relaxed separation
+/// `mu |v_t|` stays inside the prediction distance.
+fn trust_region_program(count: usize, params: &SolverParams) -> Result<FixedQp> {
+    let mut dims = vec![3; count];
+    dims.push(7);
+    let mut qp = FixedQp::new(6, 0, &dims, &params.qp)?;
+    qp.set_cone_row(count, 0, &[0.0; 6], 0.5 * params.prediction_mm)?;
+    for i in 0..6 {
+        let mut row = [0.0; 6];
+        row[i] = if i < 3 { -1.0 } else { -ROTATION_LENGTH_MM };
+        qp.set_cone_row(count, i + 1, &row, 0.0)?;
+    }
+    Ok(qp)
 }
 
 /// Deepest penetration among `contacts` (mm, 0 when none penetrates).
