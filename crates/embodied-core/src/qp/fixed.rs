@@ -1,35 +1,4 @@
-//! A convex program of fixed shape whose numbers are rewritten in place between solves.
-//!
-//! [`Qp`](super::Qp) assembles a new clarabel problem for every solve, which allocates its
-//! matrices, cones, settings, KKT system and factorization each time. A control loop that
-//! solves the same *shape* of program every tick (chapter 4's contact program: six
-//! variables, one friction cone per contact point) builds a [`FixedQp`] once per shape:
-//!
-//! ```text
-//! minimize    1/2 x' P x + q' x
-//! subject to  A_in x <= b_in
-//!             b_k - A_k x  in  SOC_k      for each second-order cone k
-//! ```
-//!
-//! with dense `P`, dense rows and every entry structural (explicit zeros are kept, so any
-//! numbers fit the sparsity pattern). The clarabel solver is created on the first solve and
-//! updated in place after that (clarabel's `update_P`, `update_q`, `update_A`, `update_b`
-//! with presolve off), which keeps its equilibration of the first data: any positive
-//! diagonal scaling leaves the answer unchanged, it only affects the conditioning.
-//!
-//! ```
-//! use embodied_core::qp::{FixedQp, QpParams};
-//! // min 1/2 |x - (2, 1)|^2  s.t.  x0 + x1 <= 1   (answer: x = (1, 0))
-//! let mut qp = FixedQp::new(2, 1, &[], &QpParams::default()).unwrap();
-//! qp.set_quadratic(0, 0, 1.0).unwrap();
-//! qp.set_quadratic(1, 1, 1.0).unwrap();
-//! qp.set_linear(&[-2.0, -1.0]).unwrap();
-//! qp.set_inequality(0, &[1.0, 1.0], 1.0).unwrap();
-//! for _ in 0..2 {
-//!     let sol = qp.solve().unwrap();
-//!     assert!((sol.x[0] - 1.0).abs() < 1e-6 && sol.x[1].abs() < 1e-6, "{:?}", sol.x);
-//! }
-//! ```
+//! [`FixedQp`]: a convex program of fixed shape rewritten in place between solves.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
@@ -37,7 +6,39 @@ use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT}
 use super::{QpParams, QpStatus, settings_for, status_of};
 use crate::{Error, Result};
 
-/// A program of fixed shape (see the [module docs](self)); build once, rewrite, solve.
+/// A convex program of fixed shape whose numbers are rewritten in place between solves:
+/// build once, rewrite, solve.
+///
+/// [`Qp`](super::Qp) assembles a new clarabel problem for every solve, which allocates its
+/// matrices, cones, settings, KKT system and factorization each time. A control loop that
+/// solves the same *shape* of program every tick (chapter 4's contact program: six
+/// variables, one friction cone per contact point) builds a [`FixedQp`] once per shape:
+///
+/// ```text
+/// minimize    1/2 x' P x + q' x
+/// subject to  A_in x <= b_in
+///             b_k - A_k x  in  SOC_k      for each second-order cone k
+/// ```
+///
+/// with dense `P`, dense rows and every entry structural (explicit zeros are kept, so any
+/// numbers fit the sparsity pattern). The clarabel solver is created on the first solve and
+/// updated in place after that (clarabel's `update_P`, `update_q`, `update_A`, `update_b`
+/// with presolve off), which keeps its equilibration of the first data: any positive
+/// diagonal scaling leaves the answer unchanged, it only affects the conditioning.
+///
+/// ```
+/// use embodied_core::qp::{FixedQp, QpParams};
+/// // min 1/2 |x - (2, 1)|^2  s.t.  x0 + x1 <= 1   (answer: x = (1, 0))
+/// let mut qp = FixedQp::new(2, 1, &[], &QpParams::default()).unwrap();
+/// qp.set_quadratic(0, 0, 1.0).unwrap();
+/// qp.set_quadratic(1, 1, 1.0).unwrap();
+/// qp.set_linear(&[-2.0, -1.0]).unwrap();
+/// qp.set_inequality(0, &[1.0, 1.0], 1.0).unwrap();
+/// for _ in 0..2 {
+///     let sol = qp.solve().unwrap();
+///     assert!((sol.x[0] - 1.0).abs() < 1e-6 && sol.x[1].abs() < 1e-6, "{:?}", sol.x);
+/// }
+/// ```
 pub struct FixedQp {
     n: usize,
     n_in: usize,
