@@ -9,16 +9,19 @@
 //!   the grasp spring pulling it further into the corner;
 //! - `world_step`: one 13 Hz control tick of the whole world under an extremum-seeking
 //!   wiggle (arm, substeps, grasp slip), the unit the chapter-4 campaign pays per strain
-//!   sample.
+//!   sample;
+//! - `tactile/render_320x240`: one GelSight-Mini-like frame under shear, twist and grip.
 #![allow(clippy::unwrap_used, clippy::expect_used, missing_docs)]
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use embodied_core::image::GrayImage;
 use embodied_sim::worlds::insertion::assemblies::{AssemblyParams, PegShape, assembly};
 use embodied_sim::worlds::insertion::world::pose_from_mm_deg;
 use embodied_sim::worlds::insertion::{
-    ContactFinder, InsertionWorld, QuasiStaticSolver, SolverParams, WorldParams,
+    ContactFinder, InsertionWorld, PadLoad, QuasiStaticSolver, SolverParams, TactileParams,
+    TactileSensor, WorldParams,
 };
 use nalgebra::Isometry3;
 
@@ -104,6 +107,18 @@ fn bench_insertion(c: &mut Criterion) {
         truth.flagged_substeps,
         truth.max_penetration_mm
     );
+
+    let mut sensor =
+        TactileSensor::new(TactileParams::default(), &world.grasp().params().clone()).unwrap();
+    let load = PadLoad::from_grasp(world.grasp(), &world.truth().world_from_object);
+    eprintln!("pad load after the wiggle: {load:?}");
+    let mut image = GrayImage::new(1, 1, 0.0).unwrap();
+    group.bench_function("tactile/render_320x240", |b| {
+        b.iter(|| {
+            sensor.render(&load, &mut image).unwrap();
+            black_box(image[(160, 120)])
+        })
+    });
     group.finish();
 }
 

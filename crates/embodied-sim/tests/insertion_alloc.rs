@@ -1,11 +1,13 @@
-//! What one insertion tick allocates once the solver has seen its contact set: the contact
+//! What one insertion tick and one tactile frame allocate once the solver has seen its contact set: the contact
 //! query and the program rewrite allocate nothing; clarabel's solve itself is counted and
 //! bounded (it is a dependency; the count is what it does per interior-point solve).
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+use embodied_core::image::GrayImage;
 use embodied_sim::worlds::insertion::assemblies::{AssemblyParams, PegShape, assembly};
 use embodied_sim::worlds::insertion::{
-    ContactFinder, Grasp, GraspParams, QuasiStaticSolver, SolverParams,
+    ContactFinder, Grasp, GraspParams, PadLoad, QuasiStaticSolver, SolverParams, TactileParams,
+    TactileSensor,
 };
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
@@ -81,5 +83,30 @@ fn a_tick_allocates_only_inside_clarabel_and_boundedly() {
         per_solve <= 8.0,
         "{n} allocations over {} solves",
         info.solves
+    );
+}
+
+#[test]
+fn tactile_frames_allocate_nothing_after_the_first() {
+    let mut sensor = TactileSensor::new(TactileParams::default(), &GraspParams::default()).unwrap();
+    let mut image = GrayImage::new(1, 1, 0.0).unwrap();
+    let load = PadLoad {
+        shear_mm: [0.05, -0.02],
+        twist_rad: 0.01,
+        normal_force_n: 15.0,
+        tilt_rad: [0.001, 0.0],
+    };
+    // The first frame sizes the caller's image.
+    sensor.render(&load, &mut image).unwrap();
+    let n = allocations_during(|| {
+        for i in 0..4 {
+            let t = 0.05 * f64::from(i);
+            sensor.record(t, load).unwrap();
+            sensor.poll(t, &mut image).unwrap();
+        }
+    });
+    assert_eq!(
+        n, 0,
+        "4 recorded states and their frames allocated {n} times"
     );
 }

@@ -9,6 +9,7 @@
 //! | [`shapes`] | compounds of convex pieces: extruded profiles, plates with a polygonal hole, chamfers |
 //! | [`assemblies`] | five peg-in-hole assemblies (round, square, keyed rectangle, D, triangle) |
 //! | [`world`] | the world: arm, grasp, object and fixture, ticked; ground truth for tests |
+//! | [`tactile`] | the GelSight-Mini-like gel image: markers and texture under the pad's elastic field |
 //!
 //! Units: millimetres, newtons, radians inside (degrees only at the edges). Frame: the
 //! pose `[0; 6]` holds the object aligned with its hole, tip at the fixture's face
@@ -19,11 +20,13 @@ pub mod contact;
 pub mod grasp;
 pub mod shapes;
 pub mod solver;
+pub mod tactile;
 pub mod world;
 
 pub use contact::{Contact, ContactFinder};
 pub use grasp::{Arm, ArmParams, Grasp, GraspParams};
 pub use solver::{Potential, QuasiStaticSolver, SolverParams, TickInfo};
+pub use tactile::{PadLoad, TactileFrame, TactileParams, TactileSensor};
 pub use world::{InsertionWorld, Truth, WorldParams};
 
 /// Result alias of the insertion world.

@@ -1,0 +1,660 @@
+//! A GelSight-Mini-like tactile image of one gel pad: a gray picture of a marker-dot and
+//! texture pattern printed on the gel, deformed by the pad's elastic field, shaded by the
+//! contact pressure, with seeded noise, a frame rate and a latency.
+//!
+//! **Elastic model.** The pad is an incompressible elastic half-space (shear modulus `G`,
+//! Poisson ratio 1/2, the grasp's [`GraspParams::shear_modulus_mpa`]) whose surface sticks to
+//! the held object over the contact patch (`a x b`, [`GraspParams::patch_y_mm`] x
+//! [`GraspParams::patch_z_mm`], centred in the image). The grasp spring's deviation is the
+//! gel's: inside the patch the surface moves rigidly with the object,
+//!
+//! ```text
+//! u(x) = s + theta e_n x (x - c)          (s: shear, theta: twist about the pad normal)
+//! ```
+//!
+//! and outside it the displacement is the superposition of Cerruti's point-load solution
+//! (Johnson, *Contact Mechanics*, (3.86a-b) with nu = 1/2) over the patch's tractions,
+//!
+//! ```text
+//! u_i(x) = sum_k G_ij(x - x_k) Q_kj,    G(r) = (I + r r' / |r|^2) / (4 pi G |r|),
+//! ```
+//!
+//! the tractions `Q_k` (one per cell of side about [`TactileParams::cell_mm`]) solved once
+//! by collocation so that the rigid motion holds at every cell centre (a rigid-punch
+//! boundary-element problem; a cell's own influence is the exact integral of uniform
+//! traction `Q / (4pq)` over its `2p x 2q` rectangle, `Q (4 pi G)^-1 [I + 4q asinh(p/q)] /
+//! (4pq)` along the side `2p`, `I = 4p asinh(q/p) + 4q asinh(p/q)` the integral of `1/r`). This is Taxim's superposition of point loads with the analytic
+//! half-space kernel in place of its FEM-calibrated one; the gel's rigid backing (a 4 mm
+//! layer) is neglected, so the field spreads somewhat further than a real pad's. The three
+//! unit responses (shear along each image axis, twist) are computed once per pixel; a frame
+//! superposes them.
+//!
+//! **Pressure.** The pad's normal force `N` is spread Hertz-like over the ellipse inscribed
+//! in the patch (semi-axes `a/2`, `b/2`), `p = 3N / (2 pi a/2 b/2) sqrt(1 - rho^2)`, plus the
+//! linear term of the object's tilt on a Winkler layer, `(E/h)(theta_y v - theta_z u)` with
+//! `E = 3G`; the image darkens by [`TactileParams::pressure_shading`] at the grip's peak
+//! pressure.
+//!
+//! **Image.** `I(x) = R(x - u(x)) (1 - k p(x) / p_ref) + n`, `R` the reference pattern, `n`
+//! Gaussian noise of [`TactileParams::noise_sigma`] from a seeded stream. Image `x` runs
+//! along the gripper's `y` (the key's length), image `y` along the gripper's `z`.
+
+use embodied_core::image::GrayImage;
+use embodied_core::texture::natural_texture;
+use nalgebra::{DMatrix, Isometry3};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+use super::grasp::{Grasp, GraspParams};
+use super::{Error, Result};
+
+/// Parameters of the tactile sensor (GelSight-Mini-like defaults).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TactileParams {
+    /// Image width (px). Default 320.
+    pub width_px: usize,
+    /// Image height (px). Default 240.
+    pub height_px: usize,
+    /// Gel surface per pixel (mm). Default 18.6 / 320 (the Mini's 18.6 mm wide view).
+    pub mm_per_px: f64,
+    /// Pitch of the marker grid (mm). Default 1.8.
+    pub marker_spacing_mm: f64,
+    /// Marker dot radius (mm, the Gaussian's 2 sigma). Default 0.3.
+    pub marker_radius_mm: f64,
+    /// Contrast of the gel's texture around its mean gray. Default 0.2.
+    pub texture_contrast: f64,
+    /// Standard deviation of the pixel noise (gray levels in `[0, 1]`). Default 0.01.
+    pub noise_sigma: f64,
+    /// Frames per second. Default 13 (chapter 4's strain feedback runs at 10-16 Hz).
+    pub frame_rate_hz: f64,
+    /// A frame shows the pad as it was this long before the frame's time (s). Default 0.05.
+    pub latency_s: f64,
+    /// Fraction by which the image darkens at the grip's peak pressure. Default 0.3.
+    pub pressure_shading: f64,
+    /// Side of the boundary-element cells on the contact patch (mm). Default 0.5.
+    pub cell_mm: f64,
+    /// Seed of the texture and the noise.
+    pub seed: u64,
+}
+
+impl Default for TactileParams {
+    fn default() -> Self {
+        Self {
+            width_px: 320,
+            height_px: 240,
+            mm_per_px: 18.6 / 320.0,
+            marker_spacing_mm: 1.8,
+            marker_radius_mm: 0.3,
+            texture_contrast: 0.2,
+            noise_sigma: 0.01,
+            frame_rate_hz: 13.0,
+            latency_s: 0.05,
+            pressure_shading: 0.3,
+            cell_mm: 0.5,
+            seed: 0,
+        }
+    }
+}
+
+impl TactileParams {
+    fn validate(&self) -> Result<()> {
+        if self.width_px < 16 || self.height_px < 16 {
+            return Err(Error::invalid(
+                "width_px",
+                format!(
+                    "the image must be at least 16 x 16 px, got {} x {}",
+                    self.width_px, self.height_px
+                ),
+            ));
+        }
+        // (name, value, whether 0 is allowed)
+        let numbers = [
+            ("mm_per_px", self.mm_per_px, false),
+            ("marker_spacing_mm", self.marker_spacing_mm, false),
+            ("marker_radius_mm", self.marker_radius_mm, false),
+            ("frame_rate_hz", self.frame_rate_hz, false),
+            ("cell_mm", self.cell_mm, false),
+            ("texture_contrast", self.texture_contrast, true),
+            ("noise_sigma", self.noise_sigma, true),
+            ("latency_s", self.latency_s, true),
+            ("pressure_shading", self.pressure_shading, true),
+        ];
+        for (name, v, zero_ok) in numbers {
+            if !v.is_finite() || v < 0.0 || (v == 0.0 && !zero_ok) {
+                let bound = if zero_ok { ">= 0" } else { "> 0" };
+                return Err(Error::invalid(
+                    name,
+                    format!("must be finite and {bound}, got {v}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What the pad feels: the gel's deformation under the held object (image axes: `u` along
+/// the gripper's `y`, `v` along its `z`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PadLoad {
+    /// Displacement of the gel surface in the contact patch `(u, v)` (mm).
+    pub shear_mm: [f64; 2],
+    /// Rotation of the patch about the pad normal (rad, turning `+u` toward `+v`).
+    pub twist_rad: f64,
+    /// Normal force on this pad (N; 0 when nothing is held).
+    pub normal_force_n: f64,
+    /// Tilt of the object against the pad about the gripper's `y` and `z` (rad).
+    pub tilt_rad: [f64; 2],
+}
+
+impl PadLoad {
+    /// Nothing on the pad: the image is the reference pattern (up to noise).
+    pub const NONE: PadLoad = PadLoad {
+        shear_mm: [0.0; 2],
+        twist_rad: 0.0,
+        normal_force_n: 0.0,
+        tilt_rad: [0.0; 2],
+    };
+
+    /// The load on the sensing pad (the one on the gripper's `+x` side) of `grasp` holding
+    /// the object at `world_from_object`: the spring's deviation `-K^-1 w` of its wrench `w`
+    /// is the gel's, and the squeeze along `x` adds half the spring's `x` force to the grip.
+    pub fn from_grasp(grasp: &Grasp, world_from_object: &Isometry3<f64>) -> Self {
+        let p = grasp.params();
+        let (force, torque) = grasp.spring_wrench_in_gripper(world_from_object);
+        let k_t = p.translational_stiffness_n_per_mm();
+        let k_r = p.rotational_stiffness_nmm_per_rad();
+        PadLoad {
+            shear_mm: [-force.y / k_t.y, -force.z / k_t.z],
+            twist_rad: -torque.x / k_r.x,
+            normal_force_n: (p.grip_force_n - 0.5 * force.x).max(0.0),
+            tilt_rad: [-torque.y / k_r.y, -torque.z / k_r.z],
+        }
+    }
+
+    fn is_finite(&self) -> bool {
+        self.shear_mm
+            .iter()
+            .chain(&self.tilt_rad)
+            .chain([&self.twist_rad, &self.normal_force_n])
+            .all(|v| v.is_finite())
+    }
+}
+
+/// One frame the sensor delivered.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TactileFrame {
+    /// Frame number (0, 1, ...).
+    pub index: u64,
+    /// The frame's time (s): `index / frame_rate_hz`.
+    pub t_s: f64,
+    /// The time of the pad state it shows (s): the last state recorded at or before
+    /// `t_s - latency_s`.
+    pub shows_t_s: f64,
+}
+
+/// States kept for the latency (the oldest is dropped when more arrive).
+const HISTORY: usize = 1024;
+
+/// The simulated tactile sensor (see the module docs).
+pub struct TactileSensor {
+    params: TactileParams,
+    /// The undeformed pattern.
+    reference: GrayImage,
+    /// Per pixel: displacement (px) per unit shear `u`, per unit shear `v` (mm) and per
+    /// radian of twist, each `(du, dv)`.
+    basis: Vec<[f32; 6]>,
+    /// Patch semi-axes (mm) and the pressure constants.
+    half_patch_mm: [f64; 2],
+    winkler_n_per_mm3: f64,
+    reference_pressure_mpa: f64,
+    rng: ChaCha8Rng,
+    history: Vec<(f64, PadLoad)>,
+    /// Index of the oldest entry of `history` once it is full.
+    oldest: usize,
+    frames: u64,
+}
+
+impl std::fmt::Debug for TactileSensor {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TactileSensor")
+            .field("params", &self.params)
+            .field("frames", &self.frames)
+            .finish_non_exhaustive()
+    }
+}
+
+impl TactileSensor {
+    /// A sensor on a pad of the gel and patch of `grasp`.
+    pub fn new(params: TactileParams, grasp: &GraspParams) -> Result<Self> {
+        params.validate()?;
+        let (w, h) = (params.width_px, params.height_px);
+        let reference = reference_pattern(&params)?;
+        let half_patch_mm = [0.5 * grasp.patch_y_mm, 0.5 * grasp.patch_z_mm];
+        let view_mm = [w as f64 * params.mm_per_px, h as f64 * params.mm_per_px];
+        if half_patch_mm[0] * 2.0 > view_mm[0] || half_patch_mm[1] * 2.0 > view_mm[1] {
+            return Err(Error::invalid(
+                "mm_per_px",
+                format!(
+                    "the {} x {} mm contact patch does not fit the {:.1} x {:.1} mm view",
+                    grasp.patch_y_mm, grasp.patch_z_mm, view_mm[0], view_mm[1]
+                ),
+            ));
+        }
+        let field = PunchField::solve(half_patch_mm, params.cell_mm, grasp.shear_modulus_mpa)?;
+        let basis = pixel_basis(&params, &field);
+        let e = 3.0 * grasp.shear_modulus_mpa;
+        Ok(Self {
+            reference_pressure_mpa: hertz_peak(grasp.grip_force_n, half_patch_mm),
+            winkler_n_per_mm3: e / grasp.gel_thickness_mm,
+            half_patch_mm,
+            basis,
+            reference,
+            rng: ChaCha8Rng::seed_from_u64(params.seed ^ 0x7ac7_11e5),
+            params,
+            history: Vec::with_capacity(HISTORY),
+            oldest: 0,
+            frames: 0,
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &TactileParams {
+        &self.params
+    }
+
+    /// The undeformed, noiseless pattern (what the pad shows with nothing held).
+    pub fn reference(&self) -> &GrayImage {
+        &self.reference
+    }
+
+    /// Renders the pad under `load` into `out` (resized on first use; allocation-free
+    /// after that), with fresh noise.
+    pub fn render(&mut self, load: &PadLoad, out: &mut GrayImage) -> Result<()> {
+        if !load.is_finite() {
+            return Err(Error::invalid(
+                "load",
+                format!("must be finite, got {load:?}"),
+            ));
+        }
+        let (w, h) = (self.params.width_px, self.params.height_px);
+        if out.dimensions() != (w, h) {
+            *out =
+                GrayImage::new(w, h, 0.0).map_err(|e| Error::invalid("width_px", e.to_string()))?;
+        }
+        let px = self.params.mm_per_px;
+        let k = [
+            (load.shear_mm[0] / px) as f32,
+            (load.shear_mm[1] / px) as f32,
+            (load.twist_rad / px) as f32,
+        ];
+        let pressure = Pressure::new(self, load);
+        let sigma = self.params.noise_sigma as f32;
+        let reference = self.reference.as_slice();
+        for (y, row) in out.rows_mut().enumerate() {
+            let v_mm = ((y as f64 + 0.5) - 0.5 * h as f64) * px;
+            for (x, value) in row.iter_mut().enumerate() {
+                let b = &self.basis[y * w + x];
+                let du = b[0] * k[0] + b[2] * k[1] + b[4] * k[2];
+                let dv = b[1] * k[0] + b[3] * k[1] + b[5] * k[2];
+                let seen = bilinear_clamped(reference, w, h, x as f32 - du, y as f32 - dv);
+                let u_mm = ((x as f64 + 0.5) - 0.5 * w as f64) * px;
+                let noise: f32 = StandardNormal.sample(&mut self.rng);
+                *value = seen * pressure.shade_at(u_mm, v_mm) + sigma * noise;
+            }
+        }
+        Ok(())
+    }
+
+    /// Records the pad's state at time `t_s` (non-decreasing).
+    pub fn record(&mut self, t_s: f64, load: PadLoad) -> Result<()> {
+        if !t_s.is_finite() {
+            return Err(Error::invalid("t_s", format!("must be finite, got {t_s}")));
+        }
+        if let Some(&(last, _)) = self.newest() {
+            if t_s < last {
+                return Err(Error::invalid(
+                    "t_s",
+                    format!("states must be recorded in time order: {t_s} s after {last} s"),
+                ));
+            }
+        }
+        if self.history.len() < HISTORY {
+            self.history.push((t_s, load));
+        } else {
+            self.history[self.oldest] = (t_s, load);
+            self.oldest = (self.oldest + 1) % HISTORY;
+        }
+        Ok(())
+    }
+
+    fn newest(&self) -> Option<&(f64, PadLoad)> {
+        if self.history.len() < HISTORY {
+            self.history.last()
+        } else {
+            self.history.get((self.oldest + HISTORY - 1) % HISTORY)
+        }
+    }
+
+    /// The last recorded state at or before `t_s` ([`PadLoad::NONE`] before the first
+    /// one; the oldest kept one when more than the history holds arrived since).
+    fn state_at(&self, t_s: f64) -> (f64, PadLoad) {
+        let n = self.history.len();
+        let start = if n < HISTORY { 0 } else { self.oldest };
+        let mut best = None;
+        for k in 0..n {
+            let entry = self.history[(start + k) % n];
+            if entry.0 > t_s {
+                break;
+            }
+            best = Some(entry);
+        }
+        match (best, self.history.get(start)) {
+            (Some(entry), _) => entry,
+            // Everything kept is later: the history overflowed, the oldest is the closest.
+            (None, Some(&oldest)) if n == HISTORY => oldest,
+            _ => (f64::NEG_INFINITY, PadLoad::NONE),
+        }
+    }
+
+    /// The time of the next frame (s).
+    pub fn next_frame_t_s(&self) -> f64 {
+        self.frames as f64 / self.params.frame_rate_hz
+    }
+
+    /// Renders the next frame into `out` when its time has come (`t_s` at or after it):
+    /// the state recorded `latency_s` before the frame's time. `None` when no frame is due.
+    pub fn poll(&mut self, t_s: f64, out: &mut GrayImage) -> Result<Option<TactileFrame>> {
+        let frame_t = self.next_frame_t_s();
+        if t_s < frame_t {
+            return Ok(None);
+        }
+        let (shows_t_s, load) = self.state_at(frame_t - self.params.latency_s);
+        self.render(&load, out)?;
+        let frame = TactileFrame {
+            index: self.frames,
+            t_s: frame_t,
+            shows_t_s,
+        };
+        self.frames += 1;
+        Ok(Some(frame))
+    }
+}
+
+/// Peak of the Hertz-like pressure `3N / (2 pi a b)` on the ellipse of semi-axes `a, b`.
+fn hertz_peak(normal_force_n: f64, half_patch_mm: [f64; 2]) -> f64 {
+    3.0 * normal_force_n / (2.0 * std::f64::consts::PI * half_patch_mm[0] * half_patch_mm[1])
+}
+
+/// The pressure field of one frame (see the module docs).
+struct Pressure {
+    peak_mpa: f64,
+    gradient_mpa_per_mm: [f64; 2],
+    inv_reference_mpa: f64,
+    shading: f64,
+    half_patch_mm: [f64; 2],
+}
+
+impl Pressure {
+    fn new(sensor: &TactileSensor, load: &PadLoad) -> Self {
+        let k = sensor.winkler_n_per_mm3;
+        let held = load.normal_force_n > 0.0;
+        Self {
+            peak_mpa: hertz_peak(load.normal_force_n, sensor.half_patch_mm),
+            gradient_mpa_per_mm: if held {
+                [-k * load.tilt_rad[1], k * load.tilt_rad[0]]
+            } else {
+                [0.0; 2]
+            },
+            inv_reference_mpa: 1.0 / sensor.reference_pressure_mpa.max(f64::MIN_POSITIVE),
+            shading: sensor.params.pressure_shading,
+            half_patch_mm: sensor.half_patch_mm,
+        }
+    }
+
+    /// The brightness factor `1 - k p / p_ref` at `(u, v)` mm from the pad centre.
+    fn shade_at(&self, u_mm: f64, v_mm: f64) -> f32 {
+        let (a, b) = (self.half_patch_mm[0], self.half_patch_mm[1]);
+        let rho2 = (u_mm / a).powi(2) + (v_mm / b).powi(2);
+        if rho2 >= 1.0 || self.peak_mpa <= 0.0 {
+            return 1.0;
+        }
+        let p = self.peak_mpa * (1.0 - rho2).sqrt()
+            + self.gradient_mpa_per_mm[0] * u_mm
+            + self.gradient_mpa_per_mm[1] * v_mm;
+        (1.0 - self.shading * p.max(0.0) * self.inv_reference_mpa) as f32
+    }
+}
+
+/// Bilinear sample of a `w x h` image at `(x, y)` px, coordinates clamped to the image.
+fn bilinear_clamped(img: &[f32], w: usize, h: usize, x: f32, y: f32) -> f32 {
+    let x = x.clamp(0.0, (w - 1) as f32);
+    let y = y.clamp(0.0, (h - 1) as f32);
+    let (x0, y0) = (x.floor() as usize, y.floor() as usize);
+    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+    let (fx, fy) = (x - x0 as f32, y - y0 as f32);
+    let top = img[y0 * w + x0] * (1.0 - fx) + img[y0 * w + x1] * fx;
+    let bottom = img[y1 * w + x0] * (1.0 - fx) + img[y1 * w + x1] * fx;
+    top * (1.0 - fy) + bottom * fy
+}
+
+/// The gel's printed pattern: dark Gaussian dots on a square grid over a seeded natural
+/// texture (mean gray 0.6).
+fn reference_pattern(params: &TactileParams) -> Result<GrayImage> {
+    let (w, h) = (params.width_px, params.height_px);
+    let image_error = |e: embodied_core::Error| Error::invalid("width_px", e.to_string());
+    let texture = natural_texture(w, h, params.seed).map_err(image_error)?;
+    let px = params.mm_per_px;
+    let pitch = params.marker_spacing_mm;
+    let sigma = 0.5 * params.marker_radius_mm;
+    let contrast = params.texture_contrast as f32;
+    GrayImage::from_fn(w, h, |x, y| {
+        let u = ((x as f64 + 0.5) - 0.5 * w as f64) * px;
+        let v = ((y as f64 + 0.5) - 0.5 * h as f64) * px;
+        // Distance to the nearest marker (markers at multiples of the pitch).
+        let du = u - pitch * (u / pitch).round();
+        let dv = v - pitch * (v / pitch).round();
+        let dot = (-(du * du + dv * dv) / (2.0 * sigma * sigma)).exp() as f32;
+        let base = 0.6 + contrast * (texture[(x, y)] - 0.5);
+        base * (1.0 - 0.8 * dot)
+    })
+    .map_err(image_error)
+}
+
+/// The rigid-punch boundary-element solution: cell centres and the tractions (N per mm of
+/// shear, N per radian of twist) of the three unit motions.
+struct PunchField {
+    half_patch_mm: [f64; 2],
+    centres: Vec<[f64; 2]>,
+    /// `tractions[m][k]`: load on cell `k` for unit motion `m` (shear u, shear v, twist).
+    tractions: [Vec<[f64; 2]>; 3],
+    inv_4pi_g: f64,
+}
+
+impl PunchField {
+    fn solve(half_patch_mm: [f64; 2], cell_mm: f64, shear_modulus_mpa: f64) -> Result<Self> {
+        if !(shear_modulus_mpa.is_finite() && shear_modulus_mpa > 0.0) {
+            return Err(Error::invalid("shear_modulus_mpa", "must be > 0"));
+        }
+        let nu = ((2.0 * half_patch_mm[0] / cell_mm).ceil() as usize).clamp(2, 60);
+        let nv = ((2.0 * half_patch_mm[1] / cell_mm).ceil() as usize).clamp(2, 60);
+        let (p, q) = (half_patch_mm[0] / nu as f64, half_patch_mm[1] / nv as f64);
+        let centres: Vec<[f64; 2]> = (0..nv)
+            .flat_map(|j| {
+                (0..nu).map(move |i| {
+                    [
+                        -half_patch_mm[0] + (2 * i + 1) as f64 * p,
+                        -half_patch_mm[1] + (2 * j + 1) as f64 * q,
+                    ]
+                })
+            })
+            .collect();
+        let inv_4pi_g = 1.0 / (4.0 * std::f64::consts::PI * shear_modulus_mpa);
+        let n = centres.len();
+        let mut m = DMatrix::<f64>::zeros(2 * n, 2 * n);
+        // Uniform traction Q / (4 p q) over the cell: its centre moves by this much.
+        let area = 4.0 * p * q;
+        let one_over_r = 4.0 * (p * (q / p).asinh() + q * (p / q).asinh());
+        let self_u = inv_4pi_g * (one_over_r + 4.0 * q * (p / q).asinh()) / area;
+        let self_v = inv_4pi_g * (one_over_r + 4.0 * p * (q / p).asinh()) / area;
+        for (i, xi) in centres.iter().enumerate() {
+            for (k, xk) in centres.iter().enumerate() {
+                let g = if i == k {
+                    [[self_u, 0.0], [0.0, self_v]]
+                } else {
+                    cerruti(inv_4pi_g, xi[0] - xk[0], xi[1] - xk[1])
+                };
+                for (a, row) in g.iter().enumerate() {
+                    for (b, &v) in row.iter().enumerate() {
+                        m[(2 * i + a, 2 * k + b)] = v;
+                    }
+                }
+            }
+        }
+        let lu = m.lu();
+        let motion = |which: usize, x: &[f64; 2]| match which {
+            0 => [1.0, 0.0],
+            1 => [0.0, 1.0],
+            _ => [-x[1], x[0]],
+        };
+        let mut tractions: [Vec<[f64; 2]>; 3] = Default::default();
+        for (which, out) in tractions.iter_mut().enumerate() {
+            let rhs = nalgebra::DVector::from_iterator(
+                2 * n,
+                centres.iter().flat_map(|x| motion(which, x)),
+            );
+            let sol = lu.solve(&rhs).ok_or_else(|| {
+                Error::invalid(
+                    "cell_mm",
+                    "the contact patch's collocation matrix is singular",
+                )
+            })?;
+            *out = (0..n).map(|k| [sol[2 * k], sol[2 * k + 1]]).collect();
+        }
+        Ok(Self {
+            half_patch_mm,
+            centres,
+            tractions,
+            inv_4pi_g,
+        })
+    }
+
+    /// Total force per unit shear along `u` (N/mm): the punch's shear stiffness.
+    fn shear_stiffness_n_per_mm(&self) -> f64 {
+        self.tractions[0].iter().map(|q| q[0]).sum()
+    }
+
+    /// Displacement at `(u, v)` mm for each unit motion: inside the patch the rigid
+    /// motion, outside the superposed Cerruti responses.
+    fn displacement(&self, u: f64, v: f64) -> [[f64; 2]; 3] {
+        if u.abs() <= self.half_patch_mm[0] && v.abs() <= self.half_patch_mm[1] {
+            return [[1.0, 0.0], [0.0, 1.0], [-v, u]];
+        }
+        let mut out = [[0.0; 2]; 3];
+        for (k, xk) in self.centres.iter().enumerate() {
+            let g = cerruti(self.inv_4pi_g, u - xk[0], v - xk[1]);
+            for (which, t) in self.tractions.iter().enumerate() {
+                let q = t[k];
+                out[which][0] += g[0][0] * q[0] + g[0][1] * q[1];
+                out[which][1] += g[1][0] * q[0] + g[1][1] * q[1];
+            }
+        }
+        out
+    }
+}
+
+/// Cerruti's surface displacement per unit tangential point load on an incompressible
+/// half-space, `(I + r r' / |r|^2) / (4 pi G |r|)`.
+fn cerruti(inv_4pi_g: f64, dx: f64, dy: f64) -> [[f64; 2]; 2] {
+    let r2 = dx * dx + dy * dy;
+    let r = r2.sqrt();
+    let c = inv_4pi_g / r;
+    [
+        [c * (1.0 + dx * dx / r2), c * dx * dy / r2],
+        [c * dx * dy / r2, c * (1.0 + dy * dy / r2)],
+    ]
+}
+
+/// Spacing (px) of the grid on which the field outside the patch is evaluated and then
+/// interpolated bilinearly (inside the patch the field is linear, so exact).
+const GRID_PX: usize = 4;
+
+/// The per-pixel unit responses in pixels per mm (shear) and per radian (twist).
+fn pixel_basis(params: &TactileParams, field: &PunchField) -> Vec<[f32; 6]> {
+    let (w, h) = (params.width_px, params.height_px);
+    let px = params.mm_per_px;
+    let to_mm = |x: f64, n: usize| (x + 0.5 - 0.5 * n as f64) * px;
+    let (gw, gh) = (w / GRID_PX + 2, h / GRID_PX + 2);
+    let grid: Vec<[[f64; 2]; 3]> = (0..gh)
+        .flat_map(|j| (0..gw).map(move |i| (i, j)))
+        .map(|(i, j)| {
+            field.displacement(
+                to_mm((i * GRID_PX) as f64, w),
+                to_mm((j * GRID_PX) as f64, h),
+            )
+        })
+        .collect();
+    let mut basis = Vec::with_capacity(w * h);
+    for y in 0..h {
+        for x in 0..w {
+            let (u, v) = (to_mm(x as f64, w), to_mm(y as f64, h));
+            let d = if u.abs() <= field.half_patch_mm[0] && v.abs() <= field.half_patch_mm[1] {
+                field.displacement(u, v)
+            } else {
+                let (i, j) = (x / GRID_PX, y / GRID_PX);
+                let (fx, fy) = (
+                    (x % GRID_PX) as f64 / GRID_PX as f64,
+                    (y % GRID_PX) as f64 / GRID_PX as f64,
+                );
+                let at = |i: usize, j: usize| grid[j * gw + i];
+                let mut d = [[0.0; 2]; 3];
+                for (corner, weight) in [
+                    (at(i, j), (1.0 - fx) * (1.0 - fy)),
+                    (at(i + 1, j), fx * (1.0 - fy)),
+                    (at(i, j + 1), (1.0 - fx) * fy),
+                    (at(i + 1, j + 1), fx * fy),
+                ] {
+                    for m in 0..3 {
+                        d[m][0] += weight * corner[m][0];
+                        d[m][1] += weight * corner[m][1];
+                    }
+                }
+                d
+            };
+            // Twist responses are in mm per radian at the point; shear responses are
+            // dimensionless (mm per mm): the renderer divides the load by mm_per_px.
+            basis.push([
+                d[0][0] as f32,
+                d[0][1] as f32,
+                d[1][0] as f32,
+                d[1][1] as f32,
+                d[2][0] as f32,
+                d[2][1] as f32,
+            ]);
+        }
+    }
+    basis
+}
+
+/// The shear stiffness (N/mm) of a rigid `a x b` punch stuck to an incompressible
+/// half-space of shear modulus `g`, by the boundary-element model the sensor renders with
+/// (for checking it against Mindlin's circular punch, `16 G r / 3` for nu = 1/2).
+pub fn punch_shear_stiffness_n_per_mm(
+    patch_mm: [f64; 2],
+    cell_mm: f64,
+    shear_modulus_mpa: f64,
+) -> Result<f64> {
+    if !(patch_mm.iter().all(|v| v.is_finite() && *v > 0.0) && cell_mm.is_finite() && cell_mm > 0.0)
+    {
+        return Err(Error::invalid(
+            "patch_mm",
+            "the patch sides and the cell size must be finite and > 0",
+        ));
+    }
+    let field = PunchField::solve(
+        [0.5 * patch_mm[0], 0.5 * patch_mm[1]],
+        cell_mm,
+        shear_modulus_mpa,
+    )?;
+    Ok(field.shear_stiffness_n_per_mm())
+}
