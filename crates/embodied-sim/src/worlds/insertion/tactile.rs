@@ -291,16 +291,22 @@ impl TactileSensor {
         let pressure = Pressure::new(self, load);
         let sigma = self.params.noise_sigma as f32;
         let reference = self.reference.as_slice();
-        for (y, row) in out.rows_mut().enumerate() {
-            let v_mm = ((y as f64 + 0.5) - 0.5 * h as f64) * px;
-            for (x, value) in row.iter_mut().enumerate() {
-                let b = &self.basis[y * w + x];
+        let centre_u = 0.5 * w as f64 - 0.5;
+        for (y, (row, basis)) in out.rows_mut().zip(self.basis.chunks_exact(w)).enumerate() {
+            let v_mm = (y as f64 + 0.5 - 0.5 * h as f64) * px;
+            // The pressed columns of this row: the ellipse's chord at `v`.
+            let (x_lo, x_hi, row_pressure) = pressure.row(v_mm, px, centre_u, w);
+            for (x, (value, b)) in row.iter_mut().zip(basis).enumerate() {
                 let du = b[0] * k[0] + b[2] * k[1] + b[4] * k[2];
                 let dv = b[1] * k[0] + b[3] * k[1] + b[5] * k[2];
                 let seen = bilinear_clamped(reference, w, h, x as f32 - du, y as f32 - dv);
-                let u_mm = ((x as f64 + 0.5) - 0.5 * w as f64) * px;
+                let shade = if (x_lo..x_hi).contains(&x) {
+                    row_pressure.shade_at(((x as f64 - centre_u) * px) as f32)
+                } else {
+                    1.0
+                };
                 let noise: f32 = StandardNormal.sample(&mut self.rng);
-                *value = seen * pressure.shade_at(u_mm, v_mm) + sigma * noise;
+                *value = seen * shade + sigma * noise;
             }
         }
         Ok(())
@@ -412,17 +418,47 @@ impl Pressure {
         }
     }
 
-    /// The brightness factor `1 - k p / p_ref` at `(u, v)` mm from the pad centre.
-    fn shade_at(&self, u_mm: f64, v_mm: f64) -> f32 {
+    /// The columns `[lo, hi)` of the row at `v_mm` inside the pressed ellipse (pixel
+    /// `x` at `(x - centre_u) px` mm) and the row's pressure profile.
+    fn row(&self, v_mm: f64, px: f64, centre_u: f64, w: usize) -> (usize, usize, RowPressure) {
         let (a, b) = (self.half_patch_mm[0], self.half_patch_mm[1]);
-        let rho2 = (u_mm / a).powi(2) + (v_mm / b).powi(2);
-        if rho2 >= 1.0 || self.peak_mpa <= 0.0 {
-            return 1.0;
+        let chord = 1.0 - (v_mm / b).powi(2);
+        if chord <= 0.0 || self.peak_mpa <= 0.0 {
+            return (0, 0, RowPressure::default());
         }
-        let p = self.peak_mpa * (1.0 - rho2).sqrt()
-            + self.gradient_mpa_per_mm[0] * u_mm
-            + self.gradient_mpa_per_mm[1] * v_mm;
-        (1.0 - self.shading * p.max(0.0) * self.inv_reference_mpa) as f32
+        let half_mm = a * chord.sqrt();
+        let lo = (centre_u - half_mm / px).ceil().max(0.0) as usize;
+        let hi = ((centre_u + half_mm / px).floor() as usize + 1).min(w);
+        let scale = self.shading * self.inv_reference_mpa;
+        (
+            lo,
+            hi,
+            RowPressure {
+                inv_a2: (1.0 / (a * a)) as f32,
+                chord: chord as f32,
+                peak: (scale * self.peak_mpa) as f32,
+                offset: (scale * self.gradient_mpa_per_mm[1] * v_mm) as f32,
+                slope: (scale * self.gradient_mpa_per_mm[0]) as f32,
+            },
+        )
+    }
+}
+
+/// One row's pressure, scaled to darkening: `k p(u) / p_ref` for `u` in the chord.
+#[derive(Debug, Default, Clone, Copy)]
+struct RowPressure {
+    inv_a2: f32,
+    chord: f32,
+    peak: f32,
+    offset: f32,
+    slope: f32,
+}
+
+impl RowPressure {
+    /// The brightness factor `1 - k p / p_ref` at `u_mm` along the row.
+    fn shade_at(&self, u_mm: f32) -> f32 {
+        let hertz = (self.chord - u_mm * u_mm * self.inv_a2).max(0.0).sqrt();
+        1.0 - (self.peak * hertz + self.offset + self.slope * u_mm).max(0.0)
     }
 }
 
@@ -430,7 +466,8 @@ impl Pressure {
 fn bilinear_clamped(img: &[f32], w: usize, h: usize, x: f32, y: f32) -> f32 {
     let x = x.clamp(0.0, (w - 1) as f32);
     let y = y.clamp(0.0, (h - 1) as f32);
-    let (x0, y0) = (x.floor() as usize, y.floor() as usize);
+    // Non-negative after the clamp: truncation is the floor.
+    let (x0, y0) = (x as usize, y as usize);
     let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
     let (fx, fy) = (x - x0 as f32, y - y0 as f32);
     let top = img[y0 * w + x0] * (1.0 - fx) + img[y0 * w + x1] * fx;
