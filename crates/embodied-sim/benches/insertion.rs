@@ -20,8 +20,8 @@ use embodied_core::image::GrayImage;
 use embodied_sim::worlds::insertion::assemblies::{AssemblyParams, PegShape, assembly};
 use embodied_sim::worlds::insertion::world::pose_from_mm_deg;
 use embodied_sim::worlds::insertion::{
-    ContactFinder, InsertionWorld, PadLoad, QuasiStaticSolver, SolverParams, TactileParams,
-    TactileSensor, WorldParams,
+    ContactFinder, GelParams, GelSensor, InsertionWorld, PadLoad, QuasiStaticSolver, SolverParams,
+    WorldParams,
 };
 use nalgebra::Isometry3;
 
@@ -108,8 +108,7 @@ fn bench_insertion(c: &mut Criterion) {
         truth.max_penetration_mm
     );
 
-    let mut sensor =
-        TactileSensor::new(TactileParams::default(), &world.grasp().params().clone()).unwrap();
+    let mut sensor = GelSensor::new(GelParams::default(), &world.grasp().params().clone()).unwrap();
     let load = PadLoad::from_grasp(world.grasp(), &world.truth().world_from_object);
     eprintln!("pad load after the wiggle: {load:?}");
     let mut image = GrayImage::new(1, 1, 0.0).unwrap();

@@ -6,8 +6,8 @@
 use embodied_core::image::GrayImage;
 use embodied_sim::worlds::insertion::assemblies::{AssemblyParams, PegShape, assembly};
 use embodied_sim::worlds::insertion::{
-    ContactFinder, Grasp, GraspParams, PadLoad, QuasiStaticSolver, SolverParams, TactileParams,
-    TactileSensor,
+    ContactFinder, GelParams, GelSensor, Grasp, GraspParams, PadLoad, QuasiStaticSolver,
+    SolverParams,
 };
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
@@ -88,7 +88,7 @@ fn a_tick_allocates_only_inside_clarabel_and_boundedly() {
 
 #[test]
 fn tactile_frames_allocate_nothing_after_the_first() {
-    let mut sensor = TactileSensor::new(TactileParams::default(), &GraspParams::default()).unwrap();
+    let mut sensor = GelSensor::new(GelParams::default(), &GraspParams::default()).unwrap();
     let mut image = GrayImage::new(1, 1, 0.0).unwrap();
     let load = PadLoad {
         shear_mm: [0.05, -0.02],

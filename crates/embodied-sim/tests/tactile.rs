@@ -11,7 +11,7 @@
 
 use embodied_core::image::GrayImage;
 use embodied_sim::worlds::insertion::tactile::punch_shear_stiffness_n_per_mm;
-use embodied_sim::worlds::insertion::{Grasp, GraspParams, PadLoad, TactileParams, TactileSensor};
+use embodied_sim::worlds::insertion::{GelParams, GelSensor, Grasp, GraspParams, PadLoad};
 use lk_tracker::{Homography, HomographyGeometry, Rect, Solver, SolverParams, Warp};
 use nalgebra::{Isometry3, Translation3};
 
@@ -23,11 +23,11 @@ fn gripped() -> PadLoad {
     }
 }
 
-fn sensor() -> TactileSensor {
-    TactileSensor::new(TactileParams::default(), &GraspParams::default()).unwrap()
+fn sensor() -> GelSensor {
+    GelSensor::new(GelParams::default(), &GraspParams::default()).unwrap()
 }
 
-fn frame(sensor: &mut TactileSensor, load: &PadLoad) -> GrayImage {
+fn frame(sensor: &mut GelSensor, load: &PadLoad) -> GrayImage {
     let mut out = GrayImage::new(1, 1, 0.0).unwrap();
     sensor.render(load, &mut out).unwrap();
     out
@@ -180,11 +180,11 @@ fn nothing_on_the_pad_is_the_reference_up_to_noise() {
 
 #[test]
 fn the_grip_darkens_the_patch_centre_by_the_shading() {
-    let params = TactileParams {
+    let params = GelParams {
         noise_sigma: 0.0,
-        ..TactileParams::default()
+        ..GelParams::default()
     };
-    let mut s = TactileSensor::new(params, &GraspParams::default()).unwrap();
+    let mut s = GelSensor::new(params, &GraspParams::default()).unwrap();
     // At the centre the Hertz pressure is its peak 3N / (2 pi a b): at the grip force the
     // reference pressure, at twice the grip twice the darkening.
     let (x, y) = (160, 120);
@@ -208,12 +208,12 @@ fn the_grip_darkens_the_patch_centre_by_the_shading() {
 
 #[test]
 fn latency_delays_a_step_by_the_right_number_of_frames() {
-    let params = TactileParams {
+    let params = GelParams {
         frame_rate_hz: 13.0,
         latency_s: 0.1,
-        ..TactileParams::default()
+        ..GelParams::default()
     };
-    let mut s = TactileSensor::new(params, &GraspParams::default()).unwrap();
+    let mut s = GelSensor::new(params, &GraspParams::default()).unwrap();
     let step_t = 0.5;
     let sheared = PadLoad {
         shear_mm: [0.1, 0.0],

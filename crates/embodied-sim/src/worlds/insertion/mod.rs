@@ -26,7 +26,7 @@ pub mod world;
 pub use contact::{Contact, ContactFinder};
 pub use grasp::{Arm, ArmParams, Grasp, GraspParams};
 pub use solver::{Potential, QuasiStaticSolver, SolverParams, TickInfo};
-pub use tactile::{PadLoad, TactileFrame, TactileParams, TactileSensor};
+pub use tactile::{GelFrame, GelParams, GelSensor, PadLoad};
 pub use world::{InsertionWorld, Truth, WorldParams};
 
 /// Result alias of the insertion world.

@@ -19,7 +19,7 @@
 //! u_i(x) = sum_k G_ij(x - x_k) Q_kj,    G(r) = (I + r r' / |r|^2) / (4 pi G |r|),
 //! ```
 //!
-//! the tractions `Q_k` (one per cell of side about [`TactileParams::cell_mm`]) solved once
+//! the tractions `Q_k` (one per cell of side about [`GelParams::cell_mm`]) solved once
 //! by collocation so that the rigid motion holds at every cell centre (a rigid-punch
 //! boundary-element problem; a cell's own influence is the exact integral of uniform
 //! traction `Q / (4pq)` over its `2p x 2q` rectangle, `Q (4 pi G)^-1 [I + 4q asinh(p/q)] /
@@ -32,16 +32,20 @@
 //! **Pressure.** The pad's normal force `N` is spread Hertz-like over the ellipse inscribed
 //! in the patch (semi-axes `a/2`, `b/2`), `p = 3N / (2 pi a/2 b/2) sqrt(1 - rho^2)`, plus the
 //! linear term of the object's tilt on a Winkler layer, `(E/h)(theta_y v - theta_z u)` with
-//! `E = 3G`; the image darkens by [`TactileParams::pressure_shading`] at the grip's peak
+//! `E = 3G`; the image darkens by [`GelParams::pressure_shading`] at the grip's peak
 //! pressure.
 //!
 //! **Image.** `I(x) = R(x - u(x)) (1 - k p(x) / p_ref) + n`, `R` the reference pattern, `n`
-//! Gaussian noise of [`TactileParams::noise_sigma`] from a seeded stream. Image `x` runs
+//! Gaussian noise of [`GelParams::noise_sigma`] from a seeded stream. Image `x` runs
 //! along the gripper's `y` (the key's length), image `y` along the gripper's `z`.
+//!
+//! **Time.** The sensor keeps no clock: the world [`GelSensor::record`]s the pad's state
+//! each tick and [`GelSensor::poll`]s for frames; a world that owns time wraps the two to
+//! implement `hal::TactileSensor` (whose frames carry a stamp and a sensor name).
 
 use embodied_core::image::GrayImage;
 use embodied_core::texture::natural_texture;
-use nalgebra::{DMatrix, Isometry3};
+use nalgebra::Isometry3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
@@ -49,9 +53,14 @@ use rand_distr::{Distribution, StandardNormal};
 use super::grasp::{Grasp, GraspParams};
 use super::{Error, Result};
 
+mod elastic;
+
+pub use elastic::punch_shear_stiffness_n_per_mm;
+use elastic::{PunchField, pixel_basis};
+
 /// Parameters of the tactile sensor (GelSight-Mini-like defaults).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TactileParams {
+pub struct GelParams {
     /// Image width (px). Default 320.
     pub width_px: usize,
     /// Image height (px). Default 240.
@@ -78,7 +87,7 @@ pub struct TactileParams {
     pub seed: u64,
 }
 
-impl Default for TactileParams {
+impl Default for GelParams {
     fn default() -> Self {
         Self {
             width_px: 320,
@@ -97,7 +106,7 @@ impl Default for TactileParams {
     }
 }
 
-impl TactileParams {
+impl GelParams {
     fn validate(&self) -> Result<()> {
         if self.width_px < 16 || self.height_px < 16 {
             return Err(Error::invalid(
@@ -183,7 +192,7 @@ impl PadLoad {
 
 /// One frame the sensor delivered.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TactileFrame {
+pub struct GelFrame {
     /// Frame number (0, 1, ...).
     pub index: u64,
     /// The frame's time (s): `index / frame_rate_hz`.
@@ -197,8 +206,8 @@ pub struct TactileFrame {
 const HISTORY: usize = 1024;
 
 /// The simulated tactile sensor (see the module docs).
-pub struct TactileSensor {
-    params: TactileParams,
+pub struct GelSensor {
+    params: GelParams,
     /// The undeformed pattern.
     reference: GrayImage,
     /// Per pixel: displacement (px) per unit shear `u`, per unit shear `v` (mm) and per
@@ -215,18 +224,18 @@ pub struct TactileSensor {
     frames: u64,
 }
 
-impl std::fmt::Debug for TactileSensor {
+impl std::fmt::Debug for GelSensor {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("TactileSensor")
+        f.debug_struct("GelSensor")
             .field("params", &self.params)
             .field("frames", &self.frames)
             .finish_non_exhaustive()
     }
 }
 
-impl TactileSensor {
+impl GelSensor {
     /// A sensor on a pad of the gel and patch of `grasp`.
-    pub fn new(params: TactileParams, grasp: &GraspParams) -> Result<Self> {
+    pub fn new(params: GelParams, grasp: &GraspParams) -> Result<Self> {
         params.validate()?;
         let (w, h) = (params.width_px, params.height_px);
         let reference = reference_pattern(&params)?;
@@ -259,7 +268,7 @@ impl TactileSensor {
     }
 
     /// The parameters.
-    pub fn params(&self) -> &TactileParams {
+    pub fn params(&self) -> &GelParams {
         &self.params
     }
 
@@ -370,14 +379,14 @@ impl TactileSensor {
 
     /// Renders the next frame into `out` when its time has come (`t_s` at or after it):
     /// the state recorded `latency_s` before the frame's time. `None` when no frame is due.
-    pub fn poll(&mut self, t_s: f64, out: &mut GrayImage) -> Result<Option<TactileFrame>> {
+    pub fn poll(&mut self, t_s: f64, out: &mut GrayImage) -> Result<Option<GelFrame>> {
         let frame_t = self.next_frame_t_s();
         if t_s < frame_t {
             return Ok(None);
         }
         let (shows_t_s, load) = self.state_at(frame_t - self.params.latency_s);
         self.render(&load, out)?;
-        let frame = TactileFrame {
+        let frame = GelFrame {
             index: self.frames,
             t_s: frame_t,
             shows_t_s,
@@ -402,7 +411,7 @@ struct Pressure {
 }
 
 impl Pressure {
-    fn new(sensor: &TactileSensor, load: &PadLoad) -> Self {
+    fn new(sensor: &GelSensor, load: &PadLoad) -> Self {
         let k = sensor.winkler_n_per_mm3;
         let held = load.normal_force_n > 0.0;
         Self {
@@ -477,7 +486,7 @@ fn bilinear_clamped(img: &[f32], w: usize, h: usize, x: f32, y: f32) -> f32 {
 
 /// The gel's printed pattern: dark Gaussian dots on a square grid over a seeded natural
 /// texture (mean gray 0.6).
-fn reference_pattern(params: &TactileParams) -> Result<GrayImage> {
+fn reference_pattern(params: &GelParams) -> Result<GrayImage> {
     let (w, h) = (params.width_px, params.height_px);
     let image_error = |e: embodied_core::Error| Error::invalid("width_px", e.to_string());
     let texture = natural_texture(w, h, params.seed).map_err(image_error)?;
@@ -496,202 +505,4 @@ fn reference_pattern(params: &TactileParams) -> Result<GrayImage> {
         base * (1.0 - 0.8 * dot)
     })
     .map_err(image_error)
-}
-
-/// The rigid-punch boundary-element solution: cell centres and the tractions (N per mm of
-/// shear, N per radian of twist) of the three unit motions.
-struct PunchField {
-    half_patch_mm: [f64; 2],
-    centres: Vec<[f64; 2]>,
-    /// `tractions[m][k]`: load on cell `k` for unit motion `m` (shear u, shear v, twist).
-    tractions: [Vec<[f64; 2]>; 3],
-    inv_4pi_g: f64,
-}
-
-impl PunchField {
-    fn solve(half_patch_mm: [f64; 2], cell_mm: f64, shear_modulus_mpa: f64) -> Result<Self> {
-        if !(shear_modulus_mpa.is_finite() && shear_modulus_mpa > 0.0) {
-            return Err(Error::invalid("shear_modulus_mpa", "must be > 0"));
-        }
-        let nu = ((2.0 * half_patch_mm[0] / cell_mm).ceil() as usize).clamp(2, 60);
-        let nv = ((2.0 * half_patch_mm[1] / cell_mm).ceil() as usize).clamp(2, 60);
-        let (p, q) = (half_patch_mm[0] / nu as f64, half_patch_mm[1] / nv as f64);
-        let centres: Vec<[f64; 2]> = (0..nv)
-            .flat_map(|j| {
-                (0..nu).map(move |i| {
-                    [
-                        -half_patch_mm[0] + (2 * i + 1) as f64 * p,
-                        -half_patch_mm[1] + (2 * j + 1) as f64 * q,
-                    ]
-                })
-            })
-            .collect();
-        let inv_4pi_g = 1.0 / (4.0 * std::f64::consts::PI * shear_modulus_mpa);
-        let n = centres.len();
-        let mut m = DMatrix::<f64>::zeros(2 * n, 2 * n);
-        // Uniform traction Q / (4 p q) over the cell: its centre moves by this much.
-        let area = 4.0 * p * q;
-        let one_over_r = 4.0 * (p * (q / p).asinh() + q * (p / q).asinh());
-        let self_u = inv_4pi_g * (one_over_r + 4.0 * q * (p / q).asinh()) / area;
-        let self_v = inv_4pi_g * (one_over_r + 4.0 * p * (q / p).asinh()) / area;
-        for (i, xi) in centres.iter().enumerate() {
-            for (k, xk) in centres.iter().enumerate() {
-                let g = if i == k {
-                    [[self_u, 0.0], [0.0, self_v]]
-                } else {
-                    cerruti(inv_4pi_g, xi[0] - xk[0], xi[1] - xk[1])
-                };
-                for (a, row) in g.iter().enumerate() {
-                    for (b, &v) in row.iter().enumerate() {
-                        m[(2 * i + a, 2 * k + b)] = v;
-                    }
-                }
-            }
-        }
-        let lu = m.lu();
-        let motion = |which: usize, x: &[f64; 2]| match which {
-            0 => [1.0, 0.0],
-            1 => [0.0, 1.0],
-            _ => [-x[1], x[0]],
-        };
-        let mut tractions: [Vec<[f64; 2]>; 3] = Default::default();
-        for (which, out) in tractions.iter_mut().enumerate() {
-            let rhs = nalgebra::DVector::from_iterator(
-                2 * n,
-                centres.iter().flat_map(|x| motion(which, x)),
-            );
-            let sol = lu.solve(&rhs).ok_or_else(|| {
-                Error::invalid(
-                    "cell_mm",
-                    "the contact patch's collocation matrix is singular",
-                )
-            })?;
-            *out = (0..n).map(|k| [sol[2 * k], sol[2 * k + 1]]).collect();
-        }
-        Ok(Self {
-            half_patch_mm,
-            centres,
-            tractions,
-            inv_4pi_g,
-        })
-    }
-
-    /// Total force per unit shear along `u` (N/mm): the punch's shear stiffness.
-    fn shear_stiffness_n_per_mm(&self) -> f64 {
-        self.tractions[0].iter().map(|q| q[0]).sum()
-    }
-
-    /// Displacement at `(u, v)` mm for each unit motion: inside the patch the rigid
-    /// motion, outside the superposed Cerruti responses.
-    fn displacement(&self, u: f64, v: f64) -> [[f64; 2]; 3] {
-        if u.abs() <= self.half_patch_mm[0] && v.abs() <= self.half_patch_mm[1] {
-            return [[1.0, 0.0], [0.0, 1.0], [-v, u]];
-        }
-        let mut out = [[0.0; 2]; 3];
-        for (k, xk) in self.centres.iter().enumerate() {
-            let g = cerruti(self.inv_4pi_g, u - xk[0], v - xk[1]);
-            for (which, t) in self.tractions.iter().enumerate() {
-                let q = t[k];
-                out[which][0] += g[0][0] * q[0] + g[0][1] * q[1];
-                out[which][1] += g[1][0] * q[0] + g[1][1] * q[1];
-            }
-        }
-        out
-    }
-}
-
-/// Cerruti's surface displacement per unit tangential point load on an incompressible
-/// half-space, `(I + r r' / |r|^2) / (4 pi G |r|)`.
-fn cerruti(inv_4pi_g: f64, dx: f64, dy: f64) -> [[f64; 2]; 2] {
-    let r2 = dx * dx + dy * dy;
-    let r = r2.sqrt();
-    let c = inv_4pi_g / r;
-    [
-        [c * (1.0 + dx * dx / r2), c * dx * dy / r2],
-        [c * dx * dy / r2, c * (1.0 + dy * dy / r2)],
-    ]
-}
-
-/// Spacing (px) of the grid on which the field outside the patch is evaluated and then
-/// interpolated bilinearly (inside the patch the field is linear, so exact).
-const GRID_PX: usize = 4;
-
-/// The per-pixel unit responses in pixels per mm (shear) and per radian (twist).
-fn pixel_basis(params: &TactileParams, field: &PunchField) -> Vec<[f32; 6]> {
-    let (w, h) = (params.width_px, params.height_px);
-    let px = params.mm_per_px;
-    let to_mm = |x: f64, n: usize| (x + 0.5 - 0.5 * n as f64) * px;
-    let (gw, gh) = (w / GRID_PX + 2, h / GRID_PX + 2);
-    let grid: Vec<[[f64; 2]; 3]> = (0..gh)
-        .flat_map(|j| (0..gw).map(move |i| (i, j)))
-        .map(|(i, j)| {
-            field.displacement(
-                to_mm((i * GRID_PX) as f64, w),
-                to_mm((j * GRID_PX) as f64, h),
-            )
-        })
-        .collect();
-    let mut basis = Vec::with_capacity(w * h);
-    for y in 0..h {
-        for x in 0..w {
-            let (u, v) = (to_mm(x as f64, w), to_mm(y as f64, h));
-            let d = if u.abs() <= field.half_patch_mm[0] && v.abs() <= field.half_patch_mm[1] {
-                field.displacement(u, v)
-            } else {
-                let (i, j) = (x / GRID_PX, y / GRID_PX);
-                let (fx, fy) = (
-                    (x % GRID_PX) as f64 / GRID_PX as f64,
-                    (y % GRID_PX) as f64 / GRID_PX as f64,
-                );
-                let at = |i: usize, j: usize| grid[j * gw + i];
-                let mut d = [[0.0; 2]; 3];
-                for (corner, weight) in [
-                    (at(i, j), (1.0 - fx) * (1.0 - fy)),
-                    (at(i + 1, j), fx * (1.0 - fy)),
-                    (at(i, j + 1), (1.0 - fx) * fy),
-                    (at(i + 1, j + 1), fx * fy),
-                ] {
-                    for m in 0..3 {
-                        d[m][0] += weight * corner[m][0];
-                        d[m][1] += weight * corner[m][1];
-                    }
-                }
-                d
-            };
-            // Twist responses are in mm per radian at the point; shear responses are
-            // dimensionless (mm per mm): the renderer divides the load by mm_per_px.
-            basis.push([
-                d[0][0] as f32,
-                d[0][1] as f32,
-                d[1][0] as f32,
-                d[1][1] as f32,
-                d[2][0] as f32,
-                d[2][1] as f32,
-            ]);
-        }
-    }
-    basis
-}
-
-/// The shear stiffness (N/mm) of a rigid `a x b` punch stuck to an incompressible
-/// half-space of shear modulus `g`, by the boundary-element model the sensor renders with
-/// (for checking it against Mindlin's circular punch, `16 G r / 3` for nu = 1/2).
-pub fn punch_shear_stiffness_n_per_mm(
-    patch_mm: [f64; 2],
-    cell_mm: f64,
-    shear_modulus_mpa: f64,
-) -> Result<f64> {
-    if !(patch_mm.iter().all(|v| v.is_finite() && *v > 0.0) && cell_mm.is_finite() && cell_mm > 0.0)
-    {
-        return Err(Error::invalid(
-            "patch_mm",
-            "the patch sides and the cell size must be finite and > 0",
-        ));
-    }
-    let field = PunchField::solve(
-        [0.5 * patch_mm[0], 0.5 * patch_mm[1]],
-        cell_mm,
-        shear_modulus_mpa,
-    )?;
-    Ok(field.shear_stiffness_n_per_mm())
 }
