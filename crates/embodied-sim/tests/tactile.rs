@@ -156,6 +156,15 @@ fn punch_shear_stiffness_is_mindlins() {
         "boundary elements give {k} N/mm, Mindlin's equal-area circle {mindlin} N/mm"
     );
     assert!(punch_shear_stiffness_n_per_mm([side, 0.0], 0.4, g).is_err());
+    assert!(
+        punch_shear_stiffness_n_per_mm([side, side], 0.01, g).is_err(),
+        "360000 cells"
+    );
+    let tiny = GelParams {
+        width_px: 8,
+        ..GelParams::default()
+    };
+    assert!(GelSensor::new(tiny, &GraspParams::default()).is_err());
 }
 
 #[test]

@@ -26,8 +26,18 @@ impl PunchField {
         if !(shear_modulus_mpa.is_finite() && shear_modulus_mpa > 0.0) {
             return Err(Error::invalid("shear_modulus_mpa", "must be > 0"));
         }
-        let nu = ((2.0 * half_patch_mm[0] / cell_mm).ceil() as usize).clamp(2, 60);
-        let nv = ((2.0 * half_patch_mm[1] / cell_mm).ceil() as usize).clamp(2, 60);
+        let cells = |side_mm: f64| (side_mm / cell_mm).ceil().max(2.0);
+        let (nu_f, nv_f) = (cells(2.0 * half_patch_mm[0]), cells(2.0 * half_patch_mm[1]));
+        if nu_f * nv_f > MAX_CELLS as f64 {
+            return Err(Error::invalid(
+                "cell_mm",
+                format!(
+                    "{cell_mm} mm cells make {nu_f} x {nv_f} boundary elements on the patch; \
+                     at most {MAX_CELLS} (a dense solve of twice as many unknowns): use larger cells"
+                ),
+            ));
+        }
+        let (nu, nv) = (nu_f as usize, nv_f as usize);
         let (p, q) = (half_patch_mm[0] / nu as f64, half_patch_mm[1] / nv as f64);
         let centres: Vec<[f64; 2]> = (0..nv)
             .flat_map(|j| {
@@ -109,6 +119,9 @@ impl PunchField {
         out
     }
 }
+
+/// Most boundary elements on the patch (the collocation matrix is dense, `2n x 2n`).
+const MAX_CELLS: usize = 1024;
 
 /// Cerruti's surface displacement per unit tangential point load on an incompressible
 /// half-space, `(I + r r' / |r|^2) / (4 pi G |r|)`.

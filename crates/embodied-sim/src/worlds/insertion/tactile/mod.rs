@@ -108,11 +108,12 @@ impl Default for GelParams {
 
 impl GelParams {
     fn validate(&self) -> Result<()> {
-        if self.width_px < 16 || self.height_px < 16 {
+        let side_ok = |n: usize| (16..=4096).contains(&n);
+        if !(side_ok(self.width_px) && side_ok(self.height_px)) {
             return Err(Error::invalid(
                 "width_px",
                 format!(
-                    "the image must be at least 16 x 16 px, got {} x {}",
+                    "each image side must be 16..=4096 px, got {} x {}",
                     self.width_px, self.height_px
                 ),
             ));
