@@ -6,7 +6,8 @@
 //! - the rigid-punch solution's shear stiffness is Mindlin's (16 G r / 3 for nu = 1/2);
 //! - nothing on the pad: the reference pattern up to the noise;
 //! - the frame rate and the latency delay a step by the right number of frames;
-//! - the pad load read from the grasp is the object's deviation in the grasp.
+//! - the pad load read from the grasp is the object's deviation in the grasp;
+//! - a key pushed on a face shears the rendered gel by contact force over shear stiffness.
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 use embodied_core::image::GrayImage;
@@ -275,4 +276,51 @@ fn the_pad_load_is_the_objects_deviation_in_the_grasp() {
     assert!((load.shear_mm[1] + 0.1).abs() < 1e-9, "{load:?}");
     assert!(load.twist_rad.abs() < 1e-12, "{load:?}");
     assert!((load.normal_force_n - grasp.params().grip_force_n).abs() < 1e-9);
+}
+
+#[test]
+fn a_key_pushed_on_a_face_shears_the_gel_by_force_over_stiffness() {
+    use embodied_sim::worlds::insertion::world::pose_from_mm_deg;
+    use embodied_sim::worlds::insertion::{InsertionWorld, WorldParams};
+    use parry3d::math::{Pose, Vec3};
+    use parry3d::shape::{Compound, SharedShape};
+    // A key-like bar (2 x 40 x 8 mm, tip at its origin) held above a flat plate (face y = 0),
+    // the gripper commanded 0.2 mm into the face: the face stops the key, the grasp shears.
+    let piece = |c: [f32; 3], h: [f32; 3]| {
+        Compound::new(vec![(
+            Pose::from_translation(Vec3::new(c[0], c[1], c[2])),
+            SharedShape::cuboid(h[0], h[1], h[2]),
+        )])
+    };
+    let bar = piece([0.0, 20.0, 0.0], [1.0, 20.0, 4.0]);
+    let plate = piece([0.0, -5.0, 0.0], [30.0, 5.0, 30.0]);
+    let params = WorldParams::default();
+    let mut world = InsertionWorld::new(bar, plate, params, Isometry3::identity()).unwrap();
+    let command = pose_from_mm_deg(&[0.0, -0.2, 0.0, 0.0, 0.0, 0.0]).unwrap();
+    for _ in 0..10 {
+        world.step(&command).unwrap();
+    }
+    let truth = *world.truth();
+    // Physics: the spring carries the contact force, so the gel shears by F / k_s.
+    let k_s = params.grasp.translational_stiffness_n_per_mm().y;
+    let shear_mm = truth.contact_force_n.y / k_s;
+    assert!(shear_mm > 0.15, "contact force {:?}", truth.contact_force_n);
+    let mut s = sensor();
+    let before = frame(&mut s, &gripped());
+    let after = frame(
+        &mut s,
+        &PadLoad::from_grasp(world.grasp(), &truth.world_from_object),
+    );
+    let corners = register(&before, &after, INNER);
+    let moved = corners
+        .iter()
+        .zip(INNER.corners())
+        .map(|(c, r)| c[0] - r[0])
+        .sum::<f64>()
+        / 4.0;
+    let want = shear_mm / s.params().mm_per_px;
+    assert!(
+        (moved - want).abs() < 0.05 * want,
+        "the markers moved {moved} px, contact force over shear stiffness says {want} px"
+    );
 }
