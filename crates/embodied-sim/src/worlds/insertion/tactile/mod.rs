@@ -1,6 +1,8 @@
 //! A GelSight-Mini-like tactile image of one gel pad: a gray picture of a marker-dot and
 //! texture pattern printed on the gel, deformed by the pad's elastic field, shaded by the
-//! contact pressure, with seeded noise, a frame rate and a latency.
+//! contact pressure, with seeded noise, a frame rate and a latency. Chapter 4's controller
+//! registers these frames to the first by homography LK to get its strain (4.1); nothing
+//! here hands it the deformation as a number.
 //!
 //! **Elastic model.** The pad is an incompressible elastic half-space (shear modulus `G`,
 //! Poisson ratio 1/2, the grasp's [`GraspParams::shear_modulus_mpa`]) whose surface sticks to
@@ -13,7 +15,7 @@
 //! ```
 //!
 //! and outside it the displacement is the superposition of Cerruti's point-load solution
-//! (Johnson, *Contact Mechanics*, (3.86a-b) with nu = 1/2) over the patch's tractions,
+//! (Johnson, *Contact Mechanics*, ch. 3, with nu = 1/2) over the patch's tractions,
 //!
 //! ```text
 //! u_i(x) = sum_k G_ij(x - x_k) Q_kj,    G(r) = (I + r r' / |r|^2) / (4 pi G |r|),
