@@ -187,3 +187,159 @@ pub(crate) fn jacobian_row(
     let rxn = r.cross(n);
     [n.x, n.y, n.z, rxn.x, rxn.y, rxn.z]
 }
+
+/// Two unit tangents completing `n` to an orthonormal frame.
+pub(crate) fn tangents(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let helper = if n.x.abs() < 0.6 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let t1 = n.cross(&helper).normalize();
+    let t2 = n.cross(&t1);
+    (t1, t2)
+}
+
+/// Gap tolerance (mm) of [`reduce_coplanar`]'s implication test (f32 contact data).
+const IMPLIED_GAP_MM: f64 = 1e-6;
+
+/// Scratch of [`reduce_coplanar`] (kept between calls so that it allocates nothing).
+#[derive(Debug, Default)]
+pub struct Reduction {
+    taken: Vec<bool>,
+    group: Vec<usize>,
+    /// In-plane coordinates of the group's points.
+    plane: Vec<[f64; 2]>,
+    order: Vec<usize>,
+    hull: Vec<usize>,
+}
+
+/// Writes into `out` the contacts of `contacts` that the others do not imply.
+///
+/// Points with one normal on one fixture plane (`n . p + gap` equal) form a group. A
+/// point of a group inside its in-plane convex hull, whose gap is at least the gap
+/// interpolated from the hull vertices around it, is implied by them: the cone constraint
+/// `gap - n . v(r) >= mu |T v(r)|` is concave in the point `(rho, h)` (in-plane position,
+/// height along `n` with `gap = const - h`) and decreasing in `h` while `mu |dtheta| < 1`
+/// (the trust region keeps `|dtheta| <= 0.015` rad), so it holds there when it holds at
+/// the vertices. The program keeps its answer and its total contact wrench; only the
+/// number of cones drops (a key's flat blade on a keyway wall: dozens of points, a hull
+/// of a few).
+pub fn reduce_coplanar(contacts: &[Contact], out: &mut Vec<Contact>, s: &mut Reduction) {
+    out.clear();
+    s.taken.clear();
+    s.taken.resize(contacts.len(), false);
+    for i in 0..contacts.len() {
+        if s.taken[i] {
+            continue;
+        }
+        let n = contacts[i].normal;
+        let plane_offset = |c: &Contact| n.dot(&c.point_mm) + c.gap_mm;
+        let d = plane_offset(&contacts[i]);
+        s.taken[i] = true;
+        s.group.clear();
+        s.group.push(i);
+        for (j, c) in contacts.iter().enumerate().skip(i + 1) {
+            // Normals come from f32 geometry: unit to about 1e-7.
+            if !s.taken[j]
+                && c.normal.dot(&n) > 1.0 - 1e-6
+                && (plane_offset(c) - d).abs() < SAME_POINT_MM
+            {
+                s.taken[j] = true;
+                s.group.push(j);
+            }
+        }
+        reduce_group(contacts, out, s, &n);
+    }
+}
+
+/// Pushes the group's hull vertices and the points they do not imply.
+fn reduce_group(contacts: &[Contact], out: &mut Vec<Contact>, s: &mut Reduction, n: &Vector3<f64>) {
+    let (t1, t2) = tangents(n);
+    s.plane.clear();
+    s.plane.extend(
+        s.group
+            .iter()
+            .map(|&j| [t1.dot(&contacts[j].point_mm), t2.dot(&contacts[j].point_mm)]),
+    );
+    convex_hull(&s.plane, &mut s.order, &mut s.hull);
+    if s.hull.len() < 3 {
+        out.extend(s.group.iter().map(|&j| contacts[j]));
+        return;
+    }
+    for (k, &j) in s.group.iter().enumerate() {
+        let on_hull = s.hull.contains(&k);
+        if on_hull || !implied(k, &s.plane, &s.hull, contacts, &s.group) {
+            out.push(contacts[j]);
+        }
+    }
+}
+
+/// Whether group point `k` lies in a fan triangle of the hull with a gap at least the
+/// triangle's interpolated gap.
+fn implied(
+    k: usize,
+    plane: &[[f64; 2]],
+    hull: &[usize],
+    contacts: &[Contact],
+    group: &[usize],
+) -> bool {
+    let p = plane[k];
+    let gap = |m: usize| contacts[group[m]].gap_mm;
+    let a = hull[0];
+    for w in hull[1..].windows(2) {
+        let (b, c) = (w[0], w[1]);
+        let (pa, pb, pc) = (plane[a], plane[b], plane[c]);
+        let det = (pb[0] - pa[0]) * (pc[1] - pa[1]) - (pc[0] - pa[0]) * (pb[1] - pa[1]);
+        if det.abs() < 1e-12 {
+            continue;
+        }
+        let l1 = ((p[0] - pa[0]) * (pc[1] - pa[1]) - (pc[0] - pa[0]) * (p[1] - pa[1])) / det;
+        let l2 = ((pb[0] - pa[0]) * (p[1] - pa[1]) - (p[0] - pa[0]) * (pb[1] - pa[1])) / det;
+        let l0 = 1.0 - l1 - l2;
+        if l0 >= -1e-9 && l1 >= -1e-9 && l2 >= -1e-9 {
+            let interpolated = l0 * gap(a) + l1 * gap(b) + l2 * gap(c);
+            return gap(k) >= interpolated - IMPLIED_GAP_MM;
+        }
+    }
+    false
+}
+
+/// Indices (into `points`) of the convex hull's vertices, counter-clockwise, collinear
+/// points dropped (Andrew's monotone chain); `order` is scratch.
+fn convex_hull(points: &[[f64; 2]], order: &mut Vec<usize>, hull: &mut Vec<usize>) {
+    order.clear();
+    order.extend(0..points.len());
+    order.sort_unstable_by(|&a, &b| {
+        points[a][0]
+            .total_cmp(&points[b][0])
+            .then(points[a][1].total_cmp(&points[b][1]))
+    });
+    hull.clear();
+    if points.len() < 3 {
+        hull.extend_from_slice(order);
+        return;
+    }
+    let cross = |o: usize, a: usize, b: usize| {
+        let (o, a, b) = (points[o], points[a], points[b]);
+        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    };
+    // Lower hull, then upper hull; each pops points that do not turn left.
+    for pass in 0..2 {
+        let start = hull.len();
+        for idx in 0..order.len() {
+            let i = if pass == 0 {
+                order[idx]
+            } else {
+                order[order.len() - 1 - idx]
+            };
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], i) <= 1e-12
+            {
+                hull.pop();
+            }
+            hull.push(i);
+        }
+        hull.pop();
+    }
+}
