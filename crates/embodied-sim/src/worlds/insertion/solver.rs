@@ -26,9 +26,7 @@ use parry3d::shape::Compound;
 
 use embodied_core::qp::{FixedQp, QpParams};
 
-use super::contact::{
-    Contact, ContactFinder, Reduction, apply_increment, jacobian_row, reduce_coplanar, tangents,
-};
+use super::contact::{Contact, ContactFinder, apply_increment, jacobian_row};
 use super::{Error, Result};
 
 /// A potential whose quadratic model at a pose drives the held object.
@@ -74,7 +72,7 @@ impl Default for SolverParams {
 pub struct TickInfo {
     /// Convex programs solved.
     pub solves: usize,
-    /// Contact points in the last program (after dropping those the others imply).
+    /// Contact points in the last program.
     pub contacts: usize,
     /// Interior-point iterations of all the tick's programs.
     pub qp_iterations: u32,
@@ -97,9 +95,6 @@ pub struct QuasiStaticSolver {
     params: SolverParams,
     finder: ContactFinder,
     contacts: Vec<Contact>,
-    /// The contacts the program needs (the others are implied, [`reduce_coplanar`]).
-    active: Vec<Contact>,
-    reduction: Reduction,
     /// Contact Jacobian rows `[n, t1, t2]` of the last program, for its wrench.
     rows: Vec<[[f64; 6]; 3]>,
     programs: Programs,
@@ -133,8 +128,6 @@ impl QuasiStaticSolver {
             finder: ContactFinder::new(params.prediction_mm)?,
             params,
             contacts: Vec::new(),
-            active: Vec::new(),
-            reduction: Reduction::default(),
             rows: Vec::new(),
             programs: Programs::default(),
         })
@@ -196,7 +189,7 @@ impl QuasiStaticSolver {
             pose = apply_increment(&pose, &dq);
             info.solves += 1;
             info.qp_iterations += iterations;
-            info.contacts = self.active.len();
+            info.contacts = self.contacts.len();
             info.contact_force_n = force;
             info.contact_torque_nmm = torque;
             self.finder.find(
@@ -230,8 +223,7 @@ impl QuasiStaticSolver {
     ) -> Result<Solve> {
         let mu = self.params.friction;
         let origin = pose.translation.vector.into();
-        reduce_coplanar(&self.contacts, &mut self.active, &mut self.reduction);
-        let count = self.active.len();
+        let count = self.contacts.len();
         let qp = self.programs.for_contacts(count, &self.params)?;
         for i in 0..6 {
             for j in i..6 {
@@ -240,7 +232,7 @@ impl QuasiStaticSolver {
         }
         qp.set_linear(g.as_slice())?;
         self.rows.clear();
-        for (k, c) in self.active.iter().enumerate() {
+        for (k, c) in self.contacts.iter().enumerate() {
             let (t1, t2) = tangents(&c.normal);
             let jn = jacobian_row(&c.point_mm, &origin, &c.normal);
             let j1 = jacobian_row(&c.point_mm, &origin, &t1);
@@ -318,4 +310,16 @@ fn trust_region_program(count: usize, params: &SolverParams) -> Result<FixedQp> 
 /// Deepest penetration among `contacts` (mm, 0 when none penetrates).
 fn penetration(contacts: &[Contact]) -> f64 {
     contacts.iter().fold(0.0_f64, |m, c| m.max(-c.gap_mm))
+}
+
+/// Two unit tangents completing `n` to an orthonormal frame.
+fn tangents(n: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let helper = if n.x.abs() < 0.6 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let t1 = n.cross(&helper).normalize();
+    let t2 = n.cross(&t1);
+    (t1, t2)
 }
