@@ -13,6 +13,7 @@
 //! | [`protocol`] | the line protocol (JSON lines) through which an outside controller drives the world |
 //! | [`campaign`] | a seeded random campaign of scripted insertions: penetration and failure statistics |
 //! | [`world`] | the world: arm, grasp, object and fixture, ticked; ground truth for tests |
+//! | [`tactile`] | the GelSight-Mini-like gel image: markers and texture under the pad's elastic field |
 //!
 //! Units: millimetres, newtons, radians inside (degrees only at the edges). Frame: the
 //! pose `[0; 6]` holds the object aligned with its hole, tip at the fixture's face
@@ -27,6 +28,7 @@ pub mod locks;
 pub mod protocol;
 pub mod shapes;
 pub mod solver;
+pub mod tactile;
 pub mod world;
 
 pub use contact::{Contact, ContactFinder};
@@ -34,6 +36,7 @@ pub use fixture::{Fixture, Setup};
 pub use grasp::{Arm, ArmParams, Grasp, GraspParams};
 pub use locks::LockKind;
 pub use solver::{Potential, QuasiStaticSolver, SolverParams, TickInfo};
+pub use tactile::{GelFrame, GelParams, GelSensor, PadLoad};
 pub use world::{InsertionWorld, Truth, WorldParams};
 
 /// Result alias of the insertion world.
