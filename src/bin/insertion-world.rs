@@ -8,36 +8,51 @@
 //! statistics. `--list` names the locks and assemblies `--lock` takes.
 
 use std::io::{BufWriter, Write};
-use std::path::PathBuf;
-use std::process::ExitCode;
 use std::time::Instant;
 
-use anyhow::Context;
+use anyhow::{Context, Result};
 use clap::Parser;
 use rayon::prelude::*;
 
-use embodied::report::{Table, error_chain, machine_description, progress, write_json};
+use embodied::cli::{self, RunArgs, flag};
+use embodied::report::{Table, machine_description, progress, write_json};
 use embodied_sim::worlds::insertion::campaign::{
     CampaignParams, CampaignReport, DITHER_AMPLITUDE, DITHER_HZ, run_trial, start_pose,
 };
-use embodied_sim::worlds::insertion::protocol::{self, NoTactile, ProtocolError};
+use embodied_sim::worlds::insertion::protocol::{self, NoTactile};
 use embodied_sim::worlds::insertion::world::pose_from_mm_deg;
 use embodied_sim::worlds::insertion::{Fixture, InsertionWorld, WorldParams};
 
 /// Drive chapter 4's simulated insertion world (locks and peg-in-hole assemblies) over
-/// JSON lines, or run its random campaign.
+/// JSON lines (--stdio), or run its random campaign (--campaign) and write its
+/// penetration and solver statistics to --out.
+///
+/// Protocol: one JSON object per line in, {"pose_mm_deg": [x, y, z, a, b, c]} (mm,
+/// intrinsic x-y-z Euler degrees; [0,0,0,0,0,0] holds the object aligned, tip at the face,
+/// insertion along -y); one per tick out: {"t_s", "pose_mm_deg" (measured), "inserted",
+/// "flagged", "tactile"}. A bad line ends the session with exit status 2 naming its number.
+///
+/// Examples: `insertion-world --list`;
+/// `echo '{"pose_mm_deg": [0, -5, 0, 0, 0, 0]}' | insertion-world --stdio --lock dimpled`;
+/// `insertion-world --campaign --trials 100 --seed 7 -o out/campaign`.
+///
+/// --quick: Small campaign settings (10 trials of 3 s): for tests and CI.
 #[derive(Parser, Debug)]
 #[command(
     name = "insertion-world",
     version,
-    after_help = "Examples:\n  insertion-world --list\n  echo '{\"pose_mm_deg\": [0, -5, 0, 0, 0, 0]}' | insertion-world --stdio --lock dimpled\n  insertion-world --campaign --trials 100 --seed 7 -o out/campaign\n\nProtocol: one JSON object per line in, {\"pose_mm_deg\": [x, y, z, a, b, c]} (mm, intrinsic x-y-z Euler degrees; [0,0,0,0,0,0] holds the object aligned, tip at the face, insertion along -y); one per tick out: {\"t_s\", \"pose_mm_deg\" (measured), \"inserted\", \"flagged\", \"tactile\"}.\n\nExit status: 0 ok, 2 bad input (an unknown lock, a bad line: its number is named), 1 other failures."
+    about,
+    long_about,
+    after_help = cli::AFTER_HELP,
+    allow_negative_numbers = true
 )]
 struct Args {
     /// Serve the line protocol on stdin/stdout.
     #[arg(long)]
     stdio: bool,
 
-    /// Run the random campaign and print its statistics.
+    /// Run the random campaign, print its statistics and write results.json into --out
+    /// (default results/insertion-world).
     #[arg(long, conflicts_with = "stdio")]
     campaign: bool,
 
@@ -49,68 +64,31 @@ struct Args {
     #[arg(long, default_value = "pin-tumbler")]
     lock: String,
 
-    /// Seed of every random thing (the campaign's start poses).
-    #[arg(long, default_value_t = 0)]
-    seed: u64,
-
     /// Start pose of the gripper for --stdio: x,y,z,a,b,c (mm, degrees).
     #[arg(long, value_delimiter = ',', num_args = 6, allow_negative_numbers = true, default_values_t = [0.0, 1.0, 0.0, 0.0, 0.0, 0.0])]
     start: Vec<f64>,
 
-    /// Campaign trials.
+    /// Campaign trials (1 to 100000).
     #[arg(long, default_value_t = 100)]
     trials: usize,
 
-    /// Simulated seconds per campaign trial.
+    /// Simulated seconds per campaign trial (above 0 s, at most 3600 s).
     #[arg(long, default_value_t = 20.0)]
     seconds: f64,
 
-    /// Small campaign settings (10 trials of 3 s), for tests.
-    #[arg(long)]
-    quick: bool,
-
-    /// Folder for the campaign's results.json.
-    #[arg(short, long)]
-    out: Option<PathBuf>,
-
-    /// No progress bar.
+    /// No progress bar or progress lines.
     #[arg(long)]
     no_progress: bool,
+
+    #[command(flatten)]
+    run: RunArgs,
 }
 
-/// A failure and its exit status.
-struct Failure {
-    error: anyhow::Error,
-    code: u8,
+fn main() -> std::process::ExitCode {
+    cli::run_main("insertion-world", || run(Args::parse()))
 }
 
-impl<E: Into<anyhow::Error>> From<E> for Failure {
-    fn from(e: E) -> Self {
-        Failure {
-            error: e.into(),
-            code: 1,
-        }
-    }
-}
-
-fn bad_input(error: impl Into<anyhow::Error>) -> Failure {
-    Failure {
-        error: error.into(),
-        code: 2,
-    }
-}
-
-fn main() -> ExitCode {
-    match run(Args::parse()) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(f) => {
-            eprintln!("insertion-world: error: {}", error_chain(&f.error));
-            ExitCode::from(f.code)
-        }
-    }
-}
-
-fn run(args: Args) -> Result<(), Failure> {
+fn run(args: Args) -> Result<()> {
     if args.list {
         let mut table = Table::new(["name", "what"]).left_aligned(2);
         for f in Fixture::ALL {
@@ -119,45 +97,45 @@ fn run(args: Args) -> Result<(), Failure> {
         print!("{}", table.render());
         return Ok(());
     }
-    let fixture = Fixture::from_name(&args.lock).map_err(bad_input)?;
+    let fixture =
+        Fixture::from_name(&args.lock).with_context(|| format!("--lock {}", args.lock))?;
     if args.stdio {
         serve(&args, fixture)
     } else if args.campaign {
         campaign(&args, fixture)
     } else {
-        Err(bad_input(anyhow::anyhow!(
-            "nothing to do: give --stdio, --campaign or --list (see --help)"
-        )))
+        anyhow::bail!("nothing to do: give --stdio, --campaign or --list (see --help)")
     }
 }
 
-fn serve(args: &Args, fixture: Fixture) -> Result<(), Failure> {
+fn serve(args: &Args, fixture: Fixture) -> Result<()> {
     let start: [f64; 6] = args
         .start
         .as_slice()
         .try_into()
-        .map_err(|_| bad_input(anyhow::anyhow!("--start needs 6 numbers")))?;
-    let gripper = pose_from_mm_deg(&start).map_err(bad_input)?;
+        .map_err(|_| anyhow::anyhow!("--start needs 6 numbers x,y,z,a,b,c (mm, deg)"))?;
+    let gripper = pose_from_mm_deg(&start).context("--start")?;
     let mut world = InsertionWorld::from_setup(fixture.build()?, WorldParams::default(), gripper)?;
     let stdin = std::io::stdin().lock();
     let stdout = BufWriter::new(std::io::stdout().lock());
-    match protocol::serve(&mut world, &mut NoTactile, stdin, stdout) {
-        Ok(_) => Ok(()),
-        Err(e @ ProtocolError::BadLine { .. }) => Err(bad_input(e)),
-        Err(e) => Err(e.into()),
-    }
+    protocol::serve(&mut world, &mut NoTactile, stdin, stdout)?;
+    Ok(())
 }
 
-fn campaign(args: &Args, fixture: Fixture) -> Result<(), Failure> {
-    let (trials, seconds) = if args.quick {
+fn campaign(args: &Args, fixture: Fixture) -> Result<()> {
+    let (trials, seconds) = if args.run.quick {
         (10, 3.0)
     } else {
-        (args.trials, args.seconds)
+        (
+            flag("--trials", "").count(args.trials, 1, 100_000)?,
+            flag("--seconds", "s").positive_up_to(args.seconds, 3600.0)?,
+        )
     };
+    let dir = args.run.out.prepare_or("results/insertion-world")?;
     let params = CampaignParams {
         fixture,
         trials,
-        seed: args.seed,
+        seed: args.run.seed,
         duration_s: seconds,
         ..CampaignParams::default()
     };
@@ -186,7 +164,7 @@ fn campaign(args: &Args, fixture: Fixture) -> Result<(), Failure> {
         ("fixture", fixture.name().to_string()),
         ("trials", trials.to_string()),
         ("simulated s per trial", format!("{seconds}")),
-        ("seed", args.seed.to_string()),
+        ("seed", args.run.seed.to_string()),
         ("ticks / substeps", format!("{ticks} / {substeps}")),
         (
             "penetration max (um)",
@@ -222,10 +200,10 @@ fn campaign(args: &Args, fixture: Fixture) -> Result<(), Failure> {
         table.row([k.to_string(), v.clone()]);
     }
     print!("{}", table.render());
-    if let Some(dir) = &args.out {
+    {
         let json = serde_json::json!({
             "fixture": fixture.name(),
-            "seed": args.seed,
+            "seed": args.run.seed,
             "trials": trials,
             "duration_s": seconds,
             "max_offset_mm": params.max_offset_mm,
@@ -256,8 +234,10 @@ fn campaign(args: &Args, fixture: Fixture) -> Result<(), Failure> {
                 "slip_mm": t.slip_mm,
             })).collect::<Vec<_>>(),
         });
-        write_json(&dir.join("results.json"), &json)?;
+        write_json(&dir.path().join("results.json"), &json)?;
     }
+    let dir = dir.commit()?;
+    println!("results in {}", dir.display());
     std::io::stdout().flush()?;
     Ok(())
 }

@@ -30,6 +30,7 @@ const fn case(exe: &'static str, args: &'static str, code: i32, phrase: &'static
 
 const AMC: &str = env!("CARGO_BIN_EXE_amc-stabilize");
 const CLEAR: &str = env!("CARGO_BIN_EXE_evr-clear");
+const INSERTION: &str = env!("CARGO_BIN_EXE_insertion-world");
 const INVARIANCE: &str = env!("CARGO_BIN_EXE_ttcdist-invariance");
 const JUMP: &str = env!("CARGO_BIN_EXE_evr-jump");
 const LK_BENCH: &str = env!("CARGO_BIN_EXE_lk-bench");
@@ -66,6 +67,10 @@ const RANGES: &[Case] = &[
     case(JUMP, "plan --log {dir}/missing.csv --json {dir}/file.txt/p.json", 2, "--json {dir}/file.txt/p.json: cannot write beside it"),
     case(REPRODUCE, "--only no-such-experiment -o {dir}/r", 2, "`reproduce --list` lists them"),
     case(LOG_INFO, "{dir}/missing.mcap", 2, "missing.mcap"),
+    case(INSERTION, "--campaign --trials 0", 2, "--trials must be 1 to 100000, got 0"),
+    case(INSERTION, "--campaign --seconds -1", 2, "--seconds must be > 0 s, got -1 s"),
+    case(INSERTION, "--stdio --lock bike", 2, "--lock bike: invalid argument"),
+    case(INSERTION, "--lock dimpled", 2, "nothing to do: give --stdio, --campaign or --list"),
 ];
 
 /// Class 4: an output folder that no earlier run wrote is refused before any work.
@@ -77,6 +82,7 @@ const OVERWRITE: &[Case] = &[
     case(INVARIANCE, "--quick -o {dir}/foreign", 2, "no earlier run wrote"),
     case(TRAJECTORY, "--quick -o {dir}/foreign", 2, "no earlier run wrote"),
     case(AMC, "--quick -o {dir}/foreign", 2, "no earlier run wrote"),
+    case(INSERTION, "--campaign --quick -o {dir}/foreign", 2, "no earlier run wrote"),
     case(REPRODUCE, "--quick -o {dir}/foreign", 2, "give an empty or new folder, or --force"),
     case(TOUCH, "--quick -o {dir}/file.txt", 2, "exists and is not a folder"),
     case(AMC, "{dir}/frames -o {dir}/stable.mp4", 2, "looks like a .mp4 file"),
@@ -170,7 +176,8 @@ fn every_edge_case_exits_with_its_status_and_says_why_in_one_line() {
 #[test]
 fn every_binary_documents_exit_status_and_output_policy_in_help() {
     for exe in [
-        AMC, CLEAR, INVARIANCE, JUMP, LK_BENCH, LK_TRACK, LOG_INFO, REPRODUCE, TOUCH, TRAJECTORY,
+        AMC, CLEAR, INSERTION, INVARIANCE, JUMP, LK_BENCH, LK_TRACK, LOG_INFO, REPRODUCE, TOUCH,
+        TRAJECTORY,
     ] {
         let r = run(exe, ["--help"]).ok();
         for phrase in [

@@ -12,6 +12,7 @@ mod amc_stabilize;
 mod edges;
 mod evr_clear;
 mod evr_touch;
+mod insertion_world;
 mod lk_bench;
 mod lk_track;
 mod log_info;

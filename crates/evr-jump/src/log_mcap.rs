@@ -1,5 +1,5 @@
 //! The measurement log as ROS 2 MCAP: the same signals as the CSV on two topics of
-//! `std_msgs/msg/Float64MultiArray` (hal's [`Control`](hal::msg::Control) messages),
+//! `std_msgs/msg/Float64MultiArray` (hal's [`hal::msg::Control`] messages),
 //! stamped by the MCAP log time:
 //!
 //! | topic | when | value |

@@ -1,10 +1,13 @@
 //! `insertion-world --stdio` through a pipe: an aligned push inserts the key, a bad line
-//! is refused with its line number, and `--list` names every lock.
-#![allow(clippy::unwrap_used, clippy::expect_used)]
+//! is refused with its line number, and `--list` names every lock; `--campaign --quick`
+//! keeps the key out of the lock's solid within the solver's tolerance.
 
 use std::io::Write;
 use std::process::{Command, Output, Stdio};
 
+use super::read_json;
+
+/// Runs `insertion-world` with `args`, `input` on its stdin.
 fn run(args: &[&str], input: &str) -> Output {
     let mut child = Command::new(env!("CARGO_BIN_EXE_insertion-world"))
         .args(args)
@@ -90,5 +93,37 @@ fn an_unknown_lock_is_bad_input_and_list_names_them_all() {
         "round-chamfered",
     ] {
         assert!(text.contains(name), "--list lacks {name}: {text}");
+    }
+}
+
+#[test]
+fn a_quick_campaign_keeps_every_key_out_of_the_solid_and_records_its_seed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("campaign");
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_insertion-world"));
+    let out = cmd
+        .args(["--campaign", "--quick", "--seed", "4", "-o"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json = read_json(&dir.join("results.json"));
+    assert_eq!(json["seed"], 4);
+    assert_eq!(json["trials"], 10);
+    let trials = json["per_trial"].as_array().unwrap();
+    assert_eq!(trials.len(), 10);
+    // Geometry, not our own output: the solver's goal is penetration below 5 um on every
+    // substep it did not flag, and no trial of a scripted push may pass the face.
+    let tol = json["penetration_tolerance_mm"].as_f64().unwrap();
+    assert!(tol <= 0.005, "tolerance {tol} mm");
+    for t in trials {
+        if t["flagged_substeps"] == 0 {
+            let p = t["max_penetration_mm"].as_f64().unwrap();
+            assert!(p <= tol, "penetration {p} mm in {t}");
+        }
     }
 }
