@@ -27,10 +27,10 @@ use embodied_sim::worlds::insertion::{Fixture, InsertionWorld, WorldParams};
 /// JSON lines (--stdio), or run its random campaign (--campaign) and write its
 /// penetration and solver statistics to --out.
 ///
-/// Protocol: one JSON object per line in, {"pose_mm_deg": [x, y, z, a, b, c]} (mm,
-/// intrinsic x-y-z Euler degrees; [0,0,0,0,0,0] holds the object aligned, tip at the face,
-/// insertion along -y); one per tick out: {"t_s", "pose_mm_deg" (measured), "inserted",
-/// "flagged", "tactile"}. A bad line ends the session with exit status 2 naming its number.
+/// Protocol: one JSON object per line in, `{"pose_mm_deg": [x, y, z, a, b, c]}` (mm,
+/// intrinsic x-y-z Euler degrees; `[0, 0, 0, 0, 0, 0]` holds the object aligned, tip at the
+/// face, insertion along -y); one per tick out: `{"t_s", "pose_mm_deg" (measured),
+/// "inserted", "flagged", "tactile"}`. A bad line ends the session with exit status 2 naming its number.
 ///
 /// Examples: `insertion-world --list`;
 /// `echo '{"pose_mm_deg": [0, -5, 0, 0, 0, 0]}' | insertion-world --stdio --lock dimpled`;
