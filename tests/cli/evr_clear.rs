@@ -7,11 +7,13 @@ use super::{read_json, run};
 fn evr_clear_quick_runs_end_to_end() {
     let dir = tempfile::tempdir().unwrap();
     let args = ["--quick", "--seed", "2", "--out"].map(std::ffi::OsStr::new);
-    run(
+    let r = run(
         env!("CARGO_BIN_EXE_evr-clear"),
         args.iter().copied().chain([dir.path().as_os_str()]),
     )
     .ok();
+    // Class 9 (docs/cli.md): the progress reaches a pipe as a plain line.
+    assert!(r.stderr.contains("evr_clear: 0/"), "{}", r.stderr);
     let json = read_json(&dir.path().join("results.json"));
     let cells = json["cells"].as_array().unwrap();
     assert!(!cells.is_empty());

@@ -111,6 +111,9 @@ fn a_quick_campaign_keeps_every_key_out_of_the_solid_and_records_its_seed() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // Class 9 (docs/cli.md): the progress reaches a pipe as a plain line.
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("pin-tumbler: 0/10 trials"), "{stderr}");
     let json = read_json(&dir.join("results.json"));
     assert_eq!(json["seed"], 4);
     assert_eq!(json["trials"], 10);
