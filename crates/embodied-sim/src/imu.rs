@@ -19,6 +19,9 @@
 //! defaults take the figures of the EuRoC MAV dataset's calibrated ADIS16448
 //! (`imu0/sensor.yaml`: 1.9393e-5 rad/s^2/sqrt(Hz) and 3.0e-3 m/s^3/sqrt(Hz)), the values
 //! VIO systems are usually run with for a MEMS IMU of this class.
+//!
+//! Turn-on biases, scale factors, misalignment and the lever arm are
+//! [`crate::imu_errors`]' (all off by default).
 
 use hal::msg::ImuSample;
 use nalgebra::Vector3;
@@ -26,6 +29,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
+use crate::imu_errors::{ImuErrors, TurnOnBias};
 use crate::trajectory::Trajectory;
 use crate::{Error, Result};
 
@@ -96,6 +100,11 @@ pub struct ImuParams {
     pub time_offset_s: f64,
     /// Gravity in the world frame (m/s^2).
     pub gravity_mps2: Vector3<f64>,
+    /// Turn-on biases drawn from the IMU's seed and added to the initial biases
+    /// (`None`: only `noise`'s initial biases).
+    pub turn_on: Option<TurnOnBias>,
+    /// Scale factor, misalignment and lever arm (none by default).
+    pub errors: ImuErrors,
 }
 
 impl Default for ImuParams {
@@ -107,7 +116,23 @@ impl Default for ImuParams {
             noise: ImuNoise::consumer(),
             time_offset_s: 0.0,
             gravity_mps2: Vector3::new(0.0, 0.0, -STANDARD_GRAVITY_MPS2),
+            turn_on: None,
+            errors: ImuErrors::default(),
         }
+    }
+}
+
+impl ImuParams {
+    /// The biases at `t = 0` of an IMU seeded with `seed`: `noise`'s initial biases plus
+    /// the turn-on draw, `(gyro_rps, accel_mps2)`.
+    pub fn initial_biases(&self, seed: u64) -> (Vector3<f64>, Vector3<f64>) {
+        let (g, a) = self
+            .turn_on
+            .map_or((Vector3::zeros(), Vector3::zeros()), |t| t.draw(seed));
+        (
+            self.noise.gyro_bias_initial_rps + g,
+            self.noise.accel_bias_initial_mps2 + a,
+        )
     }
 }
 
@@ -216,13 +241,21 @@ impl<T: Trajectory> SimImu<T> {
         let finite = params.time_offset_s.is_finite()
             && params.gravity_mps2.iter().all(|c| c.is_finite())
             && n.gyro_bias_initial_rps.iter().all(|c| c.is_finite())
-            && n.accel_bias_initial_mps2.iter().all(|c| c.is_finite());
+            && n.accel_bias_initial_mps2.iter().all(|c| c.is_finite())
+            && params.errors.is_finite()
+            && params.turn_on.is_none_or(|t| {
+                t.gyro_max_rps.is_finite()
+                    && t.gyro_max_rps >= 0.0
+                    && t.accel_max_mps2.is_finite()
+                    && t.accel_max_mps2 >= 0.0
+            });
         if !finite {
             return Err(Error::invalid(
-                "time_offset_s/gravity_mps2/initial biases",
-                "must be finite",
+                "time_offset_s/gravity_mps2/initial biases/errors/turn_on",
+                "must be finite (turn-on bounds >= 0)",
             ));
         }
+        let (gyro_bias0, accel_bias0) = params.initial_biases(seed);
         let stream = |rate_hz: f64, density: f64, walk: f64, bias: Vector3<f64>, s: u64| Stream {
             rate_hz,
             next_k: 0,
@@ -236,14 +269,14 @@ impl<T: Trajectory> SimImu<T> {
                 params.gyro_rate_hz,
                 n.gyro_noise_density,
                 n.gyro_bias_random_walk,
-                n.gyro_bias_initial_rps,
+                gyro_bias0,
                 seed,
             ),
             accel: stream(
                 params.accel_rate_hz,
                 n.accel_noise_density,
                 n.accel_bias_random_walk,
-                n.accel_bias_initial_mps2,
+                accel_bias0,
                 seed ^ 0x9e37_79b9_7f4a_7c15,
             ),
             trajectory,
@@ -277,16 +310,19 @@ impl<T: Trajectory> SimImu<T> {
     /// The next gyro sample: stamp (ns) and angular velocity (rad/s, IMU frame).
     pub fn next_gyro(&mut self) -> (i64, Vector3<f64>) {
         let traj = &self.trajectory;
-        self.gyro
-            .next(self.params.time_offset_s, |t| traj.angular_velocity_rps(t))
+        let errors = self.params.errors;
+        self.gyro.next(self.params.time_offset_s, |t| {
+            errors.gyro(traj.angular_velocity_rps(t))
+        })
     }
 
     /// The next accelerometer sample: stamp (ns) and specific force (m/s^2, IMU frame).
     pub fn next_accel(&mut self) -> (i64, Vector3<f64>) {
         let traj = &self.trajectory;
         let g = self.params.gravity_mps2;
+        let errors = self.params.errors;
         self.accel.next(self.params.time_offset_s, |t| {
-            specific_force_mps2(traj, t, &g)
+            errors.accel(traj, t, specific_force_mps2(traj, t, &g))
         })
     }
 

@@ -59,6 +59,7 @@
 
 mod error;
 pub mod imu;
+pub mod imu_errors;
 pub mod render;
 pub mod rig;
 pub mod robot;
@@ -68,6 +69,7 @@ pub mod worlds;
 
 pub use error::{Error, Result};
 pub use imu::{ImuNoise, ImuParams, SimImu};
+pub use imu_errors::{ImuErrors, TurnOnBias};
 pub use render::{Pixel, Region, RenderParams, Renderer, Shutter};
 pub use rig::{PixelFormat, SimCameraParams, TrajectoryRig};
 pub use robot::{CommandMode, OmniBase, OmniBaseParams, PanTilt, TouchEvent, TouchPhase};

@@ -68,6 +68,62 @@ macro_rules! forward_trajectory {
 
 forward_trajectory!(Box<T>, &T, std::sync::Arc<T>);
 
+/// A trajectory that starts at rest: the body holds the inner trajectory's pose at
+/// `s = 0` for `rest_s`, then speeds up smoothly over `ramp_s` to the inner motion, through
+/// the time warp `s(t)` with `s' = 3x^2 - 2x^3`, `x = (t - rest_s) / ramp_s` on the ramp
+/// (so velocity and acceleration are continuous), `s' = 1` after it. Derivatives stay
+/// exact: `v = v_in(s) s'`, `a = a_in(s) s'^2 + v_in(s) s''`, `omega = omega_in(s) s'`.
+/// For recordings that begin, as VIO recordings usually do, with the sensor still
+/// (standstill initialisation of IMU biases). `rest_s = ramp_s = 0` is the inner
+/// trajectory itself.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StartAtRest<T> {
+    /// The motion after the rest.
+    pub inner: T,
+    /// Duration of the rest (s).
+    pub rest_s: f64,
+    /// Duration of the smooth start (s).
+    pub ramp_s: f64,
+}
+
+impl<T> StartAtRest<T> {
+    /// `(s, s', s'')` at `t_s`.
+    fn warp(&self, t_s: f64) -> (f64, f64, f64) {
+        let u = t_s - self.rest_s;
+        if u <= 0.0 {
+            return (0.0, 0.0, 0.0);
+        }
+        if u >= self.ramp_s {
+            return (0.5 * self.ramp_s + u - self.ramp_s, 1.0, 0.0);
+        }
+        let r = self.ramp_s;
+        let x = u / r;
+        (
+            r * (x * x * x - 0.5 * x * x * x * x),
+            3.0 * x * x - 2.0 * x * x * x,
+            (6.0 * x - 6.0 * x * x) / r,
+        )
+    }
+}
+
+impl<T: Trajectory> Trajectory for StartAtRest<T> {
+    fn world_from_body(&self, t_s: f64) -> Isometry3<f64> {
+        self.inner.world_from_body(self.warp(t_s).0)
+    }
+    fn velocity_mps(&self, t_s: f64) -> Vector3<f64> {
+        let (s, ds, _) = self.warp(t_s);
+        self.inner.velocity_mps(s) * ds
+    }
+    fn acceleration_mps2(&self, t_s: f64) -> Vector3<f64> {
+        let (s, ds, dds) = self.warp(t_s);
+        self.inner.acceleration_mps2(s) * (ds * ds) + self.inner.velocity_mps(s) * dds
+    }
+    fn angular_velocity_rps(&self, t_s: f64) -> Vector3<f64> {
+        let (s, ds, _) = self.warp(t_s);
+        self.inner.angular_velocity_rps(s) * ds
+    }
+}
+
 /// One vector sinusoid `amplitude sin(2 pi freq_hz t + phase_rad)`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sinusoid {

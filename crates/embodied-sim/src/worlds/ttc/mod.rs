@@ -31,8 +31,11 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::imu::{ImuParams, SimImu};
+use crate::imu_errors::{ImuErrors, TurnOnBias};
 use crate::scene::{Plane, Scene, camera_looking_at};
-use crate::trajectory::{HandHeldParams, SinusoidTrajectory, Trajectory, hand_held_fixating};
+use crate::trajectory::{
+    HandHeldParams, SinusoidTrajectory, StartAtRest, Trajectory, hand_held_fixating,
+};
 use crate::{Error, Result};
 
 /// Duration (s) and path length (m) of the ten sequences of Table 2.1.
@@ -123,6 +126,10 @@ pub struct SequenceConfig {
     /// Largest tilt of the patch away from facing the camera's rest position (rad), per
     /// axis; the patch is not exactly fronto-parallel, as a real one is not.
     pub max_slant_rad: f64,
+    /// The camera holds still for this long at the start (s), then starts smoothly over
+    /// 0.5 s ([`StartAtRest`]); 0 (default): it moves from the first sample, as the
+    /// dissertation's sequences do.
+    pub start_at_rest_s: f64,
 }
 
 impl Default for SequenceConfig {
@@ -148,7 +155,44 @@ impl Default for SequenceConfig {
             imu,
             freq_range_hz: (0.3, 1.1),
             max_slant_rad: 0.15,
+            start_at_rest_s: 0.0,
         }
+    }
+}
+
+/// Which IMU the ten sequences carry.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ImuVariant {
+    /// Chapter 2's simulation so far ([`SequenceConfig::default`]): BMI055 noise, bias
+    /// walk and small fixed initial biases (0.15 deg/s, 0.05 m/s^2), no scale factor,
+    /// misalignment, lever arm or time offset.
+    #[default]
+    Ideal,
+    /// A consumer IMU as it comes out of the box: BMI055 turn-on biases
+    /// ([`TurnOnBias::bmi055`]: up to 1 deg/s and 70 mg per axis, drawn per sequence)
+    /// and [`ImuErrors::consumer`] (scale factor, misalignment, a 2 cm lever arm).
+    Consumer,
+    /// As `Consumer` with the smaller biases of an ADIS16448-class IMU
+    /// ([`TurnOnBias::adis16448`]).
+    Tactical,
+}
+
+impl SequenceConfig {
+    /// The default sequence settings with the IMU of `variant`.
+    pub fn with_imu(variant: ImuVariant) -> Self {
+        let mut c = Self::default();
+        match variant {
+            ImuVariant::Ideal => {}
+            ImuVariant::Consumer | ImuVariant::Tactical => {
+                c.imu.turn_on = Some(if variant == ImuVariant::Consumer {
+                    TurnOnBias::bmi055()
+                } else {
+                    TurnOnBias::adis16448()
+                });
+                c.imu.errors = ImuErrors::consumer();
+            }
+        }
+        c
     }
 }
 
@@ -263,6 +307,17 @@ impl SequenceMotion {
 
     /// Ground-truth statistics of the motion over `[0, duration_s]` (at 1 kHz).
     pub fn stats(&self, duration_s: f64) -> MotionStats {
+        stats_of(&self.trajectory, &self.target_m, duration_s)
+    }
+}
+
+/// Ground-truth statistics of `trajectory` fixating `target_m` over `[0, duration_s]`.
+fn stats_of<T: Trajectory>(
+    trajectory: &T,
+    target_m: &Vector3<f64>,
+    duration_s: f64,
+) -> MotionStats {
+    {
         let d = duration_s;
         let n = (d * 1000.0).ceil().max(1.0) as usize;
         let dt = d / n as f64;
@@ -270,16 +325,16 @@ impl SequenceMotion {
         let (mut min_dist, mut max_angle) = (f64::INFINITY, 0.0f64);
         for i in 0..n {
             let t = (i as f64 + 0.5) * dt;
-            let a = self.trajectory.acceleration_mps2(t).norm();
+            let a = trajectory.acceleration_mps2(t).norm();
             sq += a * a;
             above += usize::from(a > 2.0);
-            let pose = self.trajectory.world_from_body(t);
-            let pc = pose.inverse_transform_point(&Point3::from(self.target_m));
+            let pose = trajectory.world_from_body(t);
+            let pc = pose.inverse_transform_point(&Point3::from(*target_m));
             min_dist = min_dist.min(pc.coords.norm());
             max_angle = max_angle.max(pc.coords.angle(&Vector3::z()));
         }
         MotionStats {
-            length_m: path_length(&self.trajectory, d),
+            length_m: path_length(trajectory, d),
             rms_acceleration_mps2: (sq / n as f64).sqrt(),
             fraction_above_2mps2: above as f64 / n as f64,
             min_distance_m: min_dist,
@@ -297,7 +352,7 @@ type PlaneInCamera = ([f64; 3], [[f64; 3]; 3], f64, f64);
 pub struct TtcSequence {
     spec: SequenceSpec,
     config: SequenceConfig,
-    trajectory: SinusoidTrajectory,
+    trajectory: StartAtRest<SinusoidTrajectory>,
     scene: Scene,
     camera: Camera,
     pinhole: Pinhole,
@@ -366,6 +421,21 @@ impl TtcSequence {
             target_m: target,
             view_direction: view,
         } = SequenceMotion::new(&spec, &config)?;
+        if !(config.start_at_rest_s.is_finite() && config.start_at_rest_s >= 0.0) {
+            return Err(Error::invalid(
+                "start_at_rest_s",
+                format!("must be finite and >= 0, got {}", config.start_at_rest_s),
+            ));
+        }
+        let trajectory = StartAtRest {
+            inner: trajectory,
+            rest_s: config.start_at_rest_s,
+            ramp_s: if config.start_at_rest_s > 0.0 {
+                0.5
+            } else {
+                0.0
+            },
+        };
         let mut rng = ChaCha8Rng::seed_from_u64(spec.seed ^ 0x5ce7_e000);
         // Scene: the patch (slightly slanted), a wall 1 m behind it, a floor.
         let eye = target - view.normalize() * spec.distance_m;
@@ -434,7 +504,7 @@ impl TtcSequence {
     }
 
     /// The camera's trajectory (body frame = camera frame: x right, y down, z forward).
-    pub fn trajectory(&self) -> &SinusoidTrajectory {
+    pub fn trajectory(&self) -> &StartAtRest<SinusoidTrajectory> {
         &self.trajectory
     }
 
@@ -514,12 +584,18 @@ impl TtcSequence {
 
     /// Ground-truth statistics of the motion over the sequence (at 1 kHz).
     pub fn motion_stats(&self) -> MotionStats {
-        SequenceMotion {
-            trajectory: self.trajectory.clone(),
-            target_m: self.target_m,
-            view_direction: Vector3::zeros(),
-        }
-        .stats(self.spec.duration_s)
+        stats_of(&self.trajectory, &self.target_m, self.spec.duration_s)
+    }
+
+    /// Seed of the sequence's IMU.
+    fn imu_seed(&self) -> u64 {
+        self.spec.seed ^ 0x5eed_0001_u64
+    }
+
+    /// The IMU's true biases at `t = 0` (the turn-on draw included), `(gyro_rps,
+    /// accel_mps2)`, in the IMU's axes; they walk from there by the bias random walk.
+    pub fn initial_imu_biases(&self) -> (Vector3<f64>, Vector3<f64>) {
+        self.config.imu.initial_biases(self.imu_seed())
     }
 
     /// The time-ordered events of the sequence (IMU noise drawn from the sequence seed).
@@ -527,11 +603,7 @@ impl TtcSequence {
     /// # Errors
     /// [`Error::InvalidArgument`] on bad IMU settings.
     pub fn events(&self) -> Result<EventStream<'_>> {
-        let imu = SimImu::new(
-            &self.trajectory,
-            self.config.imu,
-            self.spec.seed ^ 0x5eed_0001_u64,
-        )?;
+        let imu = SimImu::new(&self.trajectory, self.config.imu, self.imu_seed())?;
         Ok(EventStream {
             seq: self,
             imu,
@@ -693,7 +765,7 @@ impl TtcSequence {
 /// stamps the order is gyro, accelerometer, frame.
 pub struct EventStream<'a> {
     seq: &'a TtcSequence,
-    imu: SimImu<&'a SinusoidTrajectory>,
+    imu: SimImu<&'a StartAtRest<SinusoidTrajectory>>,
     gyro: Option<(f64, [f64; 3])>,
     accel: Option<(f64, [f64; 3])>,
     next_frame: usize,
