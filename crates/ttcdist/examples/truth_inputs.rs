@@ -6,7 +6,7 @@
 //! estimator's (modelling, window fit, observer) plus the IMU's, never the tracker's.
 //!
 //! ```text
-//! cargo run --release -p ttcdist --example truth_inputs -- [seed] [imu: none|noisy|accel|gyro] [slant: on|off] [phi: planar|fronto]
+//! cargo run --release -p ttcdist --example truth_inputs -- [seed] [imu: none|noisy|accel|gyro|consumer|tactical] [slant: on|off] [phi: planar|fronto] [bias: online|none]
 //! ```
 //!
 //! Prints per sequence the RMS relative depth error and the ATE (rigid SE(3) alignment,
@@ -15,7 +15,7 @@
 
 use embodied_core::align::{Alignment, ate};
 use embodied_sim::ImuNoise;
-use embodied_sim::worlds::ttc::{Event, SequenceConfig, TtcSequence, table_2_1};
+use embodied_sim::worlds::ttc::{Event, ImuVariant, SequenceConfig, TtcSequence, table_2_1};
 use lk_tracker::Status;
 use nalgebra::{Matrix3, Vector3};
 use ttcdist::{Estimator, PhiSlant, PipelineParams};
@@ -28,7 +28,12 @@ fn main() {
     let noisy = imu != "none";
     let slant = args.get(3).is_none_or(|s| s != "off");
     let fronto = args.get(4).is_some_and(|s| s == "fronto");
-    let mut config = SequenceConfig::default();
+    let mut config = match imu {
+        "consumer" => SequenceConfig::with_imu(ImuVariant::Consumer),
+        "tactical" => SequenceConfig::with_imu(ImuVariant::Tactical),
+        _ => SequenceConfig::default(),
+    };
+    let bias_none = args.get(5).is_some_and(|s| s == "none");
     let clean = ImuNoise::none();
     match imu {
         "none" => config.imu.noise = clean,
@@ -53,8 +58,24 @@ fn main() {
         } else {
             PhiSlant::default()
         },
+        bias: if bias_none {
+            ttcdist::bias::BiasEstimation::None
+        } else {
+            ttcdist::bias::BiasEstimation::Online
+        },
+        imu_lever_arm_m: config.imu.errors.lever_arm_m.into(),
         ..PipelineParams::default()
     };
+    let mut params = params;
+    if std::env::var_os("ACCEL_BIAS").is_some() {
+        params.bias_params.accel = true;
+    }
+    if std::env::var_os("REFRAME").is_some() {
+        params.bias_params.reframe = true;
+    }
+    if let Some(v) = std::env::var_os("INFO_SCALE") {
+        params.bias_params.information_scale = v.to_string_lossy().parse().unwrap();
+    }
     println!("seed {seed}, imu noisy {noisy}, slant {slant}, params {params:?}");
     let dump = std::env::var_os("TRUTH_DUMP").is_some();
     let mut sum = 0.0;
@@ -72,6 +93,7 @@ fn main() {
         let mut est = Estimator::new(0.0, x0, params.clone()).unwrap();
         let (mut et, mut ep, mut rp) = (Vec::new(), Vec::new(), Vec::new());
         let mut rel_sq = 0.0;
+        let mut last_bias = None;
         let mut count = 0usize;
         for e in seq.events().unwrap() {
             match e {
@@ -99,6 +121,7 @@ fn main() {
                         a[i][2] = f[i] - a[i][0] * x0[0] - a[i][1] * x0[1];
                     }
                     let out = est.push_affine(t_s, &a, Status::Converged).unwrap();
+                    last_bias = out.imu_bias;
                     let z_true = target.z - c.z;
                     if let Some(z) = out.depth {
                         rel_sq += (z / z_true - 1.0).powi(2);
@@ -120,6 +143,30 @@ fn main() {
                     }
                 }
             }
+        }
+        let (bg, ba) = seq.initial_imu_biases();
+        if std::env::var_os("BIAS_DEBUG").is_some() {
+            println!("  {last_bias:?}");
+        }
+        if let Some(b) = last_bias {
+            let f = |c: &ttcdist::bias::Component| {
+                c.value().map_or("n/o".to_string(), |v| format!("{v:.5}"))
+            };
+            println!(
+                "  gyro bias true {:.5} {:.5} {:.5} est {} {} {}; accel true {:.3} {:.3} {:.3} est {} {} {}",
+                bg.x,
+                bg.y,
+                bg.z,
+                f(&b.gyro_rps[0]),
+                f(&b.gyro_rps[1]),
+                f(&b.gyro_rps[2]),
+                ba.x,
+                ba.y,
+                ba.z,
+                f(&b.accel_mps2[0]),
+                f(&b.accel_mps2[1]),
+                f(&b.accel_mps2[2]),
+            );
         }
         let a = ate(&ep, &rp, Alignment::Rigid).unwrap();
         let s = ate(&ep, &rp, Alignment::Similarity).unwrap();

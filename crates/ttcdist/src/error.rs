@@ -30,6 +30,20 @@ pub enum Error {
         /// The accepted maximum.
         max_condition: f64,
     },
+    /// The span a standstill initialisation needs at rest was not at rest.
+    #[error(
+        "the first {duration_s} s are not at rest (largest per-axis std: gyro {gyro_std_rps:.4} rad/s, accelerometer {accel_std_mps2:.4} m/s^2, {samples} samples): no standstill initialisation; start the recording with the sensor still, or leave the biases to the online estimate"
+    )]
+    NotAtRest {
+        /// The span checked (s).
+        duration_s: f64,
+        /// Largest per-axis gyro standard deviation (rad/s).
+        gyro_std_rps: f64,
+        /// Largest per-axis accelerometer standard deviation (m/s^2).
+        accel_std_mps2: f64,
+        /// Samples of the sparser stream in the span.
+        samples: usize,
+    },
     /// The patch tracker lost the patch at this frame; the frame was not used.
     #[error(
         "tracking lost at t = {t_s:.6} s: {status} (re-initialize the pipeline on a textured planar patch)"

@@ -95,6 +95,28 @@ impl GyroIntegrator {
         Ok(())
     }
 
+    /// The rate at `t_s` (rad/s, camera frame), linearly interpolated between samples
+    /// and held outside them (zero before any sample).
+    pub fn rate_at(&self, t_s: f64) -> Vector3<f64> {
+        let n = self.nodes.len();
+        if n == 0 {
+            return Vector3::zeros();
+        }
+        if t_s >= self.nodes[n - 1].t_s {
+            return self.nodes[n - 1].w;
+        }
+        if t_s <= self.nodes[0].t_s {
+            return self.nodes[0].w;
+        }
+        let i = self.nodes.partition_point(|node| node.t_s <= t_s);
+        let (a, b) = (self.nodes[i - 1], self.nodes[i]);
+        let dt = b.t_s - a.t_s;
+        if dt <= 0.0 {
+            return b.w;
+        }
+        a.w + (b.w - a.w) * ((t_s - a.t_s) / dt)
+    }
+
     /// `R(t)` = fixed_from_camera at `t_s`.
     ///
     /// Inside the history: interpolated with the linearly varying rate; after the last

@@ -47,11 +47,13 @@
 //! | [`homography`] | Phi and F from affine homographies, slanted-plane Phi and F, eta | (2.1)-(2.5) |
 //! | [`constraints`] | window least squares per axis, excitation gate | (2.6)-(2.8), 2.9 |
 //! | [`observer`] | Luenberger observer, dead reckoning | (2.9) |
+//! | [`bias`] | IMU biases: joint window least squares, fusion, standstill | (2.8) extended |
 //! | [`control`] | PD law on the estimate, efference copies | Corollary 2.5.1 |
 //! | [`pipeline`] | [`Pipeline`] (tracker + [`Estimator`]) | Fig. 2.2 |
 //! | [`affine_fit`] | affine homographies from point correspondences | (2.3) |
 
 pub mod affine_fit;
+pub mod bias;
 pub mod constraints;
 pub mod control;
 mod error;

@@ -3,6 +3,7 @@
 use lk_tracker::Status;
 use serde::Serialize;
 
+use crate::bias::ImuBiasEstimate;
 use crate::constraints::AxisSolution;
 
 /// What the latest estimate is based on.
@@ -58,4 +59,7 @@ pub struct Estimate {
     /// Latest gravity estimate per axis in the fixed frame (`g` of (2.8); with efference
     /// copies a constant input bias).
     pub gravity: [Option<f64>; 3],
+    /// The IMU bias estimate with its observability per component (`None` with
+    /// [`crate::bias::BiasEstimation::None`]).
+    pub imu_bias: Option<ImuBiasEstimate>,
 }

@@ -3,9 +3,12 @@
 //! (2.9).
 
 use lk_tracker::Status;
+use nalgebra::{Matrix3, SVector, Vector3};
 
 use super::streams::{Ring, hold3, interp3};
 use super::{Constraint, Estimate, EstimateMode, Feedback, PipelineParams};
+use crate::bias::window::{Bounds, JointSolver, Sample};
+use crate::bias::{BiasEstimation, BiasFilter};
 use crate::constraints::{
     AxisSolution, WindowParams, WindowSolver, cumulative_integral_into, tau_effect_into,
 };
@@ -29,6 +32,19 @@ struct GridRec {
     phi: [f64; 3],
     f: [f64; 3],
     a: [f64; 3],
+    /// fixed_from_camera at `t`.
+    r: Matrix3<f64>,
+    /// The bias corrections (gyro, accelerometer) applied when the sample was formed.
+    used: [f64; 6],
+}
+
+/// The online bias estimation's state (issue 29; [`crate::bias`]).
+#[derive(Debug, Clone)]
+struct BiasState {
+    filter: BiasFilter,
+    joint: JointSolver,
+    samples: Vec<Sample>,
+    windows_seen: usize,
 }
 
 /// The estimator after the tracker: gyro, accelerometer/control and affine homographies
@@ -68,6 +84,10 @@ pub struct Estimator {
     fz_smooth: f64,
     /// The plane's depth gradient for [`PhiSlant::Planar`].
     slant_estimator: SlantEstimator,
+    /// Online bias estimation, when enabled.
+    bias: Option<BiasState>,
+    /// Time of the last gyro sample (IMU-offset corrected).
+    last_gyro_t: Option<f64>,
 }
 
 impl Estimator {
@@ -115,6 +135,16 @@ impl Estimator {
             anchor: None,
             fz_smooth: 0.0,
             slant_estimator: SlantEstimator::default(),
+            bias: match params.bias {
+                BiasEstimation::None => None,
+                BiasEstimation::Online => Some(BiasState {
+                    filter: BiasFilter::new(params.bias_params, params.initial_bias.as_ref()),
+                    joint: JointSolver::new(n),
+                    samples: Vec::with_capacity(n),
+                    windows_seen: 0,
+                }),
+            },
+            last_gyro_t: None,
             params,
         };
         e.frames.push(FrameRec {
@@ -176,7 +206,36 @@ impl Estimator {
     /// # Errors
     /// [`Error::TimeOrder`], [`Error::InvalidArgument`] for non-finite values.
     pub fn push_gyro(&mut self, t_s: f64, gyro_rps: [f64; 3]) -> Result<()> {
-        self.gyro.push(t_s, gyro_rps)
+        let t = t_s - self.params.imu_time_offset_s;
+        let b = self.gyro_correction();
+        self.gyro
+            .push(t, [gyro_rps[0] - b.x, gyro_rps[1] - b.y, gyro_rps[2] - b.z])?;
+        if let (Some(state), Some(t_prev)) = (self.bias.as_mut(), self.last_gyro_t) {
+            let r = self.gyro.rotation_at(t).to_rotation_matrix();
+            state.filter.track_rotation(t - t_prev, r.matrix(), &b);
+        }
+        self.last_gyro_t = Some(t);
+        Ok(())
+    }
+
+    /// The gyro bias correction in use (zero without online estimation).
+    fn gyro_correction(&self) -> Vector3<f64> {
+        self.bias
+            .as_ref()
+            .map_or_else(Vector3::zeros, |s| s.filter.gyro_bias())
+    }
+
+    /// The accelerometer bias correction in use.
+    fn accel_correction(&self) -> Vector3<f64> {
+        match &self.bias {
+            Some(s) if self.params.bias_params.accel => s.filter.accel_bias(),
+            _ => Vector3::zeros(),
+        }
+    }
+
+    /// The current IMU bias estimate (`None` without online estimation).
+    pub fn imu_bias(&self) -> Option<crate::bias::ImuBiasEstimate> {
+        self.bias.as_ref().map(|s| s.filter.estimate())
     }
 
     /// Accelerometer sample (specific force, camera frame, m/s^2), rotated to the fixed
@@ -198,8 +257,18 @@ impl Estimator {
                 });
             }
         }
+        let t_s = t_s - self.params.imu_time_offset_s;
+        let mut f = Vector3::from(accel_mps2) - self.accel_correction();
+        let lever = Vector3::from(self.params.imu_lever_arm_m);
+        if lever != Vector3::zeros() {
+            // Specific force at the camera: f_imu - alpha x r - w x (w x r), with the
+            // rate's derivative over the last 5 ms of gyro samples.
+            let w = self.gyro.rate_at(t_s);
+            let alpha = (w - self.gyro.rate_at(t_s - 0.005)) / 0.005;
+            f -= alpha.cross(&lever) + w.cross(&w.cross(&lever));
+        }
         let r = self.gyro.rotation_at(t_s);
-        let a = r * nalgebra::Vector3::from(accel_mps2);
+        let a = r * f;
         self.accel.push((t_s, [a.x, a.y, a.z]));
         Ok(())
     }
@@ -297,8 +366,13 @@ impl Estimator {
     ) -> Estimate {
         let depth = self.observer.z.map(|z| z * phi[2] / self.obs_phi33);
         let depth_rate = self.observer.z.map(|_| self.observer.dz);
-        let camera_position = depth.map(|z| [-centre[0] * z, -centre[1] * z, -z]);
-        let q = self.gyro.rotation_at(t_s);
+        let eps = self.frame_drift();
+        let camera_position = depth.map(|z| {
+            let p = Vector3::new(-centre[0] * z, -centre[1] * z, -z);
+            let p = p - eps.cross(&p);
+            [p.x, p.y, p.z]
+        });
+        let q = embodied_core::so3::exp_quat(&(-eps)) * self.gyro.rotation_at(t_s);
         Estimate {
             t_s,
             camera_position,
@@ -313,6 +387,7 @@ impl Estimator {
             solutions: self.solutions,
             excitation_mps2: self.excitation,
             gravity: self.gravity,
+            imu_bias: self.imu_bias(),
         }
     }
 
@@ -365,7 +440,17 @@ impl Estimator {
             };
             let phi = self.frame_phi_at(t);
             let f = interp3(&self.flows, t).unwrap_or([0.0; 3]);
-            self.grid.push(GridRec { t, phi, f, a });
+            let r = *self.gyro.rotation_at(t).to_rotation_matrix().matrix();
+            let (bg, ba) = (self.gyro_correction(), self.accel_correction());
+            let used = [bg.x, bg.y, bg.z, ba.x, ba.y, ba.z];
+            self.grid.push(GridRec {
+                t,
+                phi,
+                f,
+                a,
+                r,
+                used,
+            });
             self.next_k += 1;
             self.grid_step();
         }
@@ -530,10 +615,62 @@ impl Estimator {
             }
             _ => self.fz_smooth * z_obs,
         };
+        self.update_bias(z0);
         let (ddz0, ddz1) = self.depth_acceleration(n, cur);
         self.observer.observe(h, z_obs, dz_obs, ddz0, ddz1);
         self.anchor = Some((z_obs, cur.phi[2]));
         self.mode = EstimateMode::Observed { axes: mask };
         true
+    }
+
+    /// Every `solve_every` windows: the joint least squares with the residual biases
+    /// ([`crate::bias::window`]) on the window just solved, fused into the filter.
+    fn update_bias(&mut self, z0: f64) {
+        let Some(state) = self.bias.as_mut() else {
+            return;
+        };
+        state.windows_seen += 1;
+        if (state.windows_seen - 1) % self.params.bias_params.solve_every != 0 {
+            return;
+        }
+        let first = self.grid.buf[0];
+        let (c0, p0) = (self.centre0, first.phi[2]);
+        state.samples.clear();
+        let mut used = SVector::<f64, 6>::zeros();
+        for g in &self.grid.buf {
+            state.samples.push(Sample {
+                q: [
+                    (g.phi[0] + c0[0]) / p0,
+                    (g.phi[1] + c0[1]) / p0,
+                    g.phi[2] / p0,
+                ],
+                a: g.a,
+                r: g.r,
+            });
+            used += SVector::<f64, 6>::from(g.used);
+        }
+        used /= self.grid.len().max(1) as f64;
+        let bounds = Bounds {
+            gyro_std_rps: self.params.bias_params.max_std_gyro_rps,
+            accel_std_mps2: self.params.bias_params.max_std_accel_mps2,
+        };
+        let n = self.grid.len();
+        let sol = state.joint.solve(&state.samples, self.h_s, z0, &bounds);
+        if let Some(w) = sol {
+            let kappa = self.params.bias_params.information_scale
+                * self.params.bias_params.solve_every as f64
+                / (n.max(2) - 1) as f64;
+            state
+                .filter
+                .update(self.grid.buf[n - 1].t, &w, &used, kappa);
+        }
+    }
+
+    /// The fixed frame's drift to undo in reported poses (zero unless `reframe`).
+    fn frame_drift(&self) -> Vector3<f64> {
+        match &self.bias {
+            Some(s) if self.params.bias_params.reframe => s.filter.frame_drift(),
+            _ => Vector3::zeros(),
+        }
     }
 }

@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::bias::{BiasEstimation, BiasParams, InitialBias};
 use crate::homography::{PhiSlant, SlantModel};
 use crate::{Error, Result};
 
@@ -69,6 +70,20 @@ pub struct PipelineParams {
     /// no z-axis solution exists: 0.1 s (frame-to-frame differences of a noisy `A` are
     /// too noisy to feed the observer's rate gain of 20/s).
     pub rate_fit_s: f64,
+    /// IMU bias estimation: [`BiasEstimation::Online`] (ours, issue 29);
+    /// [`BiasEstimation::None`] is the dissertation's estimator.
+    pub bias: BiasEstimation,
+    /// Settings of the online bias estimation.
+    pub bias_params: BiasParams,
+    /// A starting bias estimate (e.g. [`crate::bias::Standstill`]'s): `None`.
+    pub initial_bias: Option<InitialBias>,
+    /// IMU stamps lag the motion they measure by this much (s): a sample stamped `s`
+    /// is used at `s - imu_time_offset_s`. 0.
+    pub imu_time_offset_s: f64,
+    /// The IMU origin in the camera frame (m): the accelerometer's lever-arm terms
+    /// `alpha x r + w x (w x r)` are removed with the gyro's rate and its derivative.
+    /// Zero.
+    pub imu_lever_arm_m: [f64; 3],
 }
 
 impl Default for PipelineParams {
@@ -88,6 +103,11 @@ impl Default for PipelineParams {
             pyramid_levels: 1,
             max_iterations: 30,
             rate_fit_s: 0.1,
+            bias: BiasEstimation::Online,
+            bias_params: BiasParams::default(),
+            initial_bias: None,
+            imu_time_offset_s: 0.0,
+            imu_lever_arm_m: [0.0; 3],
         }
     }
 }
@@ -127,6 +147,26 @@ impl PipelineParams {
                 ),
             ));
         }
+        if !(self.imu_time_offset_s.is_finite()
+            && self.imu_lever_arm_m.iter().all(|v| v.is_finite()))
+        {
+            return Err(Error::invalid(
+                "imu_time_offset_s/imu_lever_arm_m",
+                "must be finite",
+            ));
+        }
+        if self.bias_params.solve_every == 0 {
+            return Err(Error::invalid("bias_params.solve_every", "at least 1"));
+        }
+        pos("bias_params.forget_s", self.bias_params.forget_s)?;
+        pos(
+            "bias_params.prior_gyro_rps",
+            self.bias_params.prior_gyro_rps,
+        )?;
+        pos(
+            "bias_params.prior_accel_mps2",
+            self.bias_params.prior_accel_mps2,
+        )?;
         if self.patch_pixels < 16 {
             return Err(Error::invalid("patch_pixels", "at least 16 pixels"));
         }
