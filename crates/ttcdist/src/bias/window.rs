@@ -23,7 +23,8 @@
 //! `g`).
 //!
 //! Observability is judged per component from the posterior standard deviation
-//! `sigma sqrt((N^-1)_jj)` (`N` the normal matrix, `sigma` the residual RMS): a component
+//! `sigma sqrt((N^-1)_jj)` (`N` the normal matrix, `sigma` the residual RMS, at least
+//! [`RESIDUAL_FLOOR_M`]): a component
 //! whose deviation exceeds its bound is [`Component::NotObservable`], not a number.
 
 use embodied_core::signal::double_integral_into;
@@ -33,6 +34,10 @@ use crate::constraints::cumulative_integral_into;
 
 /// Number of unknowns of the joint problem.
 pub const UNKNOWNS: usize = 13;
+/// Floor of the residual RMS in the deviations (m): exact data (a residual of zero)
+/// would make every determined-or-not direction look certain; 0.1 mm is below any
+/// tracked patch's position noise.
+pub const RESIDUAL_FLOOR_M: f64 = 1e-4;
 /// Index of the first gyro-bias unknown.
 const W0: usize = 7;
 /// Index of the first accelerometer-bias unknown.
@@ -248,7 +253,7 @@ impl JointSolver {
         // Residual sum of squares: b'b - 2 x'A'b + x'A'A x.
         let ss = (bb - 2.0 * x.dot(&atb) + (ata * x).dot(&x)).max(0.0);
         let dof = rows.saturating_sub(UNKNOWNS).max(1);
-        let sigma2 = ss / dof as f64;
+        let sigma2 = (ss / dof as f64).max(RESIDUAL_FLOOR_M * RESIDUAL_FLOOR_M);
         let inv = chol.inverse();
         // Covariance of the six bias unknowns: sigma^2 D (G^-1) D on their block.
         let mut cov = SMatrix::<f64, 6, 6>::zeros();
