@@ -16,7 +16,9 @@ use embodied::experiments::ttcdist_trajectory::{
     Constraint, PhiSlant, PipelineParams, SyntheticConfig, constraint_name, headlines,
     run_synthetic, table,
 };
+use embodied_sim::worlds::ttc::ImuVariant;
 use lk_tracker::Rect;
+use ttcdist::bias::BiasEstimation;
 
 /// Metric trajectory estimation with the Phi- and tau-constraints (chapter 2).
 ///
@@ -83,6 +85,33 @@ struct Args {
     /// dissertation's setting) instead of the default slanted-plane model (docs/ttcdist.md).
     #[arg(long)]
     fronto_parallel_phi: bool,
+    /// The IMU of the synthetic sequences: ideal (chapter 2's simulation: noise, bias walk,
+    /// 0.15 deg/s and 0.05 m/s^2 fixed biases), consumer (BMI055 turn-on biases up to
+    /// 1 deg/s and 70 mg per axis, scale factor, misalignment, 2 cm lever arm) or tactical
+    /// (the same with ADIS16448-scale biases, 0.1 deg/s and 0.05 m/s^2).
+    #[arg(long, value_enum, default_value_t = ImuArg::Ideal)]
+    imu: ImuArg,
+    /// IMU bias estimation: online (ours, docs/ttcdist.md "IMU biases") or none (the
+    /// dissertation's estimator).
+    #[arg(long, value_enum, default_value_t = BiasArg::Online)]
+    imu_bias: BiasArg,
+    /// IMU stamps lag the motion they measure by this much (ms); the recording's camera-IMU
+    /// time offset (camera_info has none; EuRoC's T_BS none either).
+    #[arg(long, default_value_t = 0.0)]
+    imu_time_offset_ms: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum ImuArg {
+    Ideal,
+    Consumer,
+    Tactical,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum BiasArg {
+    Online,
+    None,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -124,6 +153,15 @@ fn run() -> Result<()> {
         } else {
             PhiSlant::Planar
         },
+        bias: match args.imu_bias {
+            BiasArg::Online => BiasEstimation::Online,
+            BiasArg::None => BiasEstimation::None,
+        },
+        imu_time_offset_s: flag("--imu-time-offset-ms", "ms").within(
+            args.imu_time_offset_ms,
+            -1000.0,
+            1000.0,
+        )? * 1e-3,
         ..PipelineParams::default()
     };
     let source = match (&args.euroc, &args.mcap) {
@@ -181,8 +219,31 @@ fn run() -> Result<()> {
                     .map_or(String::new(), |e| format!(", first error: {e}"))
             );
         }
+        for run in &r.runs {
+            if let Some(b) = &run.imu_bias {
+                let show = |c: &ttcdist::bias::Component, scale: f64| {
+                    c.value().map_or("not observable".to_string(), |v| {
+                        format!("{:.4}", v * scale)
+                    })
+                };
+                println!(
+                    "{}-constraint IMU biases ({} windows): gyro (deg/s) [{}, {}, {}], accelerometer (m/s^2) [{}, {}, {}]",
+                    run.constraint,
+                    b.windows,
+                    show(&b.gyro_rps[0], 180.0 / std::f64::consts::PI),
+                    show(&b.gyro_rps[1], 180.0 / std::f64::consts::PI),
+                    show(&b.gyro_rps[2], 180.0 / std::f64::consts::PI),
+                    show(&b.accel_mps2[0], 1.0),
+                    show(&b.accel_mps2[1], 1.0),
+                    show(&b.accel_mps2[2], 1.0),
+                );
+            }
+        }
         if let Some(dir) = dir {
             println!("wrote {}", dir.display());
+        }
+        if let Some(why) = &r.ended_early {
+            return cli::no_estimate(format!("ended early: {why}"));
         }
         return real_outcome(&r);
     }
@@ -190,6 +251,11 @@ fn run() -> Result<()> {
     config.sequences = sequences;
     config.constraints = constraints;
     config.params = params;
+    config.imu = match args.imu {
+        ImuArg::Ideal => ImuVariant::Ideal,
+        ImuArg::Consumer => ImuVariant::Consumer,
+        ImuArg::Tactical => ImuVariant::Tactical,
+    };
     config.out = out.as_ref().map(|o| o.path().to_path_buf());
     config.progress = true;
     let results = run_synthetic(&config)?;

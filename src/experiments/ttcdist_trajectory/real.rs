@@ -5,8 +5,11 @@
 //! The camera is undistorted to a pinhole of the same focal lengths and principal point
 //! when its calibration has distortion ([`UndistortMap`](embodied_core::camera::UndistortMap)). IMU samples are rotated into
 //! the camera frame with the calibration's `body_from_camera` (EuRoC `T_BS`) when it has
-//! one, and are otherwise taken to be in the camera frame already; the lever arm between
-//! IMU and camera is neglected. The patch is `--patch x,y,w,h`, or the
+//! one, and are otherwise taken to be in the camera frame already; the lever arm of
+//! `T_BS` (the IMU origin in the camera frame) goes to the pipeline's
+//! `imu_lever_arm_m`, the time offset is the caller's (`--imu-time-offset-ms`). When
+//! every constraint's tracker has failed [`LOST_FRAMES`] frames in a row (the patch left
+//! the view), the run ends there with the trajectory so far and says so. The patch is `--patch x,y,w,h`, or the
 //! [`most_textured_window`] (lk-tracker) near the image centre.
 
 use std::path::{Path, PathBuf};
@@ -24,6 +27,10 @@ use serde::Serialize;
 use super::{AteReport, ConstraintRun, PATCH_SIZE_PX, bar, constraint_name, evaluate_ate};
 use crate::report::write_json;
 use ttcdist::{Constraint, PipelineParams};
+
+/// Consecutive frames every tracker must fail before the run ends (the patch left the
+/// view): a third of a second at 90 fps.
+pub const LOST_FRAMES: usize = 30;
 
 /// Where the recording comes from.
 #[derive(Debug, Clone)]
@@ -84,6 +91,9 @@ pub struct RealRun {
     pub fps: f64,
     /// The TUM file written, if any (its name in the output folder).
     pub tum: Option<PathBuf>,
+    /// The last IMU bias estimate (online bias estimation; components the motion did not
+    /// excite are `NotObservable`).
+    pub imu_bias: Option<ttcdist::bias::ImuBiasEstimate>,
 }
 
 /// Results of a run on a recording.
@@ -105,6 +115,8 @@ pub struct RealResults {
     pub runs: Vec<RealRun>,
     /// Pipeline parameters (Debug form).
     pub pipeline_params: String,
+    /// Why the run ended before the recording did (the patch left the view), if it did.
+    pub ended_early: Option<String>,
 }
 
 /// Reads an intrinsics file of any supported format.
@@ -282,11 +294,19 @@ fn run_stream(
         ),
     };
     let rel = |ns: i64| (ns - t0_ns) as f64 * 1e-9;
+    let mut params = config.params.clone();
+    if let (Some(t), true) = (calib.body_from_camera, params.imu_lever_arm_m == [0.0; 3]) {
+        // body_from_camera = [R t]: the body (IMU) origin in the camera frame is -R^T t.
+        let r = t.fixed_view::<3, 3>(0, 0).into_owned();
+        let lever = -(r.transpose() * Vector3::new(t[(0, 3)], t[(1, 3)], t[(2, 3)]));
+        params.imu_lever_arm_m = [lever.x, lever.y, lever.z];
+    }
     let mut runs = config
         .constraints
         .iter()
-        .map(|&c| ConstraintRun::new(c, pinhole, &image, 0.0, patch, &config.params))
+        .map(|&c| ConstraintRun::new(c, pinhole, &image, 0.0, patch, &params))
         .collect::<Result<Vec<_>>>()?;
+    let mut ended_early = None;
     let limit = config.max_frames.unwrap_or(usize::MAX).min(frame_count);
     let progress = if config.progress {
         bar(limit as u64, true)
@@ -338,6 +358,16 @@ fn run_stream(
         stamps.push(stamp_ns);
         pushed += 1;
         progress.inc(1);
+        if runs.iter().all(|r| r.consecutive_failures >= LOST_FRAMES) {
+            ended_early = Some(format!(
+                "the patch was lost for {LOST_FRAMES} frames in a row at t = {:.3} s (frame {}): \
+                 it left the view or lost its texture; the trajectory ends there (give a \
+                 patch that stays in view with --rect, or cut the recording with --max-frames)",
+                rel(stamp_ns),
+                pushed - 1
+            ));
+            break;
+        }
     }
     progress.finish_and_clear();
     let camera_fps = if stamps.len() > 1 {
@@ -402,6 +432,7 @@ fn run_stream(
             first_error: run.first_error.clone(),
             fps: run.fps(),
             tum,
+            imu_bias: run.estimates.iter().rev().find_map(|e| e.imu_bias),
         });
     }
     if let (Some(dir), false) = (&config.out, truth.is_empty()) {
@@ -424,7 +455,8 @@ fn run_stream(
         patch_automatic: automatic,
         camera_fps,
         runs: out_runs,
-        pipeline_params: format!("{:?}", config.params),
+        pipeline_params: format!("{:?}", params),
+        ended_early,
     };
     if let Some(dir) = &config.out {
         write_json(&dir.join("results.json"), &results)?;

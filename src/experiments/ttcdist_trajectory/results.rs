@@ -52,6 +52,52 @@ pub struct RunSummary {
     pub unusable_tracks: usize,
     /// Frames per mode: observed, dead reckoning, waiting.
     pub modes: [usize; 3],
+    /// The last IMU bias estimate against the simulator's initial biases (online bias
+    /// estimation only).
+    pub imu_bias: Option<BiasReport>,
+}
+
+/// The estimated IMU biases of a run beside the truth (`None`: not observable).
+#[derive(Debug, Clone, Serialize)]
+pub struct BiasReport {
+    /// Estimated gyro bias per camera axis (rad/s).
+    pub gyro_rps: [Option<f64>; 3],
+    /// True gyro bias at t = 0 (rad/s).
+    pub true_gyro_rps: [f64; 3],
+    /// Estimated accelerometer bias per camera axis (m/s^2).
+    pub accel_mps2: [Option<f64>; 3],
+    /// True accelerometer bias at t = 0 (m/s^2).
+    pub true_accel_mps2: [f64; 3],
+    /// Largest relative error of an observed gyro component (|est - true| / |true|).
+    pub gyro_max_rel_error: Option<f64>,
+    /// Largest relative error of an observed accelerometer component.
+    pub accel_max_rel_error: Option<f64>,
+}
+
+impl BiasReport {
+    /// The report of `b` against the truth.
+    pub fn new(
+        b: &ttcdist::bias::ImuBiasEstimate,
+        true_g: &nalgebra::Vector3<f64>,
+        true_a: &nalgebra::Vector3<f64>,
+    ) -> Self {
+        let gyro = b.gyro_rps.map(|c| c.value());
+        let accel = b.accel_mps2.map(|c| c.value());
+        let rel = |est: &[Option<f64>; 3], truth: &nalgebra::Vector3<f64>| {
+            est.iter()
+                .zip(truth.iter())
+                .filter_map(|(e, t)| e.map(|e| (e - t).abs() / t.abs().max(1e-12)))
+                .fold(None, |m: Option<f64>, v| Some(m.map_or(v, |m| m.max(v))))
+        };
+        Self {
+            gyro_max_rel_error: rel(&gyro, true_g),
+            accel_max_rel_error: rel(&accel, true_a),
+            gyro_rps: gyro,
+            true_gyro_rps: [true_g.x, true_g.y, true_g.z],
+            accel_mps2: accel,
+            true_accel_mps2: [true_a.x, true_a.y, true_a.z],
+        }
+    }
 }
 
 /// The depth estimate against the truth.
@@ -83,6 +129,8 @@ pub struct SyntheticResults {
     pub pipeline_params: String,
     /// Sequence settings (Debug form).
     pub sequence_config: String,
+    /// The IMU variant of the sequences.
+    pub imu: String,
     /// Per sequence.
     pub sequences: Vec<SequenceResult>,
     /// Mean over the sequences with an ATE of the Phi-constraint's ATE (cm).

@@ -32,6 +32,8 @@ pub struct EstimatePoint {
     pub track_usable: bool,
     /// The latest window solutions' depth at the window start, per axis (diagnostics).
     pub axis_z0: [Option<f64>; 3],
+    /// The IMU bias estimate (online bias estimation only).
+    pub imu_bias: Option<ttcdist::bias::ImuBiasEstimate>,
 }
 
 /// One constraint's pipeline over a stream: its outputs and the time spent in it.
@@ -52,6 +54,8 @@ pub struct ConstraintRun {
     pub failed_frames: usize,
     /// The first error of a `push_*` call, if any.
     pub first_error: Option<String>,
+    /// Frames in a row whose `push_frame` failed, up to the latest.
+    pub consecutive_failures: usize,
 }
 
 impl std::fmt::Debug for ConstraintRun {
@@ -93,6 +97,7 @@ impl ConstraintRun {
             estimates: Vec::new(),
             failed_frames: 0,
             first_error: None,
+            consecutive_failures: 0,
         })
     }
 
@@ -128,6 +133,11 @@ impl ConstraintRun {
         let r = self.pipeline.push_frame(t_s, image);
         self.busy += start.elapsed();
         self.frames += 1;
+        self.consecutive_failures = if r.is_ok() {
+            0
+        } else {
+            self.consecutive_failures + 1
+        };
         match r {
             Ok(est) => self.estimates.push(EstimatePoint {
                 t_s: est.t_s,
@@ -137,6 +147,7 @@ impl ConstraintRun {
                 mode: est.mode,
                 track_usable: est.track.is_usable(),
                 axis_z0: est.solutions.map(|s| s.map(|s| s.z0)),
+                imu_bias: est.imu_bias,
             }),
             Err(e) => {
                 self.failed_frames += 1;

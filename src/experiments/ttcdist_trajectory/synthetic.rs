@@ -6,7 +6,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, anyhow};
 use embodied_core::image::GrayImage;
-use embodied_sim::worlds::ttc::{Event, SequenceConfig, SequenceSpec, TtcSequence, table_2_1};
+use embodied_sim::worlds::ttc::{
+    Event, ImuVariant, SequenceConfig, SequenceSpec, TtcSequence, table_2_1,
+};
 use hal::msg::Pose;
 use indicatif::ProgressBar;
 use lk_tracker::Rect;
@@ -14,7 +16,7 @@ use nalgebra::Vector3;
 use rayon::prelude::*;
 
 use super::figures::plot_sequence;
-use super::results::{DepthReport, RunSummary, SequenceResult, SyntheticResults};
+use super::results::{BiasReport, DepthReport, RunSummary, SequenceResult, SyntheticResults};
 use super::run::{AteReport, ConstraintRun, evaluate_ate};
 use super::{
     Constraint, DISSERTATION_ATE_PHI_CM, DISSERTATION_ATE_TAU_CM, DISSERTATION_FPS,
@@ -38,8 +40,12 @@ pub struct SyntheticConfig {
     pub out: Option<PathBuf>,
     /// Show a progress bar on stderr.
     pub progress: bool,
-    /// Pipeline settings (the constraint field is set per run).
+    /// Pipeline settings (the constraint field is set per run; the IMU's lever arm is
+    /// taken from the simulated IMU, as a calibration file would give it).
     pub params: PipelineParams,
+    /// The IMU the sequences carry: [`ImuVariant::Ideal`] (chapter 2's simulation) or a
+    /// consumer IMU with turn-on biases (issue 29).
+    pub imu: ImuVariant,
 }
 
 impl SyntheticConfig {
@@ -54,6 +60,7 @@ impl SyntheticConfig {
             out: None,
             progress: false,
             params: PipelineParams::default(),
+            imu: ImuVariant::Ideal,
         }
     }
 
@@ -75,7 +82,7 @@ impl SyntheticConfig {
 
     /// Camera, IMU and renderer settings.
     pub fn sequence_config(&self) -> SequenceConfig {
-        let mut c = SequenceConfig::default();
+        let mut c = SequenceConfig::with_imu(self.imu);
         if self.quick {
             c.supersample = 1;
         }
@@ -175,6 +182,7 @@ pub fn run_synthetic(config: &SyntheticConfig) -> Result<SyntheticResults> {
             "release"
         },
         pipeline_params: format!("{:?}", config.params),
+        imu: format!("{:?}", config.imu),
         sequence_config: format!("{seq_config:?}"),
         mean_ate_phi_cm: mean_of(|r| r.ate_phi_cm),
         mean_ate_tau_cm: mean_of(|r| r.ate_tau_cm),
@@ -234,10 +242,14 @@ fn run_sequence(
         .patch_window_px(PATCH_SIZE_PX)
         .map_err(|e| anyhow!("{e}"))?;
     let rect = Rect::new(x, y, pw, ph);
+    let params = PipelineParams {
+        imu_lever_arm_m: seq.config().imu.errors.lever_arm_m.into(),
+        ..config.params.clone()
+    };
     let mut runs = config
         .constraints
         .iter()
-        .map(|&c| ConstraintRun::new(c, *seq.pinhole(), &buffer[0], 0.0, rect, &config.params))
+        .map(|&c| ConstraintRun::new(c, *seq.pinhole(), &buffer[0], 0.0, rect, &params))
         .collect::<Result<Vec<_>>>()?;
     let mut truth = Truth {
         t_s: Vec::with_capacity(seq.frame_count()),
@@ -365,7 +377,15 @@ fn summarize(
                 EstimateMode::Waiting => modes[2] += 1,
             }
         }
+        let (true_g, true_a) = seq.initial_imu_biases();
+        let imu_bias = run
+            .estimates
+            .iter()
+            .rev()
+            .find_map(|e| e.imu_bias)
+            .map(|b| BiasReport::new(&b, &true_g, &true_a));
         summaries.push(RunSummary {
+            imu_bias,
             constraint: constraint_name(run.constraint),
             ate,
             coverage: with_position as f64 / (run.frames.max(2) - 1) as f64,

@@ -100,6 +100,33 @@ pub fn table(results: &SyntheticResults) -> String {
             ));
         }
     }
+    let deg = |v: Option<f64>| v.map_or("n/o".to_string(), |v| format!("{:.3}", v.to_degrees()));
+    let mps2 = |v: Option<f64>| v.map_or("n/o".to_string(), |v| format!("{v:.3}"));
+    for s in &results.sequences {
+        for r in &s.runs {
+            if let Some(b) = &r.imu_bias {
+                text.push_str(&format!(
+                    "  {} {} biases: gyro (deg/s) est [{}, {}, {}] true [{:.3}, {:.3}, {:.3}]; accel (m/s^2) est [{}, {}, {}] true [{:.3}, {:.3}, {:.3}]; max rel. error gyro {}, accel {}\n",
+                    s.name,
+                    r.constraint,
+                    deg(b.gyro_rps[0]),
+                    deg(b.gyro_rps[1]),
+                    deg(b.gyro_rps[2]),
+                    b.true_gyro_rps[0].to_degrees(),
+                    b.true_gyro_rps[1].to_degrees(),
+                    b.true_gyro_rps[2].to_degrees(),
+                    mps2(b.accel_mps2[0]),
+                    mps2(b.accel_mps2[1]),
+                    mps2(b.accel_mps2[2]),
+                    b.true_accel_mps2[0],
+                    b.true_accel_mps2[1],
+                    b.true_accel_mps2[2],
+                    b.gyro_max_rel_error.map_or("-".into(), |v| format!("{:.0} %", 100.0 * v)),
+                    b.accel_max_rel_error.map_or("-".into(), |v| format!("{:.0} %", 100.0 * v)),
+                ));
+            }
+        }
+    }
     for s in &results.sequences {
         for r in &s.runs {
             if r.failed_frames > 0 {
