@@ -149,12 +149,12 @@ impl PipelineParams {
         if self.bias_params.solve_every == 0 {
             return Err(Error::invalid("bias_params.solve_every", "at least 1"));
         }
-        pos("bias_params.forget_s", self.bias_params.forget_s)?;
-        pos(
+        positive("bias_params.forget_s", self.bias_params.forget_s)?;
+        positive(
             "bias_params.prior_gyro_rps",
             self.bias_params.prior_gyro_rps,
         )?;
-        pos(
+        positive(
             "bias_params.prior_accel_mps2",
             self.bias_params.prior_accel_mps2,
         )?;
