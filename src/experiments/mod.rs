@@ -18,6 +18,7 @@ use std::path::PathBuf;
 use serde::Serialize;
 
 pub mod amc_stabilize;
+pub mod es_insert;
 pub mod evr_clear;
 pub mod evr_jump;
 pub mod evr_touch;
@@ -115,6 +116,11 @@ pub const ALL: &[Experiment] = &[
         name: "evr-jump",
         reproduces: "ch. 3, Figs. 3.11 and 3.12 (jumping)",
         run: evr_jump::reproduce,
+    },
+    Experiment {
+        name: "es-insert",
+        reproduces: "ch. 4, Tables 4.1, 4.2, 4.4 and Fig. 4.4 (insertion)",
+        run: es_insert::reproduce,
     },
     Experiment {
         name: "amc-stabilize",
