@@ -21,6 +21,31 @@ use crate::{Error, Result};
 /// A tip pose `[X Y Z alpha beta gamma]` (m, rad).
 pub type Pose6 = [f64; 6];
 
+/// `[x y z a b c]` (mm, degrees: the wire's and the world's units) to `[X Y Z alpha beta
+/// gamma]` (m, rad).
+pub fn si_from_mm_deg(p: &[f64; 6]) -> Pose6 {
+    [
+        p[0] * 1e-3,
+        p[1] * 1e-3,
+        p[2] * 1e-3,
+        p[3].to_radians(),
+        p[4].to_radians(),
+        p[5].to_radians(),
+    ]
+}
+
+/// `[X Y Z alpha beta gamma]` (m, rad) to `[x y z a b c]` (mm, degrees).
+pub fn mm_deg_from_si(p: &Pose6) -> [f64; 6] {
+    [
+        p[0] * 1e3,
+        p[1] * 1e3,
+        p[2] * 1e3,
+        p[3].to_degrees(),
+        p[4].to_degrees(),
+        p[5].to_degrees(),
+    ]
+}
+
 /// What the rig reports after a tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Measurement {

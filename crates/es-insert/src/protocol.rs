@@ -22,7 +22,9 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use crate::procedure::{Controller, InsertParams, Pose6, State};
+use crate::procedure::{
+    Controller, InsertParams, State, mm_deg_from_si as mm_deg, si_from_mm_deg as si,
+};
 use crate::strain::StrainReading;
 use crate::{Error, Result};
 
@@ -142,28 +144,6 @@ pub fn parse_input(line: usize, text: &str) -> Result<Input> {
         pose_mm_deg,
         tactile_png,
     })
-}
-
-fn si(p: &[f64; 6]) -> Pose6 {
-    [
-        p[0] * 1e-3,
-        p[1] * 1e-3,
-        p[2] * 1e-3,
-        p[3].to_radians(),
-        p[4].to_radians(),
-        p[5].to_radians(),
-    ]
-}
-
-fn mm_deg(p: &Pose6) -> [f64; 6] {
-    [
-        p[0] * 1e3,
-        p[1] * 1e3,
-        p[2] * 1e3,
-        p[3].to_degrees(),
-        p[4].to_degrees(),
-        p[5].to_degrees(),
-    ]
 }
 
 /// The protocol's session: the controller, created by the first line.

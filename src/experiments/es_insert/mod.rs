@@ -196,10 +196,7 @@ pub fn run_trial(
         table: spec.table,
         controller: spec.controller.name(),
         lock: spec.fixture.name(),
-        chamfered: match spec.fixture {
-            Fixture::Assembly { chamfered, .. } => Some(chamfered),
-            Fixture::Lock(_) => None,
-        },
+        chamfered: chamfered(spec.fixture),
         axis: spec.axis,
         offset: spec.offset,
         start,
@@ -221,15 +218,20 @@ pub fn run_trial(
     })
 }
 
+/// Assemblies: chamfered or not; `None` for locks.
+fn chamfered(fixture: Fixture) -> Option<bool> {
+    match fixture {
+        Fixture::Assembly { chamfered, .. } => Some(chamfered),
+        Fixture::Lock(_) => None,
+    }
+}
+
 fn failed(spec: &TrialSpec, e: &anyhow::Error) -> TrialRecord {
     TrialRecord {
         table: spec.table,
         controller: spec.controller.name(),
         lock: spec.fixture.name(),
-        chamfered: match spec.fixture {
-            Fixture::Assembly { chamfered, .. } => Some(chamfered),
-            Fixture::Lock(_) => None,
-        },
+        chamfered: chamfered(spec.fixture),
         axis: spec.axis,
         offset: spec.offset,
         start: spec.start,

@@ -10,31 +10,8 @@ use embodied_sim::worlds::insertion::world::{pose_from_mm_deg, pose_to_mm_deg};
 use embodied_sim::worlds::insertion::{
     GelParams, GelSensor, InsertionWorld, PadLoad, Setup, WorldParams,
 };
+pub use es_insert::procedure::{mm_deg_from_si, si_from_mm_deg};
 use es_insert::{Measurement, Pose6, Rig};
-
-/// `[x y z a b c]` (mm, deg) -> `[X Y Z alpha beta gamma]` (m, rad).
-pub fn si_from_mm_deg(p: &[f64; 6]) -> Pose6 {
-    [
-        p[0] * 1e-3,
-        p[1] * 1e-3,
-        p[2] * 1e-3,
-        p[3].to_radians(),
-        p[4].to_radians(),
-        p[5].to_radians(),
-    ]
-}
-
-/// `[X Y Z alpha beta gamma]` (m, rad) -> `[x y z a b c]` (mm, deg).
-pub fn mm_deg_from_si(p: &Pose6) -> [f64; 6] {
-    [
-        p[0] * 1e3,
-        p[1] * 1e3,
-        p[2] * 1e3,
-        p[3].to_degrees(),
-        p[4].to_degrees(),
-        p[5].to_degrees(),
-    ]
-}
 
 /// `start` (mm, deg) raised along `+y` in 0.25 mm steps until the object held there is
 /// clear of the fixture by the contact prediction distance (at most 10 mm), as the

@@ -112,8 +112,11 @@ fn table_41(trials: &[TrialRecord], controller: &str, out: &mut String) -> serde
 const T42_BINS_MM: [(f64, f64); 4] = [(-2.5, -1.9), (-1.9, 0.0), (0.0, 1.9), (1.9, 2.5)];
 const T42_BINS_DEG: [(f64, f64); 4] = [(-10.0, -5.0), (-5.0, 0.0), (0.0, 5.0), (5.0, 10.0)];
 
+/// A coordinate of Table 4.2's marginals: name, index in the pose, bins.
+type Coordinate = (&'static str, usize, [(f64, f64); 4]);
+
 fn table_42(trials: &[TrialRecord], controller: &str, out: &mut String) -> serde_json::Value {
-    let coords: [(&str, usize, [(f64, f64); 4]); 5] = [
+    let coords: [Coordinate; 5] = [
         ("x", 0, T42_BINS_MM),
         ("z", 2, T42_BINS_MM),
         ("rx", 3, T42_BINS_DEG),
