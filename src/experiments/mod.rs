@@ -18,6 +18,7 @@ use std::path::PathBuf;
 use serde::Serialize;
 
 pub mod amc_stabilize;
+pub mod es_insert;
 pub mod evr_clear;
 pub mod evr_jump;
 pub mod evr_touch;
@@ -87,6 +88,9 @@ pub struct Experiment {
     pub reproduces: &'static str,
     /// Runs it.
     pub run: fn(&Settings) -> anyhow::Result<Vec<Headline>>,
+    /// `Some(why)`: too long for `reproduce`'s default run (which the README promises in
+    /// about an hour on 2 cores); it runs with `--quick`, `--only NAME` or `--all`.
+    pub long: Option<&'static str>,
 }
 
 /// Every experiment, in the dissertation's order.
@@ -95,30 +99,45 @@ pub const ALL: &[Experiment] = &[
         name: "ttcdist-trajectory",
         reproduces: "ch. 2, Table 2.1 (ATE and speed)",
         run: ttcdist_trajectory::reproduce,
+        long: None,
     },
     Experiment {
         name: "ttcdist-invariance",
         reproduces: "ch. 2, Fig. 2.4 (efference-copy invariance)",
         run: ttcdist_invariance::reproduce,
+        long: None,
     },
     Experiment {
         name: "evr-touch",
         reproduces: "ch. 3, Tables 3.1 and 3.2 (touching)",
         run: evr_touch::reproduce,
+        long: None,
     },
     Experiment {
         name: "evr-clear",
         reproduces: "ch. 3, Table 3.2 and Fig. 3.6 (clearing)",
         run: evr_clear::reproduce,
+        long: None,
     },
     Experiment {
         name: "evr-jump",
         reproduces: "ch. 3, Figs. 3.11 and 3.12 (jumping)",
         run: evr_jump::reproduce,
+        long: None,
+    },
+    Experiment {
+        name: "es-insert",
+        reproduces: "ch. 4, Tables 4.1, 4.2, 4.4 and Fig. 4.4 (insertion)",
+        run: es_insert::reproduce,
+        long: Some(
+            "its 450-trial campaign of 100-1500 simulated seconds each costs days of CPU in \
+             this world (docs/es-insert.md)",
+        ),
     },
     Experiment {
         name: "amc-stabilize",
         reproduces: "ch. 5, Tables 5.1 and 5.2 (stabilization)",
         run: amc_stabilize::reproduce,
+        long: None,
     },
 ];

@@ -30,6 +30,7 @@ const fn case(exe: &'static str, args: &'static str, code: i32, phrase: &'static
 
 const AMC: &str = env!("CARGO_BIN_EXE_amc-stabilize");
 const CLEAR: &str = env!("CARGO_BIN_EXE_evr-clear");
+const ES: &str = env!("CARGO_BIN_EXE_es-insert");
 const INSERTION: &str = env!("CARGO_BIN_EXE_insertion-world");
 const INVARIANCE: &str = env!("CARGO_BIN_EXE_ttcdist-invariance");
 const JUMP: &str = env!("CARGO_BIN_EXE_evr-jump");
@@ -71,6 +72,11 @@ const RANGES: &[Case] = &[
     case(INSERTION, "--campaign --seconds -1", 2, "--seconds must be > 0 s, got -1 s"),
     case(INSERTION, "--stdio --lock bike", 2, "--lock bike: invalid argument"),
     case(INSERTION, "--lock dimpled", 2, "nothing to do: give --stdio, --campaign or --list"),
+    case(ES, "--trials 0", 2, "--trials must be 1 to 1000, got 0"),
+    case(ES, "--time-limit-s -1", 2, "--time-limit-s must be > 0 s, got -1 s"),
+    case(ES, "--tables 4.3", 2, "--tables: unknown table `4.3`; there are 4.1, 4.2, 4.4"),
+    case(ES, "control --stdio --depth-mm 0", 2, "--depth-mm must be > 0 mm, got 0 mm"),
+    case(ES, "control --depth-mm 5", 2, "control: give --stdio"),
 ];
 
 /// Class 4: an output folder that no earlier run wrote is refused before any work.
@@ -83,6 +89,7 @@ const OVERWRITE: &[Case] = &[
     case(TRAJECTORY, "--quick -o {dir}/foreign", 2, "no earlier run wrote"),
     case(AMC, "--quick -o {dir}/foreign", 2, "no earlier run wrote"),
     case(INSERTION, "--campaign --quick -o {dir}/foreign", 2, "no earlier run wrote"),
+    case(ES, "--quick -o {dir}/foreign", 2, "no earlier run wrote"),
     case(REPRODUCE, "--quick -o {dir}/foreign", 2, "give an empty or new folder, or --force"),
     case(TOUCH, "--quick -o {dir}/file.txt", 2, "exists and is not a folder"),
     case(AMC, "{dir}/frames -o {dir}/stable.mp4", 2, "looks like a .mp4 file"),
@@ -176,8 +183,8 @@ fn every_edge_case_exits_with_its_status_and_says_why_in_one_line() {
 #[test]
 fn every_binary_documents_exit_status_and_output_policy_in_help() {
     for exe in [
-        AMC, CLEAR, INSERTION, INVARIANCE, JUMP, LK_BENCH, LK_TRACK, LOG_INFO, REPRODUCE, TOUCH,
-        TRAJECTORY,
+        AMC, CLEAR, ES, INSERTION, INVARIANCE, JUMP, LK_BENCH, LK_TRACK, LOG_INFO, REPRODUCE,
+        TOUCH, TRAJECTORY,
     ] {
         let r = run(exe, ["--help"]).ok();
         for phrase in [
