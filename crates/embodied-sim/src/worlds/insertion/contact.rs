@@ -12,7 +12,7 @@ use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 use parry3d::bounding_volume::BoundingVolume;
 use parry3d::math::{Pose as ParryPose, Rot3, Vec3};
 use parry3d::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
-use parry3d::shape::Compound;
+use parry3d::shape::{Compound, PolygonalFeature, Shape};
 
 use super::{Error, Result};
 
@@ -43,14 +43,20 @@ fn from_parry(v: Vec3) -> Vector3<f64> {
 
 /// Finds the contacts of a held compound against a fixed compound. Each pair of convex
 /// pieces keeps its parry manifold between calls (its point buffer and the warm start of
-/// the convex-convex query), and the fixture's BVH (built with the compound) culls the
-/// pairs, so a query in steady state allocates nothing.
+/// the convex-convex query, never its points: every query computes them afresh), and the
+/// fixture's BVH (built with the compound) culls the pairs, so a query in steady state
+/// allocates nothing. A manifold deeper than the pieces' geometry allows is repaired (see
+/// [`repair`]).
 pub struct ContactFinder {
     prediction_mm: f64,
     /// One manifold per (object piece, fixture piece), row-major by object piece.
     manifolds: Vec<ContactManifold<(), ()>>,
+    /// The relative pose (object piece from fixture piece) each manifold was computed at.
+    last_poses: Vec<Option<ParryPose>>,
     /// Piece counts `(object, fixture)` the manifolds were laid out for.
     layout: (usize, usize),
+    /// Scratch of the depth check ([`ContactFinder::repair`]).
+    check: DepthCheck,
 }
 
 impl std::fmt::Debug for ContactFinder {
@@ -74,7 +80,9 @@ impl ContactFinder {
         Ok(Self {
             prediction_mm,
             manifolds: Vec::new(),
+            last_poses: Vec::new(),
             layout: (0, 0),
+            check: DepthCheck::default(),
         })
     }
 
@@ -100,6 +108,8 @@ impl ContactFinder {
             self.manifolds.clear();
             self.manifolds
                 .resize_with(layout.0 * layout.1, ContactManifold::new);
+            self.last_poses.clear();
+            self.last_poses.resize(layout.0 * layout.1, None);
             self.layout = layout;
         }
         let pose1 = to_parry(world_from_object);
@@ -117,17 +127,38 @@ impl ContactFinder {
                 };
                 let manifold = &mut self.manifolds[i * layout.1 + j];
                 let part1_from_part2 = fixture_from_part1.inv_mul(part_pos2);
-                DefaultQueryDispatcher
-                    .contact_manifold_convex_convex(
+                let last = &mut self.last_poses[i * layout.1 + j];
+                if *last != Some(part1_from_part2) {
+                    // Without points parry computes the manifold afresh. With them it would
+                    // reuse them while the pieces have turned by less than a degree and
+                    // each point has slid less than 1 µm, as a rigid-body engine can
+                    // afford; here that hides a point that comes into range (a blade
+                    // turning about its tip toward the keyway's edge) and keeps a wrong
+                    // manifold for as long as the pose stays. Clearing keeps the buffer
+                    // and the normal that warm-starts GJK; only an unchanged relative pose
+                    // keeps the manifold.
+                    manifold.points.clear();
+                    DefaultQueryDispatcher
+                        .contact_manifold_convex_convex(
+                            &part1_from_part2,
+                            part1.as_ref(),
+                            part2.as_ref(),
+                            None,
+                            None,
+                            prediction,
+                            manifold,
+                        )
+                        .map_err(|_| Error::ContactUnsupported)?;
+                    repair(
+                        &mut self.check,
                         &part1_from_part2,
                         part1.as_ref(),
                         part2.as_ref(),
-                        None,
-                        None,
                         prediction,
                         manifold,
-                    )
-                    .map_err(|_| Error::ContactUnsupported)?;
+                    )?;
+                    *last = Some(part1_from_part2);
+                }
                 let normal = from_parry(world_from_part1.rotation * manifold.local_n1);
                 for p in &manifold.points {
                     if f64::from(p.dist) > self.prediction_mm {
@@ -186,4 +217,187 @@ pub(crate) fn jacobian_row(
     let r = point - origin.coords;
     let rxn = r.cross(n);
     [n.x, n.y, n.z, rxn.x, rxn.y, rxn.z]
+}
+
+/// A manifold deeper than this (mm) has its depth checked against the pieces' geometry.
+const CHECKED_DEPTH_MM: f64 = 1e-3;
+
+/// How much deeper (mm) than the pieces' geometry allows a manifold may claim to be
+/// before it is rejected (f32 contact data on pieces of tens of millimetres).
+const DEPTH_SLACK_MM: f64 = 1e-3;
+
+/// Scratch of the depth check: the two pieces' vertices (in the first piece's frame) and
+/// the candidate separating axes.
+#[derive(Debug, Default)]
+struct DepthCheck {
+    vertices: [Vec<Vector3<f64>>; 2],
+    faces: [Vec<Vector3<f64>>; 2],
+    edges: [Vec<Vector3<f64>>; 2],
+}
+
+impl DepthCheck {
+    /// Loads the pieces' geometry; `false` when a piece is neither a box nor a convex
+    /// polyhedron (nothing to check against).
+    fn load(&mut self, part1_from_part2: &ParryPose, part1: &dyn Shape, part2: &dyn Shape) -> bool {
+        let identity = ParryPose::IDENTITY;
+        for (k, (shape, pose)) in [(part1, &identity), (part2, part1_from_part2)]
+            .into_iter()
+            .enumerate()
+        {
+            let (v, f, e) = (
+                &mut self.vertices[k],
+                &mut self.faces[k],
+                &mut self.edges[k],
+            );
+            v.clear();
+            f.clear();
+            e.clear();
+            let axis = |a: Vec3| from_parry(pose.rotation * a);
+            if let Some(c) = shape.as_cuboid() {
+                let h = c.half_extents;
+                for s in 0..8 {
+                    let sign = |b: usize| if s & b == 0 { -1.0 } else { 1.0 };
+                    let local = Vec3::new(sign(1) * h.x, sign(2) * h.y, sign(4) * h.z);
+                    v.push(from_parry(pose.transform_point(local)));
+                }
+                for a in [Vec3::X, Vec3::Y, Vec3::Z] {
+                    f.push(axis(a));
+                    e.push(axis(a));
+                }
+            } else if let Some(c) = shape.as_convex_polyhedron() {
+                v.extend(
+                    c.points()
+                        .iter()
+                        .map(|p| from_parry(pose.transform_point(*p))),
+                );
+                f.extend(c.faces().iter().map(|face| axis(face.normal)));
+                e.extend(c.edges().iter().map(|edge| axis(edge.dir)));
+            } else {
+                return false;
+            }
+        }
+        true
+    }
+
+    /// Separation of the loaded pieces along the unit axis `n` pointing from the first
+    /// into the second (negative: the overlap along `n`).
+    fn separation(&self, n: &Vector3<f64>) -> f64 {
+        let max1 = self.vertices[0]
+            .iter()
+            .fold(f64::NEG_INFINITY, |m, v| m.max(n.dot(v)));
+        let min2 = self.vertices[1]
+            .iter()
+            .fold(f64::INFINITY, |m, v| m.min(n.dot(v)));
+        min2 - max1
+    }
+
+    /// The largest separation over the separating-axis candidates (both pieces' face
+    /// normals and the cross products of their edges, both signs) and its axis: minus
+    /// an upper bound on the true penetration depth of the two convex pieces (exact for
+    /// polyhedra, by the separating-axis theorem).
+    fn best_axis(&self) -> (f64, Vector3<f64>) {
+        let mut best = (f64::NEG_INFINITY, Vector3::y());
+        let mut consider = |a: Vector3<f64>| {
+            let norm = a.norm();
+            if norm < 1e-6 {
+                return;
+            }
+            for n in [a / norm, -a / norm] {
+                let s = self.separation(&n);
+                if s > best.0 {
+                    best = (s, n);
+                }
+            }
+        };
+        for f in self.faces.iter().flatten() {
+            consider(*f);
+        }
+        for e1 in &self.edges[0] {
+            for e2 in &self.edges[1] {
+                consider(e1.cross(e2));
+            }
+        }
+        best
+    }
+}
+
+/// Checks a penetrating manifold against the pieces' geometry and repairs it.
+///
+/// parry's polyhedron query runs GJK and, when the pieces overlap, EPA in f32. At an
+/// overlap near f32 precision (a key resting on a wall's edge, which is where the solver
+/// leaves contacts) EPA can return a normal that is not the minimal-overlap direction;
+/// parry then clips the features that face each other along that normal (for a blade in
+/// a slot: the far side of the blade against the outside of the wall) and reports points
+/// centimetres deep, which its coherence test then keeps updating while the pose stays.
+/// No point of a correct manifold can be deeper than the pieces' penetration depth, which
+/// the separating-axis theorem bounds from above; a manifold that claims more is cleared
+/// and computed again from scratch, and if that still claims more, rebuilt by clipping
+/// the features along the separating axis itself.
+fn repair(
+    check: &mut DepthCheck,
+    part1_from_part2: &ParryPose,
+    part1: &dyn Shape,
+    part2: &dyn Shape,
+    prediction: f32,
+    manifold: &mut ContactManifold<(), ()>,
+) -> Result<()> {
+    let deepest = |m: &ContactManifold<(), ()>| {
+        m.points
+            .iter()
+            .fold(0.0_f64, |d, p| d.max(-f64::from(p.dist)))
+    };
+    let depth = deepest(manifold);
+    if depth <= CHECKED_DEPTH_MM || !check.load(part1_from_part2, part1, part2) {
+        return Ok(());
+    }
+    let (separation, axis) = check.best_axis();
+    let allowed = -separation + DEPTH_SLACK_MM;
+    if depth <= allowed {
+        return Ok(());
+    }
+    *manifold = ContactManifold::new();
+    DefaultQueryDispatcher
+        .contact_manifold_convex_convex(
+            part1_from_part2,
+            part1,
+            part2,
+            None,
+            None,
+            prediction,
+            manifold,
+        )
+        .map_err(|_| Error::ContactUnsupported)?;
+    if deepest(manifold) <= allowed {
+        return Ok(());
+    }
+    let (Some((pfm1, r1)), Some((pfm2, r2))) = (
+        part1.as_polygonal_feature_map(),
+        part2.as_polygonal_feature_map(),
+    ) else {
+        return Err(Error::ContactUnsupported);
+    };
+    let n1 = Vec3::new(axis.x as f32, axis.y as f32, axis.z as f32);
+    let n2 = part1_from_part2.rotation.inverse() * -n1;
+    let (mut f1, mut f2) = (PolygonalFeature::default(), PolygonalFeature::default());
+    pfm1.local_support_feature(n1, &mut f1);
+    pfm2.local_support_feature(n2, &mut f2);
+    *manifold = ContactManifold::new();
+    PolygonalFeature::contacts(
+        part1_from_part2,
+        &part1_from_part2.inverse(),
+        n1,
+        n2,
+        &f1,
+        &f2,
+        manifold,
+        false,
+    );
+    for p in &mut manifold.points {
+        p.local_p1 += n1 * r1;
+        p.local_p2 += n2 * r2;
+        p.dist -= r1 + r2;
+    }
+    manifold.local_n1 = n1;
+    manifold.local_n2 = n2;
+    Ok(())
 }
