@@ -44,15 +44,13 @@ fn from_parry(v: Vec3) -> Vector3<f64> {
 /// Finds the contacts of a held compound against a fixed compound. Each pair of convex
 /// pieces keeps its parry manifold between calls (its point buffer and the warm start of
 /// the convex-convex query, never its points: every query computes them afresh), and the
-/// fixture's BVH (built with the compound) culls the pairs, so a query in steady state
-/// allocates nothing. A manifold deeper than the pieces' geometry allows is repaired (see
+/// fixture's BVH (built with the compound) culls the pairs; what a query allocates is
+/// parry's EPA for touching pieces. A manifold deeper than the pieces' geometry allows is repaired (see
 /// [`repair`]).
 pub struct ContactFinder {
     prediction_mm: f64,
     /// One manifold per (object piece, fixture piece), row-major by object piece.
     manifolds: Vec<ContactManifold<(), ()>>,
-    /// The relative pose (object piece from fixture piece) each manifold was computed at.
-    last_poses: Vec<Option<ParryPose>>,
     /// Piece counts `(object, fixture)` the manifolds were laid out for.
     layout: (usize, usize),
     /// Scratch of the depth check ([`ContactFinder::repair`]).
@@ -80,7 +78,6 @@ impl ContactFinder {
         Ok(Self {
             prediction_mm,
             manifolds: Vec::new(),
-            last_poses: Vec::new(),
             layout: (0, 0),
             check: DepthCheck::default(),
         })
@@ -108,8 +105,6 @@ impl ContactFinder {
             self.manifolds.clear();
             self.manifolds
                 .resize_with(layout.0 * layout.1, ContactManifold::new);
-            self.last_poses.clear();
-            self.last_poses.resize(layout.0 * layout.1, None);
             self.layout = layout;
         }
         let pose1 = to_parry(world_from_object);
@@ -127,38 +122,33 @@ impl ContactFinder {
                 };
                 let manifold = &mut self.manifolds[i * layout.1 + j];
                 let part1_from_part2 = fixture_from_part1.inv_mul(part_pos2);
-                let last = &mut self.last_poses[i * layout.1 + j];
-                if *last != Some(part1_from_part2) {
-                    // Without points parry computes the manifold afresh. With them it would
-                    // reuse them while the pieces have turned by less than a degree and
-                    // each point has slid less than 1 µm, as a rigid-body engine can
-                    // afford; here that hides a point that comes into range (a blade
-                    // turning about its tip toward the keyway's edge) and keeps a wrong
-                    // manifold for as long as the pose stays. Clearing keeps the buffer
-                    // and the normal that warm-starts GJK; only an unchanged relative pose
-                    // keeps the manifold.
-                    manifold.points.clear();
-                    DefaultQueryDispatcher
-                        .contact_manifold_convex_convex(
-                            &part1_from_part2,
-                            part1.as_ref(),
-                            part2.as_ref(),
-                            None,
-                            None,
-                            prediction,
-                            manifold,
-                        )
-                        .map_err(|_| Error::ContactUnsupported)?;
-                    repair(
-                        &mut self.check,
+                // Marked deformed, parry computes the manifold afresh. Otherwise it would
+                // reuse its points while the pieces have turned by less than a degree and
+                // each point has slid less than 1 µm, as a rigid-body engine can
+                // afford; here that hides a point that comes into range (a blade
+                // turning about its tip toward the keyway's edge) and keeps a wrong
+                // manifold for as long as the pose stays. The normal that warm-starts GJK
+                // is kept.
+                manifold.mark_shapes_deformed();
+                DefaultQueryDispatcher
+                    .contact_manifold_convex_convex(
                         &part1_from_part2,
                         part1.as_ref(),
                         part2.as_ref(),
+                        None,
+                        None,
                         prediction,
                         manifold,
-                    )?;
-                    *last = Some(part1_from_part2);
-                }
+                    )
+                    .map_err(|_| Error::ContactUnsupported)?;
+                repair(
+                    &mut self.check,
+                    &part1_from_part2,
+                    part1.as_ref(),
+                    part2.as_ref(),
+                    prediction,
+                    manifold,
+                )?;
                 let normal = from_parry(world_from_part1.rotation * manifold.local_n1);
                 for p in &manifold.points {
                     if f64::from(p.dist) > self.prediction_mm {
