@@ -11,8 +11,15 @@
 use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
 use parry3d::bounding_volume::BoundingVolume;
 use parry3d::math::{Pose as ParryPose, Rot3, Vec3};
-use parry3d::query::{ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher};
-use parry3d::shape::{Compound, PolygonalFeature, Shape};
+use parry3d::query::details::contact_manifold_cuboid_cuboid;
+use parry3d::query::epa::EPA;
+use parry3d::query::gjk::{self, CsoPoint, GJKResult, VoronoiSimplex};
+use parry3d::query::{
+    ContactManifold, DefaultQueryDispatcher, PersistentQueryDispatcher, TrackedContact,
+};
+use parry3d::shape::{
+    Compound, PackedFeatureId, PolygonalFeature, PolygonalFeatureMap, Shape, ShapeType,
+};
 
 use super::{Error, Result};
 
@@ -44,17 +51,19 @@ fn from_parry(v: Vec3) -> Vector3<f64> {
 /// Finds the contacts of a held compound against a fixed compound. Each pair of convex
 /// pieces keeps its parry manifold between calls (its point buffer and the warm start of
 /// the convex-convex query, never its points: every query computes them afresh), and the
-/// fixture's BVH (built with the compound) culls the pairs; what a query allocates is
-/// parry's EPA for touching pieces. A manifold deeper than the pieces' geometry allows is repaired (see
-/// [`repair`]).
+/// fixture's BVH (built with the compound) culls the pairs. EPA's buffers are kept too, so
+/// once the buffers have grown to the contact set a query allocates nothing. A manifold
+/// deeper than the pieces' geometry allows is repaired (see [`repair`]).
 pub struct ContactFinder {
     prediction_mm: f64,
     /// One manifold per (object piece, fixture piece), row-major by object piece.
     manifolds: Vec<ContactManifold<(), ()>>,
     /// Piece counts `(object, fixture)` the manifolds were laid out for.
     layout: (usize, usize),
-    /// Scratch of the depth check ([`ContactFinder::repair`]).
+    /// Scratch of the depth check ([`repair`]).
     check: DepthCheck,
+    /// Scratch of the convex-convex queries ([`manifold_afresh`]).
+    scratch: QueryScratch,
 }
 
 impl std::fmt::Debug for ContactFinder {
@@ -80,6 +89,7 @@ impl ContactFinder {
             manifolds: Vec::new(),
             layout: (0, 0),
             check: DepthCheck::default(),
+            scratch: QueryScratch::default(),
         })
     }
 
@@ -122,27 +132,17 @@ impl ContactFinder {
                 };
                 let manifold = &mut self.manifolds[i * layout.1 + j];
                 let part1_from_part2 = fixture_from_part1.inv_mul(part_pos2);
-                // Marked deformed, parry computes the manifold afresh. Otherwise it would
-                // reuse its points while the pieces have turned by less than a degree and
-                // each point has slid less than 1 µm, as a rigid-body engine can
-                // afford; here that hides a point that comes into range (a blade
-                // turning about its tip toward the keyway's edge) and keeps a wrong
-                // manifold for as long as the pose stays. The normal that warm-starts GJK
-                // is kept.
-                manifold.mark_shapes_deformed();
-                DefaultQueryDispatcher
-                    .contact_manifold_convex_convex(
-                        &part1_from_part2,
-                        part1.as_ref(),
-                        part2.as_ref(),
-                        None,
-                        None,
-                        prediction,
-                        manifold,
-                    )
-                    .map_err(|_| Error::ContactUnsupported)?;
+                manifold_afresh(
+                    &mut self.scratch,
+                    &part1_from_part2,
+                    part1.as_ref(),
+                    part2.as_ref(),
+                    prediction,
+                    manifold,
+                )?;
                 repair(
                     &mut self.check,
+                    &mut self.scratch,
                     &part1_from_part2,
                     part1.as_ref(),
                     part2.as_ref(),
@@ -325,6 +325,7 @@ impl DepthCheck {
 /// the features along the separating axis itself.
 fn repair(
     check: &mut DepthCheck,
+    scratch: &mut QueryScratch,
     part1_from_part2: &ParryPose,
     part1: &dyn Shape,
     part2: &dyn Shape,
@@ -345,18 +346,16 @@ fn repair(
     if depth <= allowed {
         return Ok(());
     }
-    *manifold = ContactManifold::new();
-    DefaultQueryDispatcher
-        .contact_manifold_convex_convex(
-            part1_from_part2,
-            part1,
-            part2,
-            None,
-            None,
-            prediction,
-            manifold,
-        )
-        .map_err(|_| Error::ContactUnsupported)?;
+    // From scratch: without the warm start, GJK starts along the pieces' offset.
+    manifold.local_n1 = Vec3::ZERO;
+    manifold_afresh(
+        scratch,
+        part1_from_part2,
+        part1,
+        part2,
+        prediction,
+        manifold,
+    )?;
     if deepest(manifold) <= allowed {
         return Ok(());
     }
@@ -371,7 +370,7 @@ fn repair(
     let (mut f1, mut f2) = (PolygonalFeature::default(), PolygonalFeature::default());
     pfm1.local_support_feature(n1, &mut f1);
     pfm2.local_support_feature(n2, &mut f2);
-    *manifold = ContactManifold::new();
+    manifold.clear();
     PolygonalFeature::contacts(
         part1_from_part2,
         &part1_from_part2.inverse(),
@@ -390,4 +389,138 @@ fn repair(
     manifold.local_n1 = n1;
     manifold.local_n2 = n2;
     Ok(())
+}
+
+/// EPA's buffers, kept between queries (GJK's simplex is a fixed-size value, made fresh
+/// for each query as parry does).
+#[derive(Default)]
+struct QueryScratch {
+    epa: EPA,
+}
+
+/// parry's convex-convex contact manifold (what
+/// `DefaultQueryDispatcher::contact_manifold_convex_convex` computes), always from the
+/// current pose and allocation-free for the boxes and convex polyhedra the worlds are
+/// built of.
+///
+/// The points are cleared first, so parry's coherence never reuses them: it would keep
+/// them while the pieces have turned by less than a degree and each point has slid less
+/// than 1 µm, as a rigid-body engine can afford; here that hides a point that comes into
+/// range (a blade turning about its tip toward the keyway's edge) and keeps a wrong
+/// manifold for as long as the pose stays. The manifold's normal warm-starts GJK. Where
+/// parry's polyhedron query creates an EPA per overlapping pair and copies the old points
+/// (to carry solver data this finder has none of), this one reuses `scratch`; the
+/// arithmetic is parry's, step for step. Other shape pairs go to parry's dispatcher.
+fn manifold_afresh(
+    scratch: &mut QueryScratch,
+    part1_from_part2: &ParryPose,
+    part1: &dyn Shape,
+    part2: &dyn Shape,
+    prediction: f32,
+    manifold: &mut ContactManifold<(), ()>,
+) -> Result<()> {
+    manifold.clear();
+    if let (Some(c1), Some(c2)) = (part1.as_cuboid(), part2.as_cuboid()) {
+        contact_manifold_cuboid_cuboid(part1_from_part2, c1, c2, prediction, manifold);
+        return Ok(());
+    }
+    let polyhedral = |s: &dyn Shape| {
+        matches!(
+            s.shape_type(),
+            ShapeType::Cuboid | ShapeType::ConvexPolyhedron
+        )
+    };
+    let pfms = (
+        part1.as_polygonal_feature_map(),
+        part2.as_polygonal_feature_map(),
+    );
+    let (true, true, Some((pfm1, r1)), Some((pfm2, r2))) =
+        (polyhedral(part1), polyhedral(part2), pfms.0, pfms.1)
+    else {
+        return DefaultQueryDispatcher
+            .contact_manifold_convex_convex(
+                part1_from_part2,
+                part1,
+                part2,
+                None,
+                None,
+                prediction,
+                manifold,
+            )
+            .map_err(|_| Error::ContactUnsupported);
+    };
+    pfm_pfm(
+        scratch,
+        part1_from_part2,
+        pfm1,
+        r1,
+        pfm2,
+        r2,
+        prediction,
+        manifold,
+    );
+    Ok(())
+}
+
+/// parry's `contact_manifold_pfm_pfm` without normal constraints, coherence or contact
+/// matching, on `scratch`.
+#[allow(clippy::too_many_arguments)]
+fn pfm_pfm(
+    scratch: &mut QueryScratch,
+    pos12: &ParryPose,
+    pfm1: &dyn PolygonalFeatureMap,
+    r1: f32,
+    pfm2: &dyn PolygonalFeatureMap,
+    r2: f32,
+    prediction: f32,
+    manifold: &mut ContactManifold<(), ()>,
+) {
+    let dir = manifold
+        .local_n1
+        .try_normalize()
+        .or_else(|| pos12.translation.try_normalize())
+        .unwrap_or(Vec3::X);
+    let simplex = &mut VoronoiSimplex::new();
+    simplex.reset(CsoPoint::from_shapes(pos12, pfm1, pfm2, dir));
+    let mut result = gjk::closest_points(pos12, pfm1, pfm2, prediction + r1 + r2, true, simplex);
+    if result == GJKResult::Intersection {
+        result = match scratch.epa.closest_points(pos12, pfm1, pfm2, simplex) {
+            Some((p1, p2_1, n)) => GJKResult::ClosestPoints(p1, p2_1, n),
+            None => GJKResult::NoIntersection(Vec3::X),
+        };
+    }
+    match result {
+        GJKResult::ClosestPoints(p1, p2_1, n1) => {
+            let n2 = pos12.rotation.inverse() * -n1;
+            let p2 = pos12.inverse_transform_point(p2_1);
+            let (mut f1, mut f2) = (PolygonalFeature::default(), PolygonalFeature::default());
+            pfm1.local_support_feature_toward(n1, p1, &mut f1);
+            pfm2.local_support_feature_toward(n2, p2, &mut f2);
+            PolygonalFeature::contacts(pos12, &pos12.inverse(), n1, n2, &f1, &f2, manifold, false);
+            manifold.points.push(TrackedContact::new(
+                p1,
+                p2,
+                PackedFeatureId::UNKNOWN,
+                PackedFeatureId::UNKNOWN,
+                (p2_1 - p1).dot(n1),
+            ));
+            if r1 != 0.0 || r2 != 0.0 {
+                for p in &mut manifold.points {
+                    p.local_p1 += n1 * r1;
+                    p.local_p2 += n2 * r2;
+                    p.dist -= r1 + r2;
+                }
+            }
+            manifold.local_n1 = n1;
+            manifold.local_n2 = n2;
+        }
+        GJKResult::NoIntersection(n1) => {
+            manifold.local_n1 = n1;
+            manifold.local_n2 = Vec3::ZERO;
+        }
+        GJKResult::Intersection | GJKResult::Proximity(_) => {
+            manifold.local_n1 = Vec3::ZERO;
+            manifold.local_n2 = Vec3::ZERO;
+        }
+    }
 }
