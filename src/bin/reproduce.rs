@@ -24,6 +24,9 @@ use serde::Serialize;
 /// their own binaries (`ttcdist-trajectory --help`, ...). Exits 1 when an experiment
 /// failed or measured nothing (the summary says which).
 ///
+/// An experiment too long for a default run (`--list` marks it) is listed in the summary
+/// as not run; `--only NAME` or `--all` runs it with its defaults, `--quick` runs it quick.
+///
 /// --quick: Small settings (each experiment's `--quick`): a smoke run in minutes.
 #[derive(Parser, Debug)]
 #[command(name = "reproduce", version, about, long_about, after_help = cli::AFTER_HELP)]
@@ -33,6 +36,9 @@ struct Args {
     /// Run only the experiments whose name contains this (repeatable).
     #[arg(long)]
     only: Vec<String>,
+    /// Also run the experiments too long for a default run (`--list` marks them).
+    #[arg(long)]
+    all: bool,
     /// List the experiments and exit.
     #[arg(long)]
     list: bool,
@@ -45,6 +51,8 @@ struct ExperimentOutcome {
     seconds: f64,
     /// `None` when it ran; the error otherwise.
     error: Option<String>,
+    /// Why it was left out of this run (too long for a default run), if it was.
+    skipped: Option<&'static str>,
     headlines: Vec<Headline>,
 }
 
@@ -73,7 +81,13 @@ fn run() -> Result<()> {
     let args = Args::parse();
     if args.list {
         for e in ALL {
-            println!("{:<22} {}", e.name, e.reproduces);
+            match e.long {
+                None => println!("{:<22} {}", e.name, e.reproduces),
+                Some(why) => println!(
+                    "{:<22} {} [long: not in the default run; {why}]",
+                    e.name, e.reproduces
+                ),
+            }
         }
         return Ok(());
     }
@@ -90,6 +104,22 @@ fn run() -> Result<()> {
     let out = args.run.out.prepare_or("results")?;
     let mut outcomes = Vec::new();
     for e in selected {
+        // Named with --only, or --all, or quick: runs. Otherwise a long one is left out.
+        if let (Some(why), false) = (e.long, args.all || args.run.quick || !args.only.is_empty()) {
+            eprintln!(
+                "== {} left out: {why}; `reproduce --only {}` runs it",
+                e.name, e.name
+            );
+            outcomes.push(ExperimentOutcome {
+                name: e.name,
+                reproduces: e.reproduces,
+                seconds: 0.0,
+                error: None,
+                skipped: Some(why),
+                headlines: Vec::new(),
+            });
+            continue;
+        }
         eprintln!("== {} ({})", e.name, e.reproduces);
         let settings = Settings {
             quick: args.run.quick,
@@ -112,6 +142,7 @@ fn run() -> Result<()> {
             reproduces: e.reproduces,
             seconds,
             error,
+            skipped: None,
             headlines,
         });
     }
@@ -131,6 +162,16 @@ fn run() -> Result<()> {
     for o in &outcomes {
         if let Some(err) = &o.error {
             table.row([o.name.to_string(), format!("not run: {err}")]);
+            continue;
+        }
+        if o.skipped.is_some() {
+            table.row([
+                o.name.to_string(),
+                format!(
+                    "not in the default run (long): `reproduce --only {}`",
+                    o.name
+                ),
+            ]);
             continue;
         }
         for h in &o.headlines {
@@ -188,7 +229,10 @@ fn run() -> Result<()> {
     let failed: Vec<&str> = summary
         .experiments
         .iter()
-        .filter(|o| o.error.is_some() || o.headlines.iter().all(|h| h.ours.is_none()))
+        .filter(|o| {
+            o.skipped.is_none()
+                && (o.error.is_some() || o.headlines.iter().all(|h| h.ours.is_none()))
+        })
         .map(|o| o.name)
         .collect();
     if !failed.is_empty() {
