@@ -53,7 +53,7 @@ fn from_parry(v: Vec3) -> Vector3<f64> {
 /// the convex-convex query, never its points: every query computes them afresh), and the
 /// fixture's BVH (built with the compound) culls the pairs. EPA's buffers are kept too, so
 /// once the buffers have grown to the contact set a query allocates nothing. A manifold
-/// deeper than the pieces' geometry allows is repaired (see [`repair`]).
+/// deeper than the pieces' separating-axis bound allows is recomputed or rebuilt.
 pub struct ContactFinder {
     prediction_mm: f64,
     /// One manifold per (object piece, fixture piece), row-major by object piece.
