@@ -49,6 +49,19 @@ fn main() {
         }
         _ => {}
     }
+    // Diagnosis: the consumer IMU without some of its scale-factor and misalignment
+    // errors, NO_SCALE=all|gyro_scale|gyro_mis|accel.
+    let no_scale = std::env::var("NO_SCALE").unwrap_or_default();
+    if no_scale == "all" || no_scale == "gyro_scale" {
+        config.imu.errors.gyro_scale = Vector3::zeros();
+    }
+    if no_scale == "all" || no_scale == "gyro_mis" {
+        config.imu.errors.gyro_misalignment_rad = Vector3::zeros();
+    }
+    if no_scale == "all" || no_scale == "accel" {
+        config.imu.errors.accel_scale = Vector3::zeros();
+        config.imu.errors.accel_misalignment_rad = Vector3::zeros();
+    }
     if !slant {
         config.max_slant_rad = 0.0;
     }
@@ -95,10 +108,28 @@ fn main() {
         let mut rel_sq = 0.0;
         let mut last_bias = None;
         let mut count = 0usize;
+        // ORACLE=gyro|accel|both: subtract the simulator's true turn-on biases from the
+        // samples (diagnosis: what error each bias alone leaves).
+        let oracle = std::env::var("ORACLE").unwrap_or_default();
+        let (obg, oba) = seq.initial_imu_biases();
+        let obg = if oracle == "gyro" || oracle == "both" {
+            obg
+        } else {
+            Vector3::zeros()
+        };
+        let oba = if oracle == "accel" || oracle == "both" {
+            oba
+        } else {
+            Vector3::zeros()
+        };
         for e in seq.events().unwrap() {
             match e {
-                Event::Gyro { t_s, gyro_rps } => est.push_gyro(t_s, gyro_rps).unwrap(),
-                Event::Accel { t_s, accel_mps2 } => est.push_accel(t_s, accel_mps2).unwrap(),
+                Event::Gyro { t_s, gyro_rps } => est
+                    .push_gyro(t_s, (Vector3::from(gyro_rps) - obg).into())
+                    .unwrap(),
+                Event::Accel { t_s, accel_mps2 } => est
+                    .push_accel(t_s, (Vector3::from(accel_mps2) - oba).into())
+                    .unwrap(),
                 Event::Frame { index: 0, .. } => {}
                 Event::Frame { t_s, .. } => {
                     let pose = seq.world_from_camera(t_s);

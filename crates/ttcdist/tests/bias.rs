@@ -150,6 +150,7 @@ fn translating_window(amplitude_m: f64) -> (Vec<Sample>, f64) {
                 q: [q.x, q.y, q.z],
                 a: [a.x, a.y, a.z],
                 r: Matrix3::identity(),
+                lag: [0.0; 6],
             }
         })
         .collect();

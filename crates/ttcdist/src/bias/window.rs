@@ -105,6 +105,11 @@ pub struct Sample {
     pub a: [f64; 3],
     /// `R` = fixed_from_camera.
     pub r: Matrix3<f64>,
+    /// The reference correction (gyro then accelerometer, camera frame) minus the one
+    /// applied when this sample was formed: zero when the corrections did not change
+    /// within the window. The residual bias at this sample is `delta + lag`, and the
+    /// solve's `delta` is relative to the reference (the caller's latest correction).
+    pub lag: [f64; 6],
 }
 
 /// Reusable buffers of the joint solve (no allocation per solve).
@@ -116,6 +121,9 @@ pub struct JointSolver {
     jam: Vec<[f64; 9]>,
     jr: Vec<[f64; 9]>,
     ja: Vec<[f64; 3]>,
+    /// The known part of the residual from the samples' `lag`: `int R lag_g` (3),
+    /// `J{[a]x int R lag_g}` (3), `J{R lag_a}` (3).
+    known: Vec<[f64; 9]>,
     series: Vec<f64>,
     out: Vec<f64>,
 }
@@ -128,6 +136,7 @@ impl JointSolver {
             jam: vec![[0.0; 9]; n],
             jr: vec![[0.0; 9]; n],
             ja: vec![[0.0; 3]; n],
+            known: vec![[0.0; 9]; n],
             series: vec![0.0; n],
             out: vec![0.0; n],
         }
@@ -198,6 +207,51 @@ impl JointSolver {
                 self.ja[k][i] = self.out[k];
             }
         }
+        // The known drift from corrections that changed within the window (`lag`):
+        // eps_known = int R lag_g enters like `M dw`, `R lag_a` like `R da`.
+        let lagged = samples
+            .iter()
+            .any(|s| s.lag.iter().any(|v| *v != 0.0));
+        if lagged {
+            for i in 0..3 {
+                let f = |k: usize| {
+                    let (r, l) = (&samples[k].r, &samples[k].lag);
+                    r[(i, 0)] * l[0] + r[(i, 1)] * l[1] + r[(i, 2)] * l[2]
+                };
+                self.integrate(f, n, h_s, false);
+                for k in 0..n {
+                    self.known[k][i] = self.out[k];
+                }
+                let f = |k: usize| {
+                    let (r, l) = (&samples[k].r, &samples[k].lag);
+                    r[(i, 0)] * l[3] + r[(i, 1)] * l[4] + r[(i, 2)] * l[5]
+                };
+                self.integrate(f, n, h_s, true);
+                for k in 0..n {
+                    self.known[k][6 + i] = self.out[k];
+                }
+            }
+            for i in 0..3 {
+                let (j, l) = ((i + 1) % 3, (i + 2) % 3);
+                let known = &self.known;
+                // (a x eps_known)_i
+                let f = |k: usize| {
+                    let a = samples[k].a;
+                    a[j] * known[k][l] - a[l] * known[k][j]
+                };
+                for k in 0..n {
+                    self.series[k] = f(k);
+                }
+                if double_integral_into(&self.series[..n], h_s, &mut self.out[..n]).is_err() {
+                    return None;
+                }
+                for k in 0..n {
+                    self.known[k][3 + i] = self.out[k];
+                }
+            }
+        } else {
+            self.known[..n].fill([0.0; 9]);
+        }
         // Normal equations, row by row.
         let mut ata = SMatrix::<f64, UNKNOWNS, UNKNOWNS>::zeros();
         let mut atb = SVector::<f64, UNKNOWNS>::zeros();
@@ -220,7 +274,10 @@ impl JointSolver {
                     row[W0 + j] = z0_hat * qm + self.jam[k][3 * i + j];
                     row[A0 + j] = -self.jr[k][3 * i + j];
                 }
-                let b = -self.ja[k][i];
+                let mk = &self.known[k];
+                let (j, l) = ((i + 1) % 3, (i + 2) % 3);
+                let q_x_mk = q[j] * mk[l] - q[l] * mk[j];
+                let b = -self.ja[k][i] - z0_hat * q_x_mk - mk[3 + i] + mk[6 + i];
                 ata.ger(1.0, &row, &row, 1.0);
                 atb.axpy(b, &row, 1.0);
                 bb += b * b;

@@ -636,8 +636,13 @@ impl Estimator {
         let first = self.grid.buf[0];
         let (c0, p0) = (self.centre0, first.phi[2]);
         state.samples.clear();
-        let mut used = SVector::<f64, 6>::zeros();
+        // The reference: the corrections in use now (those of the window's last sample).
+        let reference = self.grid.buf[self.grid.len() - 1].used;
         for g in &self.grid.buf {
+            let mut lag = [0.0; 6];
+            for (j, v) in lag.iter_mut().enumerate() {
+                *v = reference[j] - g.used[j];
+            }
             state.samples.push(Sample {
                 q: [
                     (g.phi[0] + c0[0]) / p0,
@@ -646,10 +651,10 @@ impl Estimator {
                 ],
                 a: g.a,
                 r: g.r,
+                lag,
             });
-            used += SVector::<f64, 6>::from(g.used);
         }
-        used /= self.grid.len().max(1) as f64;
+        let used = SVector::<f64, 6>::from(reference);
         let bounds = Bounds {
             gyro_std_rps: self.params.bias_params.max_std_gyro_rps,
             accel_std_mps2: self.params.bias_params.max_std_accel_mps2,
