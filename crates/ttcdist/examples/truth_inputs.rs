@@ -18,6 +18,7 @@ use embodied_sim::ImuNoise;
 use embodied_sim::worlds::ttc::{Event, ImuVariant, SequenceConfig, TtcSequence, table_2_1};
 use lk_tracker::Status;
 use nalgebra::{Matrix3, Vector3};
+use std::time::{Duration, Instant};
 use ttcdist::{Estimator, PhiSlant, PipelineParams};
 
 fn main() {
@@ -80,11 +81,17 @@ fn main() {
         ..PipelineParams::default()
     };
     let mut params = params;
-    if std::env::var_os("ACCEL_BIAS").is_some() {
-        params.bias_params.accel = true;
+    if let Ok(v) = std::env::var("ACCEL_BIAS") {
+        params.bias_params.accel = v != "0";
     }
     if std::env::var_os("REFRAME").is_some() {
         params.bias_params.reframe = true;
+    }
+    if let Some(v) = std::env::var_os("FORGET_S") {
+        params.bias_params.forget_s = v.to_string_lossy().parse().unwrap();
+    }
+    if std::env::var("CONSTRAINT").is_ok_and(|v| v == "tau") {
+        params.constraint = ttcdist::Constraint::Tau;
     }
     if let Some(v) = std::env::var_os("INFO_SCALE") {
         params.bias_params.information_scale = v.to_string_lossy().parse().unwrap();
@@ -92,6 +99,9 @@ fn main() {
     println!("seed {seed}, imu noisy {noisy}, slant {slant}, params {params:?}");
     let dump = std::env::var_os("TRUTH_DUMP").is_some();
     let mut sum = 0.0;
+    // Time spent in the estimator's push_* calls (the truth construction excluded).
+    let mut busy = Duration::ZERO;
+    let mut frames = 0usize;
     for spec in table_2_1(seed) {
         let seq = TtcSequence::new(spec, config).unwrap();
         let r0 = seq.world_from_camera(0.0).rotation;
@@ -124,12 +134,18 @@ fn main() {
         };
         for e in seq.events().unwrap() {
             match e {
-                Event::Gyro { t_s, gyro_rps } => est
-                    .push_gyro(t_s, (Vector3::from(gyro_rps) - obg).into())
-                    .unwrap(),
-                Event::Accel { t_s, accel_mps2 } => est
-                    .push_accel(t_s, (Vector3::from(accel_mps2) - oba).into())
-                    .unwrap(),
+                Event::Gyro { t_s, gyro_rps } => {
+                    let clock = Instant::now();
+                    est.push_gyro(t_s, (Vector3::from(gyro_rps) - obg).into())
+                        .unwrap();
+                    busy += clock.elapsed();
+                }
+                Event::Accel { t_s, accel_mps2 } => {
+                    let clock = Instant::now();
+                    est.push_accel(t_s, (Vector3::from(accel_mps2) - oba).into())
+                        .unwrap();
+                    busy += clock.elapsed();
+                }
                 Event::Frame { index: 0, .. } => {}
                 Event::Frame { t_s, .. } => {
                     let pose = seq.world_from_camera(t_s);
@@ -151,7 +167,10 @@ fn main() {
                         }
                         a[i][2] = f[i] - a[i][0] * x0[0] - a[i][1] * x0[1];
                     }
+                    let clock = Instant::now();
                     let out = est.push_affine(t_s, &a, Status::Converged).unwrap();
+                    busy += clock.elapsed();
+                    frames += 1;
                     last_bias = out.imu_bias;
                     let z_true = target.z - c.z;
                     if let Some(z) = out.depth {
@@ -213,4 +232,9 @@ fn main() {
         );
     }
     println!("mean ATE {:.2} cm", sum / 10.0);
+    println!(
+        "estimator: {frames} frames in {:.3} s of push_* calls, {:.0} frames/s (IMU samples included)",
+        busy.as_secs_f64(),
+        frames as f64 / busy.as_secs_f64()
+    );
 }

@@ -2,8 +2,9 @@
 //! frame that the gyro bias caused before it was known.
 //!
 //! State: the six biases `b = (b_g, b_a)` (camera axes) and their information `L`. A
-//! window solved while the corrections `b_used` (mean over its samples) were applied
-//! measures `b_used + delta` with information `kappa S` ([`WindowBias`]), where
+//! window solved relative to the corrections `b_used` in use at its end (the samples
+//! formed under earlier corrections carry the difference as a known `lag`,
+//! [`super::window::Sample`]) measures `b_used + delta` with information `kappa S` ([`WindowBias`]), where
 //! `kappa = solve interval / window length` discounts the overlap of successive windows
 //! (each sample is in `1 / kappa` of them). Between updates the information decays
 //! towards the prior, `L <- f L + (1 - f) L0`, `f = exp(-dt / forget_s)`, since the biases
@@ -99,8 +100,8 @@ impl BiasFilter {
         Vector3::new(self.b[3], self.b[4], self.b[5])
     }
 
-    /// Fuses one window solved at `t_s` while `used` (gyro then accelerometer, mean over
-    /// the window) were applied; `kappa` is the solve interval over the window length.
+    /// Fuses one window solved at `t_s` relative to `used` (gyro then accelerometer, the
+    /// corrections at the window's end); `kappa` is the solve interval over the window length.
     pub fn update(&mut self, t_s: f64, window: &WindowBias, used: &SVector<f64, 6>, kappa: f64) {
         let f = match self.last_t {
             Some(t) => (-(t_s - t).max(0.0) / self.params.forget_s).exp(),
