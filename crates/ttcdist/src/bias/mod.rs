@@ -59,7 +59,8 @@ pub struct BiasParams {
     /// camera orientation at the first frame as a correct gyro would have integrated
     /// it): removes the rotation drift accumulated while the estimate converged.
     pub reframe: bool,
-    /// Estimate the accelerometer bias too (else only the gyro's): on.
+    /// Estimate the accelerometer bias too (else only the gyro's): off (its estimates
+    /// are biased on a noise-free sequence, `docs/ttcdist.md`, "IMU biases").
     pub accel: bool,
     /// Factor on each window's information before fusion: 1. Below 1 for residuals
     /// correlated in time (the windows' deviations assume white residuals).
@@ -76,7 +77,7 @@ impl Default for BiasParams {
             max_std_gyro_rps: 0.05_f64.to_radians(),
             max_std_accel_mps2: 0.05,
             reframe: false,
-            accel: true,
+            accel: false,
             information_scale: 1.0,
         }
     }
