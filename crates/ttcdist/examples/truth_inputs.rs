@@ -194,6 +194,44 @@ fn main() {
                 }
             }
         }
+        if std::env::var_os("MOTION_STATS").is_some() {
+            // What excites the heading gyro bias: depth change and rotation, RMS over the
+            // sequence, and the camera's rotation rate RMS per camera axis.
+            let (mut zs, mut rs, mut ws) = (Vec::new(), Vec::new(), [0.0f64; 3]);
+            let steps = (seq.spec().duration_s * 100.0) as usize;
+            for k in 0..steps {
+                let t = k as f64 / 100.0;
+                let pose = seq.world_from_camera(t);
+                let c = r0.inverse_transform_vector(&(pose.translation.vector - c0));
+                zs.push(target.z - c.z);
+                let rel = r0.inverse() * pose.rotation;
+                rs.push(rel.scaled_axis());
+                let next = seq.world_from_camera(t + 0.01).rotation;
+                let w = (pose.rotation.inverse() * next).scaled_axis() / 0.01;
+                for i in 0..3 {
+                    ws[i] += w[i] * w[i];
+                }
+            }
+            let n = zs.len() as f64;
+            let zm = zs.iter().sum::<f64>() / n;
+            let zsd = (zs.iter().map(|z| (z - zm).powi(2)).sum::<f64>() / n).sqrt();
+            let rm = rs.iter().fold(Vector3::zeros(), |a, r| a + r) / n;
+            let rsd = rs
+                .iter()
+                .fold(Vector3::zeros(), |a, r| a + (r - rm).component_mul(&(r - rm)))
+                .map(|v| (v / n).sqrt());
+            println!(
+                "  motion: depth mean {zm:.3} m sd {:.1} cm; rotation sd (first camera x y z) {:.3} {:.3} {:.3} rad; rate rms (camera) {:.3} {:.3} {:.3} rad/s; gravity in first camera {:?}",
+                100.0 * zsd,
+                rsd.x,
+                rsd.y,
+                rsd.z,
+                (ws[0] / n).sqrt(),
+                (ws[1] / n).sqrt(),
+                (ws[2] / n).sqrt(),
+                r0.inverse_transform_vector(&Vector3::z()).map(|v| (v * 100.0).round() / 100.0).as_slice()
+            );
+        }
         let (bg, ba) = seq.initial_imu_biases();
         if std::env::var_os("BIAS_DEBUG").is_some() {
             println!("  {last_bias:?}");
