@@ -218,7 +218,9 @@ fn main() {
             let rm = rs.iter().fold(Vector3::zeros(), |a, r| a + r) / n;
             let rsd = rs
                 .iter()
-                .fold(Vector3::zeros(), |a, r| a + (r - rm).component_mul(&(r - rm)))
+                .fold(Vector3::zeros(), |a, r| {
+                    a + (r - rm).component_mul(&(r - rm))
+                })
                 .map(|v| (v / n).sqrt());
             println!(
                 "  motion: depth mean {zm:.3} m sd {:.1} cm; rotation sd (first camera x y z) {:.3} {:.3} {:.3} rad; rate rms (camera) {:.3} {:.3} {:.3} rad/s; gravity in first camera {:?}",
@@ -229,7 +231,9 @@ fn main() {
                 (ws[0] / n).sqrt(),
                 (ws[1] / n).sqrt(),
                 (ws[2] / n).sqrt(),
-                r0.inverse_transform_vector(&Vector3::z()).map(|v| (v * 100.0).round() / 100.0).as_slice()
+                r0.inverse_transform_vector(&Vector3::z())
+                    .map(|v| (v * 100.0).round() / 100.0)
+                    .as_slice()
             );
         }
         let (bg, ba) = seq.initial_imu_biases();

@@ -59,8 +59,11 @@ pub struct BiasParams {
     /// camera orientation at the first frame as a correct gyro would have integrated
     /// it): removes the rotation drift accumulated while the estimate converged.
     pub reframe: bool,
-    /// Estimate the accelerometer bias too (else only the gyro's): off (its estimates
-    /// are biased on a noise-free sequence, `docs/ttcdist.md`, "IMU biases").
+    /// Estimate the accelerometer bias too (else only the gyro's): off. With it on the
+    /// accelerometer estimates follow the heading gyro bias's error (the two are
+    /// correlated through the rotation that fixation ties to the lateral motion) and
+    /// are reported as observed with too small a deviation, so `tests/bias.rs` fails;
+    /// figures in `docs/results/ttcdist/2026-12-22-consumer-imu.md`.
     pub accel: bool,
     /// Factor on each window's information before fusion: 1. Below 1 for residuals
     /// correlated in time (the windows' deviations assume white residuals).

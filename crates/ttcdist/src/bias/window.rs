@@ -22,6 +22,14 @@
 //! only through the rotation within the window (`J{R - R(0)}`; without rotation it is
 //! `g`).
 //!
+//! The corrections may change within a window (the filter updates them every
+//! `solve_every` samples): each [`Sample`] carries `lag`, the latest correction minus
+//! the one it was formed with, so the residual at that sample is `delta + lag` and the
+//! known part (`int R lag_g` in `eps`, `R lag_a` in `a`) moves to the right-hand side.
+//! Taking the window's mean correction instead (an earlier version) left a kinked
+//! drift the solve could not fit, and fed back it made the accelerometer estimate
+//! run away.
+//!
 //! Observability is judged per component from the posterior standard deviation
 //! `sigma sqrt((N^-1)_jj)` (`N` the normal matrix, `sigma` the residual RMS, at least
 //! [`RESIDUAL_FLOOR_M`]): a component
@@ -209,9 +217,7 @@ impl JointSolver {
         }
         // The known drift from corrections that changed within the window (`lag`):
         // eps_known = int R lag_g enters like `M dw`, `R lag_a` like `R da`.
-        let lagged = samples
-            .iter()
-            .any(|s| s.lag.iter().any(|v| *v != 0.0));
+        let lagged = samples.iter().any(|s| s.lag.iter().any(|v| *v != 0.0));
         if lagged {
             for i in 0..3 {
                 let f = |k: usize| {
