@@ -87,6 +87,12 @@ fn main() {
     if std::env::var_os("REFRAME").is_some() {
         params.bias_params.reframe = true;
     }
+    if let Some(v) = std::env::var_os("BIAS_WINDOW_S") {
+        params.bias_params.window_s = v.to_string_lossy().parse().unwrap();
+    }
+    if let Some(v) = std::env::var_os("LONG_AFTER") {
+        params.bias_params.long_after_windows = v.to_string_lossy().parse().unwrap();
+    }
     if let Some(v) = std::env::var_os("FORGET_S") {
         params.bias_params.forget_s = v.to_string_lossy().parse().unwrap();
     }

@@ -90,6 +90,11 @@ impl BiasFilter {
         }
     }
 
+    /// Windows fused so far.
+    pub fn windows(&self) -> usize {
+        self.windows
+    }
+
     /// The current gyro bias estimate (rad/s).
     pub fn gyro_bias(&self) -> Vector3<f64> {
         Vector3::new(self.b[0], self.b[1], self.b[2])

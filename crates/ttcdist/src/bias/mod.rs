@@ -68,6 +68,15 @@ pub struct BiasParams {
     /// Factor on each window's information before fusion: 1. Below 1 for residuals
     /// correlated in time (the windows' deviations assume white residuals).
     pub information_scale: f64,
+    /// Length of the joint solve's window (s), at least the depth window's: 2 (the depth
+    /// window). The heading gyro bias's signature grows with the window (its drift
+    /// `dw t` against the per-window velocity and the bounded drift of a scale-factor
+    /// error); longer windows are not the default because on the noise-free sequence of
+    /// `tests/bias.rs` they leave the heading component outside 20 % of the truth.
+    pub window_s: f64,
+    /// The longer window is used only after this many windows of the depth window's
+    /// length have been fused: 0.
+    pub long_after_windows: usize,
 }
 
 impl Default for BiasParams {
@@ -82,6 +91,8 @@ impl Default for BiasParams {
             reframe: false,
             accel: false,
             information_scale: 1.0,
+            window_s: 2.0,
+            long_after_windows: 0,
         }
     }
 }

@@ -45,6 +45,9 @@ struct BiasState {
     joint: JointSolver,
     samples: Vec<Sample>,
     windows_seen: usize,
+    /// The grid samples of the bias window (`bias_params.window_s`, at least the depth
+    /// window).
+    long: Ring<GridRec>,
 }
 
 /// The estimator after the tracker: gyro, accelerometer/control and affine homographies
@@ -137,12 +140,16 @@ impl Estimator {
             slant_estimator: SlantEstimator::default(),
             bias: match params.bias {
                 BiasEstimation::None => None,
-                BiasEstimation::Online => Some(BiasState {
-                    filter: BiasFilter::new(params.bias_params, params.initial_bias.as_ref()),
-                    joint: JointSolver::new(n),
-                    samples: Vec::with_capacity(n),
-                    windows_seen: 0,
-                }),
+                BiasEstimation::Online => {
+                    let m = params.bias_window_samples().max(n);
+                    Some(BiasState {
+                        filter: BiasFilter::new(params.bias_params, params.initial_bias.as_ref()),
+                        joint: JointSolver::new(m),
+                        samples: Vec::with_capacity(m),
+                        windows_seen: 0,
+                        long: Ring::new(m),
+                    })
+                }
             },
             last_gyro_t: None,
             params,
@@ -443,14 +450,18 @@ impl Estimator {
             let r = *self.gyro.rotation_at(t).to_rotation_matrix().matrix();
             let (bg, ba) = (self.gyro_correction(), self.accel_correction());
             let used = [bg.x, bg.y, bg.z, ba.x, ba.y, ba.z];
-            self.grid.push(GridRec {
+            let rec = GridRec {
                 t,
                 phi,
                 f,
                 a,
                 r,
                 used,
-            });
+            };
+            self.grid.push(rec);
+            if let Some(state) = self.bias.as_mut() {
+                state.long.push(rec);
+            }
             self.next_k += 1;
             self.grid_step();
         }
@@ -633,12 +644,24 @@ impl Estimator {
         if (state.windows_seen - 1) % self.params.bias_params.solve_every != 0 {
             return;
         }
-        let first = self.grid.buf[0];
+        // The bias window: the longer ring once it holds more than the depth window and
+        // the first windows have brought the residual biases down (the joint solve is
+        // linear in them, and a long window with a large residual is far from linear).
+        let src = if state.long.len() > self.grid.len()
+            && state.filter.windows() >= self.params.bias_params.long_after_windows
+        {
+            &state.long.buf
+        } else {
+            &self.grid.buf
+        };
+        let first = src[0];
         let (c0, p0) = (self.centre0, first.phi[2]);
+        // The depth at the bias window's start, carried from the depth window's by Phi.
+        let z0 = z0 * p0 / self.grid.buf[0].phi[2];
         state.samples.clear();
         // The reference: the corrections in use now (those of the window's last sample).
-        let reference = self.grid.buf[self.grid.len() - 1].used;
-        for g in &self.grid.buf {
+        let reference = src[src.len() - 1].used;
+        for g in src {
             let mut lag = [0.0; 6];
             for (j, v) in lag.iter_mut().enumerate() {
                 *v = reference[j] - g.used[j];
@@ -659,15 +682,14 @@ impl Estimator {
             gyro_std_rps: self.params.bias_params.max_std_gyro_rps,
             accel_std_mps2: self.params.bias_params.max_std_accel_mps2,
         };
-        let n = self.grid.len();
+        let n = state.samples.len();
+        let t_end = self.grid.buf[self.grid.len() - 1].t;
         let sol = state.joint.solve(&state.samples, self.h_s, z0, &bounds);
         if let Some(w) = sol {
             let kappa = self.params.bias_params.information_scale
                 * self.params.bias_params.solve_every as f64
                 / (n.max(2) - 1) as f64;
-            state
-                .filter
-                .update(self.grid.buf[n - 1].t, &w, &used, kappa);
+            state.filter.update(t_end, &w, &used, kappa);
         }
     }
 

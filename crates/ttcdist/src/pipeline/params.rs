@@ -159,6 +159,7 @@ impl PipelineParams {
             return Err(Error::invalid("bias_params.solve_every", "at least 1"));
         }
         pos("bias_params.forget_s", self.bias_params.forget_s)?;
+        pos("bias_params.window_s", self.bias_params.window_s)?;
         pos(
             "bias_params.prior_gyro_rps",
             self.bias_params.prior_gyro_rps,
@@ -175,5 +176,10 @@ impl PipelineParams {
 
     pub(crate) fn window_samples(&self) -> usize {
         (self.window_s * self.rate_hz).round() as usize + 1
+    }
+
+    /// Grid samples of the bias window.
+    pub(crate) fn bias_window_samples(&self) -> usize {
+        (self.bias_params.window_s * self.rate_hz).round() as usize + 1
     }
 }
