@@ -93,6 +93,12 @@ fn main() {
     if let Some(v) = std::env::var_os("LONG_AFTER") {
         params.bias_params.long_after_windows = v.to_string_lossy().parse().unwrap();
     }
+    if let Ok(v) = std::env::var("EXACT_LAG") {
+        params.bias_params.exact_lag = v != "0";
+    }
+    if let Ok(v) = std::env::var("OBSERVED_ONLY") {
+        params.bias_params.observed_only = v != "0";
+    }
     if let Some(v) = std::env::var_os("FORGET_S") {
         params.bias_params.forget_s = v.to_string_lossy().parse().unwrap();
     }

@@ -123,6 +123,24 @@ impl BiasFilter {
                 }
             }
         }
+        // Only the components the window itself observes: many windows that each leave
+        // a direction undetermined add up, under the white-residual assumption, to a
+        // confident estimate of whatever model error that direction picks up.
+        if self.params.observed_only {
+            for j in 0..6 {
+                let observed = if j < 3 {
+                    window.gyro[j].value().is_some()
+                } else {
+                    window.accel[j - 3].value().is_some()
+                };
+                if !observed {
+                    for c in 0..6 {
+                        s[(j, c)] = 0.0;
+                        s[(c, j)] = 0.0;
+                    }
+                }
+            }
+        }
         // The window measures the gyro part alone when the accelerometer is not
         // estimated; otherwise both, correlated.
         let meas = used + window.delta;

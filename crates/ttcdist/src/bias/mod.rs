@@ -59,7 +59,8 @@ pub struct BiasParams {
     /// camera orientation at the first frame as a correct gyro would have integrated
     /// it): removes the rotation drift accumulated while the estimate converged.
     pub reframe: bool,
-    /// Estimate the accelerometer bias too (else only the gyro's): off. With it on the
+    /// Estimate the accelerometer bias too (else only the gyro's): off. Without
+    /// `exact_lag` its feedback diverges; with both on the
     /// accelerometer estimates follow the heading gyro bias's error (the two are
     /// correlated through the rotation that fixation ties to the lateral motion) and
     /// are reported as observed with too small a deviation, so `tests/bias.rs` fails;
@@ -77,6 +78,16 @@ pub struct BiasParams {
     /// The longer window is used only after this many windows of the depth window's
     /// length have been fused: 0.
     pub long_after_windows: usize,
+    /// Fuse only the components each window observes (its own deviation within the
+    /// bounds above): off.
+    pub observed_only: bool,
+    /// Corrections that changed within a window enter the joint solve as a known
+    /// drift ([`window::Sample::lag`], relative to the latest correction) instead of
+    /// their mean: off. On, the accelerometer feedback no longer diverges, but the
+    /// spurious heading estimate on `tests/issue5_regression.rs`'s noise-free slanted
+    /// patch (no longer damped by the mean) takes its depth error past the test's
+    /// bound.
+    pub exact_lag: bool,
 }
 
 impl Default for BiasParams {
@@ -93,6 +104,8 @@ impl Default for BiasParams {
             information_scale: 1.0,
             window_s: 2.0,
             long_after_windows: 0,
+            observed_only: false,
+            exact_lag: false,
         }
     }
 }

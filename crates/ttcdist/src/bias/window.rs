@@ -23,12 +23,12 @@
 //! `g`).
 //!
 //! The corrections may change within a window (the filter updates them every
-//! `solve_every` samples): each [`Sample`] carries `lag`, the latest correction minus
+//! `solve_every` samples): with `BiasParams::exact_lag` each [`Sample`] carries `lag`, the latest correction minus
 //! the one it was formed with, so the residual at that sample is `delta + lag` and the
 //! known part (`int R lag_g` in `eps`, `R lag_a` in `a`) moves to the right-hand side.
-//! Taking the window's mean correction instead (an earlier version) left a kinked
-//! drift the solve could not fit, and fed back it made the accelerometer estimate
-//! run away.
+//! Taking the window's mean correction instead (the default, `lag` zero) leaves a
+//! kinked drift the solve cannot fit, and with the accelerometer fed back it makes
+//! the accelerometer estimate run away.
 //!
 //! Observability is judged per component from the posterior standard deviation
 //! `sigma sqrt((N^-1)_jj)` (`N` the normal matrix, `sigma` the residual RMS, at least

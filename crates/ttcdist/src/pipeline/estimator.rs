@@ -659,12 +659,26 @@ impl Estimator {
         // The depth at the bias window's start, carried from the depth window's by Phi.
         let z0 = z0 * p0 / self.grid.buf[0].phi[2];
         state.samples.clear();
-        // The reference: the corrections in use now (those of the window's last sample).
-        let reference = src[src.len() - 1].used;
+        // The reference: the corrections in use now (those of the window's last sample),
+        // the samples formed under earlier ones carrying the difference as `lag`; or,
+        // without `exact_lag`, the window's mean correction and no lag.
+        let exact = self.params.bias_params.exact_lag;
+        let mut reference = [0.0; 6];
+        if exact {
+            reference = src[src.len() - 1].used;
+        } else {
+            for g in src {
+                for (r, u) in reference.iter_mut().zip(g.used) {
+                    *r += u / src.len() as f64;
+                }
+            }
+        }
         for g in src {
             let mut lag = [0.0; 6];
-            for (j, v) in lag.iter_mut().enumerate() {
-                *v = reference[j] - g.used[j];
+            if exact {
+                for (j, v) in lag.iter_mut().enumerate() {
+                    *v = reference[j] - g.used[j];
+                }
             }
             state.samples.push(Sample {
                 q: [
