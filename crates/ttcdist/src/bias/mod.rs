@@ -73,7 +73,8 @@ pub struct BiasParams {
     /// window). The heading gyro bias's signature grows with the window (its drift
     /// `dw t` against the per-window velocity and the bounded drift of a scale-factor
     /// error); longer windows are not the default because on the noise-free sequence of
-    /// `tests/bias.rs` they leave the heading component outside 20 % of the truth.
+    /// `tests/bias.rs` they left the heading component outside 20 % of the truth
+    /// (measured with `exact_lag` on).
     pub window_s: f64,
     /// The longer window is used only after this many windows of the depth window's
     /// length have been fused: 0.
