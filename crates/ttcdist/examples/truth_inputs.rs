@@ -18,6 +18,7 @@ use embodied_sim::ImuNoise;
 use embodied_sim::worlds::ttc::{Event, ImuVariant, SequenceConfig, TtcSequence, table_2_1};
 use lk_tracker::Status;
 use nalgebra::{Matrix3, Vector3};
+use std::time::{Duration, Instant};
 use ttcdist::{Estimator, PhiSlant, PipelineParams};
 
 fn main() {
@@ -49,6 +50,19 @@ fn main() {
         }
         _ => {}
     }
+    // Diagnosis: the consumer IMU without some of its scale-factor and misalignment
+    // errors, NO_SCALE=all|gyro_scale|gyro_mis|accel.
+    let no_scale = std::env::var("NO_SCALE").unwrap_or_default();
+    if no_scale == "all" || no_scale == "gyro_scale" {
+        config.imu.errors.gyro_scale = Vector3::zeros();
+    }
+    if no_scale == "all" || no_scale == "gyro_mis" {
+        config.imu.errors.gyro_misalignment_rad = Vector3::zeros();
+    }
+    if no_scale == "all" || no_scale == "accel" {
+        config.imu.errors.accel_scale = Vector3::zeros();
+        config.imu.errors.accel_misalignment_rad = Vector3::zeros();
+    }
     if !slant {
         config.max_slant_rad = 0.0;
     }
@@ -67,11 +81,29 @@ fn main() {
         ..PipelineParams::default()
     };
     let mut params = params;
-    if std::env::var_os("ACCEL_BIAS").is_some() {
-        params.bias_params.accel = true;
+    if let Ok(v) = std::env::var("ACCEL_BIAS") {
+        params.bias_params.accel = v != "0";
     }
     if std::env::var_os("REFRAME").is_some() {
         params.bias_params.reframe = true;
+    }
+    if let Some(v) = std::env::var_os("BIAS_WINDOW_S") {
+        params.bias_params.window_s = v.to_string_lossy().parse().unwrap();
+    }
+    if let Some(v) = std::env::var_os("LONG_AFTER") {
+        params.bias_params.long_after_windows = v.to_string_lossy().parse().unwrap();
+    }
+    if let Ok(v) = std::env::var("EXACT_LAG") {
+        params.bias_params.exact_lag = v != "0";
+    }
+    if let Ok(v) = std::env::var("OBSERVED_ONLY") {
+        params.bias_params.observed_only = v != "0";
+    }
+    if let Some(v) = std::env::var_os("FORGET_S") {
+        params.bias_params.forget_s = v.to_string_lossy().parse().unwrap();
+    }
+    if std::env::var("CONSTRAINT").is_ok_and(|v| v == "tau") {
+        params.constraint = ttcdist::Constraint::Tau;
     }
     if let Some(v) = std::env::var_os("INFO_SCALE") {
         params.bias_params.information_scale = v.to_string_lossy().parse().unwrap();
@@ -79,6 +111,9 @@ fn main() {
     println!("seed {seed}, imu noisy {noisy}, slant {slant}, params {params:?}");
     let dump = std::env::var_os("TRUTH_DUMP").is_some();
     let mut sum = 0.0;
+    // Time spent in the estimator's push_* calls (the truth construction excluded).
+    let mut busy = Duration::ZERO;
+    let mut frames = 0usize;
     for spec in table_2_1(seed) {
         let seq = TtcSequence::new(spec, config).unwrap();
         let r0 = seq.world_from_camera(0.0).rotation;
@@ -95,10 +130,34 @@ fn main() {
         let mut rel_sq = 0.0;
         let mut last_bias = None;
         let mut count = 0usize;
+        // ORACLE=gyro|accel|both: subtract the simulator's true turn-on biases from the
+        // samples (diagnosis: what error each bias alone leaves).
+        let oracle = std::env::var("ORACLE").unwrap_or_default();
+        let (obg, oba) = seq.initial_imu_biases();
+        let obg = if oracle == "gyro" || oracle == "both" {
+            obg
+        } else {
+            Vector3::zeros()
+        };
+        let oba = if oracle == "accel" || oracle == "both" {
+            oba
+        } else {
+            Vector3::zeros()
+        };
         for e in seq.events().unwrap() {
             match e {
-                Event::Gyro { t_s, gyro_rps } => est.push_gyro(t_s, gyro_rps).unwrap(),
-                Event::Accel { t_s, accel_mps2 } => est.push_accel(t_s, accel_mps2).unwrap(),
+                Event::Gyro { t_s, gyro_rps } => {
+                    let clock = Instant::now();
+                    est.push_gyro(t_s, (Vector3::from(gyro_rps) - obg).into())
+                        .unwrap();
+                    busy += clock.elapsed();
+                }
+                Event::Accel { t_s, accel_mps2 } => {
+                    let clock = Instant::now();
+                    est.push_accel(t_s, (Vector3::from(accel_mps2) - oba).into())
+                        .unwrap();
+                    busy += clock.elapsed();
+                }
                 Event::Frame { index: 0, .. } => {}
                 Event::Frame { t_s, .. } => {
                     let pose = seq.world_from_camera(t_s);
@@ -120,7 +179,10 @@ fn main() {
                         }
                         a[i][2] = f[i] - a[i][0] * x0[0] - a[i][1] * x0[1];
                     }
+                    let clock = Instant::now();
                     let out = est.push_affine(t_s, &a, Status::Converged).unwrap();
+                    busy += clock.elapsed();
+                    frames += 1;
                     last_bias = out.imu_bias;
                     let z_true = target.z - c.z;
                     if let Some(z) = out.depth {
@@ -143,6 +205,48 @@ fn main() {
                     }
                 }
             }
+        }
+        if std::env::var_os("MOTION_STATS").is_some() {
+            // What excites the heading gyro bias: depth change and rotation, RMS over the
+            // sequence, and the camera's rotation rate RMS per camera axis.
+            let (mut zs, mut rs, mut ws) = (Vec::new(), Vec::new(), [0.0f64; 3]);
+            let steps = (seq.spec().duration_s * 100.0) as usize;
+            for k in 0..steps {
+                let t = k as f64 / 100.0;
+                let pose = seq.world_from_camera(t);
+                let c = r0.inverse_transform_vector(&(pose.translation.vector - c0));
+                zs.push(target.z - c.z);
+                let rel = r0.inverse() * pose.rotation;
+                rs.push(rel.scaled_axis());
+                let next = seq.world_from_camera(t + 0.01).rotation;
+                let w = (pose.rotation.inverse() * next).scaled_axis() / 0.01;
+                for i in 0..3 {
+                    ws[i] += w[i] * w[i];
+                }
+            }
+            let n = zs.len() as f64;
+            let zm = zs.iter().sum::<f64>() / n;
+            let zsd = (zs.iter().map(|z| (z - zm).powi(2)).sum::<f64>() / n).sqrt();
+            let rm = rs.iter().fold(Vector3::zeros(), |a, r| a + r) / n;
+            let rsd = rs
+                .iter()
+                .fold(Vector3::zeros(), |a, r| {
+                    a + (r - rm).component_mul(&(r - rm))
+                })
+                .map(|v| (v / n).sqrt());
+            println!(
+                "  motion: depth mean {zm:.3} m sd {:.1} cm; rotation sd (first camera x y z) {:.3} {:.3} {:.3} rad; rate rms (camera) {:.3} {:.3} {:.3} rad/s; gravity in first camera {:?}",
+                100.0 * zsd,
+                rsd.x,
+                rsd.y,
+                rsd.z,
+                (ws[0] / n).sqrt(),
+                (ws[1] / n).sqrt(),
+                (ws[2] / n).sqrt(),
+                r0.inverse_transform_vector(&Vector3::z())
+                    .map(|v| (v * 100.0).round() / 100.0)
+                    .as_slice()
+            );
         }
         let (bg, ba) = seq.initial_imu_biases();
         if std::env::var_os("BIAS_DEBUG").is_some() {
@@ -182,4 +286,9 @@ fn main() {
         );
     }
     println!("mean ATE {:.2} cm", sum / 10.0);
+    println!(
+        "estimator: {frames} frames in {:.3} s of push_* calls, {:.0} frames/s (IMU samples included)",
+        busy.as_secs_f64(),
+        frames as f64 / busy.as_secs_f64()
+    );
 }
