@@ -211,3 +211,30 @@ fn ticks_at_half_the_step_agree_to_10_um() {
         }
     }
 }
+
+#[test]
+fn program_gap_holds_a_contact_within_the_slop_and_pushes_out_only_the_excess() {
+    use embodied_sim::worlds::insertion::solver::program_gap;
+    let slop = 1e-3;
+    // Open contacts enter as measured: they may close to zero.
+    assert_eq!(program_gap(0.2, slop), 0.2);
+    assert_eq!(program_gap(0.0, slop), 0.0);
+    // Within the slop: held (may not deepen), not pushed out.
+    assert_eq!(program_gap(-1e-6, slop), 0.0);
+    assert_eq!(program_gap(-slop, slop), 0.0);
+    // Deeper: pushed out to -slop, i.e. by the excess only.
+    assert!((program_gap(-3e-3, slop) - -2e-3).abs() < 1e-15);
+    // Without a slop every negative gap is pushed out in full.
+    assert_eq!(program_gap(-1e-6, 0.0), -1e-6);
+    // The slop must lie inside the penetration tolerance.
+    for bad in [-1e-3, 0.005, f64::NAN] {
+        let params = SolverParams {
+            penetration_slop_mm: bad,
+            ..SolverParams::default()
+        };
+        assert!(
+            QuasiStaticSolver::new(params).is_err(),
+            "slop {bad} accepted"
+        );
+    }
+}

@@ -6,10 +6,12 @@
 //! one exact second-order cone per contact point,
 //!
 //! ```text
-//! (phi_i - n_i . v_i(dq),  mu t1_i . v_i(dq),  mu t2_i . v_i(dq))  in  SOC,
+//! (program_gap(phi_i) - n_i . v_i(dq),  mu t1_i . v_i(dq),  mu t2_i . v_i(dq))  in  SOC,
 //! ```
 //!
-//! `v_i = dx + dtheta x r_i` the motion of the contact point. The cone's dual variable is
+//! `v_i = dx + dtheta x r_i` the motion of the contact point, `phi_i` its gap and
+//! [`program_gap`] the gap with the penetration slop (a contact penetrating by less than
+//! the slop is held, not pushed out). The cone's dual variable is
 //! the contact impulse `(lambda_n, lambda_t / mu)`, so the impulses lie exactly in the
 //! Coulomb cone `|lambda_t| <= mu lambda_n` (exact cones, not a polyhedral approximation:
 //! clarabel handles them natively, and a polyhedral cone would make friction anisotropic,
@@ -45,6 +47,11 @@ pub struct SolverParams {
     pub prediction_mm: f64,
     /// Largest admissible penetration after a tick (mm). Default 0.005 (5 µm).
     pub penetration_tolerance_mm: f64,
+    /// Penetration the program tolerates without pushing out (mm), as rapier's
+    /// `allowed_linear_error`; see [`program_gap`]. Must lie in
+    /// `[0, penetration_tolerance_mm)`. Default 0 (off: a negative gap is pushed out in
+    /// full); why it is off: `docs/results/embodied-sim/2026-12-22-insertion-defects.md`.
+    pub penetration_slop_mm: f64,
     /// The increment (translation in mm, rotation times 10 mm) below which re-linearizing
     /// stops. Default 1e-4 mm.
     pub increment_tolerance_mm: f64,
@@ -60,6 +67,7 @@ impl Default for SolverParams {
             friction: 0.3,
             prediction_mm: 0.3,
             penetration_tolerance_mm: 0.005,
+            penetration_slop_mm: 0.0,
             increment_tolerance_mm: 1e-4,
             max_solves: 8,
             qp: QpParams::default(),
@@ -116,6 +124,17 @@ impl QuasiStaticSolver {
             return Err(Error::invalid(
                 "penetration_tolerance_mm",
                 "the penetration and increment tolerances must be > 0 mm",
+            ));
+        }
+        if !(params.penetration_slop_mm >= 0.0
+            && params.penetration_slop_mm < params.penetration_tolerance_mm)
+        {
+            return Err(Error::invalid(
+                "penetration_slop_mm",
+                format!(
+                    "must lie in [0, penetration_tolerance_mm = {}) mm, got {}",
+                    params.penetration_tolerance_mm, params.penetration_slop_mm
+                ),
             ));
         }
         if params.max_solves == 0 {
@@ -222,6 +241,7 @@ impl QuasiStaticSolver {
         g: &Vector6<f64>,
     ) -> Result<Solve> {
         let mu = self.params.friction;
+        let slop = self.params.penetration_slop_mm;
         let origin = pose.translation.vector.into();
         let count = self.contacts.len();
         let qp = self.programs.for_contacts(count, &self.params)?;
@@ -237,7 +257,7 @@ impl QuasiStaticSolver {
             let jn = jacobian_row(&c.point_mm, &origin, &c.normal);
             let j1 = jacobian_row(&c.point_mm, &origin, &t1);
             let j2 = jacobian_row(&c.point_mm, &origin, &t2);
-            qp.set_cone_row(k, 0, &jn, c.gap_mm)?;
+            qp.set_cone_row(k, 0, &jn, program_gap(c.gap_mm, slop))?;
             qp.set_cone_row(k, 1, &j1.map(|v| -mu * v), 0.0)?;
             qp.set_cone_row(k, 2, &j2.map(|v| -mu * v), 0.0)?;
             self.rows.push([jn, j1, j2]);
@@ -305,6 +325,35 @@ fn trust_region_program(count: usize, params: &SolverParams) -> Result<FixedQp> 
         qp.set_cone_row(count, i + 1, &row, 0.0)?;
     }
     Ok(qp)
+}
+
+/// The gap a contact enters the program with (mm): its measured gap `phi` when
+/// `phi >= 0`, else `min(phi + slop, 0)` (the penetration slop, as rapier's
+/// `allowed_linear_error`).
+///
+/// The cone's first row, `program_gap(phi) - n . v(dq) >= mu |t . v(dq)|`, then asks the
+/// linearized next gap `phi - n . v(dq)` to satisfy
+///
+/// ```text
+/// phi - n . v(dq)  >=  min(0, max(phi, -slop))  +  mu |t . v(dq)|,
+/// ```
+///
+/// i.e. an open contact may close to zero, a contact penetrating by at most `slop` may not
+/// deepen but is not pushed out, and a deeper one is pushed out only by what exceeds
+/// `slop` (its next gap is `>= -slop`). Without the slop a contact at `phi < 0` demands a
+/// separation of `|phi|` in the solve; at a wedge, where the contacts' relaxed cones
+/// (separation `>= mu |t . v|` at each) admit no increment but zero, a gap a little below
+/// zero (f32 rounding in the contact query) demands a separation no increment gives, and
+/// the program is infeasible although nothing penetrates beyond the tolerance. With every
+/// gap `>= -slop` the program is feasible (`dq = 0` lies in every cone). The slop must
+/// stay well inside [`SolverParams::penetration_tolerance_mm`], since contacts may rest
+/// at `-slop`.
+pub fn program_gap(phi_mm: f64, slop_mm: f64) -> f64 {
+    if phi_mm >= 0.0 {
+        phi_mm
+    } else {
+        (phi_mm + slop_mm).min(0.0)
+    }
 }
 
 /// Deepest penetration among `contacts` (mm, 0 when none penetrates).
