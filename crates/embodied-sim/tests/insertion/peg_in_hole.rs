@@ -2,7 +2,7 @@
 
 use embodied_sim::worlds::insertion::assemblies::{AssemblyParams, PegShape, assembly, round_peg};
 use embodied_sim::worlds::insertion::world::pose_from_mm_deg;
-use embodied_sim::worlds::insertion::{InsertionWorld, SolverParams, WorldParams};
+use embodied_sim::worlds::insertion::{GraspParams, InsertionWorld, SolverParams, WorldParams};
 use nalgebra::Isometry3;
 
 /// Pushes along `-y` only (the gripper keeps its lateral position and tilt) from `start`
@@ -20,8 +20,13 @@ fn pure_insertion(world: &mut InsertionWorld, start: &[f64; 6], ticks: usize) ->
 }
 
 /// A round peg (10 mm) in a hole of clearance ratio `c = (R - r)/R`, tilted by `theta`
-/// (rad) about x with its tip 0.3 mm inside the hole, pushed straight in.
-fn tilted_round_peg(theta: f64, mu: f64) -> Vec<f64> {
+/// (rad) about x with its tip 0.3 mm inside the hole, pushed straight in; returns the
+/// depths after each tick and the substeps whose program failed.
+///
+/// Whitney's analysis holds the peg's tilt: the grasp is 100 times stiffer than the
+/// default gel, which would let the wedged peg un-tilt and slide in (a compliant wrist
+/// is the remedy for wedging, not a case of it).
+fn tilted_round_peg(theta: f64, mu: f64) -> (Vec<f64>, usize) {
     let (r, hole_r) = (5.0, 5.05);
     let a = round_peg(r, hole_r, 15.0, 64).unwrap();
     let start = [0.0, -0.3, 0.0, theta.to_degrees(), 0.0, 0.0];
@@ -30,11 +35,16 @@ fn tilted_round_peg(theta: f64, mu: f64) -> Vec<f64> {
             friction: mu,
             ..SolverParams::default()
         },
+        grasp: GraspParams {
+            shear_modulus_mpa: 100.0 * GraspParams::default().shear_modulus_mpa,
+            ..GraspParams::default()
+        },
         ..WorldParams::default()
     };
     let mut world =
         InsertionWorld::new(a.peg, a.hole, params, pose_from_mm_deg(&start).unwrap()).unwrap();
-    pure_insertion(&mut world, &start, 10)
+    let depths = pure_insertion(&mut world, &start, 10);
+    (depths, world.truth().flagged_substeps)
 }
 
 #[test]
@@ -44,12 +54,15 @@ fn whitney_wedging_angle_separates_insertion_from_wedging() {
     // Whitney: two-point contact at depth l ~ c D / theta wedges when l < mu D, i.e. for
     // tilts above theta_w = c / mu (small angles).
     let theta_w = c / mu;
-    let inside = tilted_round_peg(0.5 * theta_w, mu);
+    let (inside, flagged) = tilted_round_peg(0.5 * theta_w, mu);
     assert!(
         *inside.last().unwrap() > 8.0,
         "a peg inside the wedging angle stopped at {inside:?}"
     );
-    let outside = tilted_round_peg(2.0 * theta_w, mu);
+    assert_eq!(flagged, 0, "inside the wedging angle");
+    // Wedged on solved programs, not on failed ones (a failed program holds the peg too).
+    let (outside, flagged) = tilted_round_peg(2.0 * theta_w, mu);
+    assert_eq!(flagged, 0, "outside the wedging angle: {outside:?}");
     let n = outside.len();
     let diameter = 10.1;
     assert!(
@@ -62,11 +75,12 @@ fn whitney_wedging_angle_separates_insertion_from_wedging() {
         "the wedged peg still progresses: {outside:?}"
     );
     for theta in [0.5 * theta_w, 2.0 * theta_w] {
-        let frictionless = tilted_round_peg(theta, 0.0);
+        let (frictionless, flagged) = tilted_round_peg(theta, 0.0);
         assert!(
             *frictionless.last().unwrap() > 8.0,
             "mu = 0, tilt {theta}: stopped at {frictionless:?}"
         );
+        assert_eq!(flagged, 0, "mu = 0, tilt {theta}");
     }
 }
 

@@ -49,8 +49,8 @@ pub struct SolverParams {
     pub penetration_tolerance_mm: f64,
     /// Penetration the program tolerates without pushing out (mm), as rapier's
     /// `allowed_linear_error`; see [`program_gap`]. Must lie in
-    /// `[0, penetration_tolerance_mm)`. Default 0 (off: a negative gap is pushed out in
-    /// full); why it is off: `docs/results/embodied-sim/2026-12-22-insertion-defects.md`.
+    /// `[0, penetration_tolerance_mm)`. Default 0.001 (1 µm): at a wedge, an f32-noise
+    /// overlap of a nanometre pushed out in full left the program without a solution.
     pub penetration_slop_mm: f64,
     /// The increment (translation in mm, rotation times 10 mm) below which re-linearizing
     /// stops. Default 1e-4 mm.
@@ -67,7 +67,7 @@ impl Default for SolverParams {
             friction: 0.3,
             prediction_mm: 0.3,
             penetration_tolerance_mm: 0.005,
-            penetration_slop_mm: 0.0,
+            penetration_slop_mm: 0.001,
             increment_tolerance_mm: 1e-4,
             max_solves: 8,
             qp: QpParams::default(),
