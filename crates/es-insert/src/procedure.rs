@@ -264,6 +264,12 @@ impl Controller {
         [e[0], e[1], e[2], e[3], e[4], e[5]]
     }
 
+    /// The controller's low-passed demodulated signal per channel (the gradient estimate
+    /// up to the factor `b_i Re G_hpf(w_i) / 2`; see [`Esc::gradient_signal`]).
+    pub fn gradient_signal(&self) -> &[f64] {
+        self.esc.gradient_signal()
+    }
+
     /// The state.
     pub fn state(&self) -> State {
         self.state
