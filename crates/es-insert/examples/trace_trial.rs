@@ -8,7 +8,8 @@
 //!     --lock tubular --depth-mm 3 --start 0,0.5,0,0,0,0 --time-s 60 > trace.csv
 //! ```
 //!
-//! `--lambda`, `--amp-mm x,y,z` and `--amp-deg` override the dissertation's values for
+//! `--clearance-mm` (tubular, pin-tumbler) changes the keyway; `--lambda`, `--amp-mm x,y,z`
+//! and `--amp-deg` override the dissertation's values for
 //! diagnosis only (what the world does with a smaller wiggle or no strain term); the
 //! summary goes to stderr.
 #![allow(clippy::unwrap_used, clippy::print_stdout, clippy::print_stderr)]
@@ -32,19 +33,27 @@ fn floats(s: &str) -> Vec<f64> {
     s.split(',').map(|v| v.trim().parse().unwrap()).collect()
 }
 
-fn setup_for(lock: &str, depth_mm: Option<f64>) -> Setup {
-    match (lock, depth_mm) {
-        ("tubular", Some(d)) => tubular::build(&tubular::TubularParams {
-            depth_mm: d,
-            ..Default::default()
-        })
-        .unwrap(),
-        ("pin-tumbler", Some(d)) => pin_tumbler::build(&pin_tumbler::PinTumblerParams {
-            depth_mm: d,
-            ..Default::default()
-        })
-        .unwrap(),
-        (name, _) => LockKind::ALL
+fn setup_for(lock: &str, depth_mm: Option<f64>, clearance_mm: Option<f64>) -> Setup {
+    match (lock, depth_mm, clearance_mm) {
+        ("tubular", d, c) if d.is_some() || c.is_some() => {
+            let p = tubular::TubularParams::default();
+            tubular::build(&tubular::TubularParams {
+                depth_mm: d.unwrap_or(p.depth_mm),
+                clearance_mm: c.unwrap_or(p.clearance_mm),
+                ..p
+            })
+            .unwrap()
+        }
+        ("pin-tumbler", d, c) if d.is_some() || c.is_some() => {
+            let p = pin_tumbler::PinTumblerParams::default();
+            pin_tumbler::build(&pin_tumbler::PinTumblerParams {
+                depth_mm: d.unwrap_or(p.depth_mm),
+                clearance_mm: c.unwrap_or(p.clearance_mm),
+                ..p
+            })
+            .unwrap()
+        }
+        (name, _, _) => LockKind::ALL
             .into_iter()
             .find(|k| k.name() == name)
             .unwrap_or_else(|| panic!("unknown lock {name}"))
@@ -100,7 +109,8 @@ fn main() {
             c.amplitude = a.parse::<f64>().unwrap().to_radians();
         }
     }
-    let setup = setup_for(&lock, depth);
+    let clearance = arg(&args, "--clearance-mm").map(|s| s.parse::<f64>().unwrap());
+    let setup = setup_for(&lock, depth, clearance);
     let wp = WorldParams::default();
     let mut start = [0.0; 6];
     start.copy_from_slice(&start_v);
