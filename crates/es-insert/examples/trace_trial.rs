@@ -8,7 +8,8 @@
 //!     --lock tubular --depth-mm 3 --start 0,0.5,0,0,0,0 --time-s 60 > trace.csv
 //! ```
 //!
-//! `--clearance-mm` (tubular, pin-tumbler) changes the keyway; `--lambda`, `--amp-mm x,y,z`
+//! `--clearance-mm` (tubular, pin-tumbler) changes the keyway (and `HEIGHT_CLEARANCE_MM` in
+//! the environment the pin-tumbler's height clearance alone); `--lambda`, `--amp-mm x,y,z`
 //! and `--amp-deg` override the dissertation's values for
 //! diagnosis only (what the world does with a smaller wiggle or no strain term); the
 //! summary goes to stderr.
@@ -44,11 +45,15 @@ fn setup_for(lock: &str, depth_mm: Option<f64>, clearance_mm: Option<f64>) -> Se
             })
             .unwrap()
         }
-        ("pin-tumbler", d, c) if d.is_some() || c.is_some() => {
+        ("pin-tumbler", d, c)
+            if d.is_some() || c.is_some() || std::env::var("HEIGHT_CLEARANCE_MM").is_ok() =>
+        {
             let p = pin_tumbler::PinTumblerParams::default();
             pin_tumbler::build(&pin_tumbler::PinTumblerParams {
                 depth_mm: d.unwrap_or(p.depth_mm),
                 clearance_mm: c.unwrap_or(p.clearance_mm),
+                height_clearance_mm: std::env::var("HEIGHT_CLEARANCE_MM")
+                    .map_or(p.height_clearance_mm, |v| v.parse().unwrap()),
                 ..p
             })
             .unwrap()

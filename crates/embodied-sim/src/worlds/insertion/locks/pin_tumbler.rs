@@ -37,8 +37,12 @@ const PIN_STOP_Z: f64 = 2.4;
 /// Parameters of the pin-tumbler lock and key.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PinTumblerParams {
-    /// Clearance between blade and keyway per side (mm). Default 0.1.
+    /// Clearance between blade and keyway per side (mm), in the blade's thickness (`x`).
+    /// Default 0.1.
     pub clearance_mm: f64,
+    /// Clearance in the blade's height (`z`) below the blade and between the grooves and
+    /// the wards, per side (mm). Default 0.1 (as `clearance_mm`).
+    pub height_clearance_mm: f64,
     /// Depth of the keyway (mm). Default 22.
     pub depth_mm: f64,
     /// Distance of the first pin from the key's tip at full depth (mm). Default 4.
@@ -58,6 +62,7 @@ impl Default for PinTumblerParams {
     fn default() -> Self {
         Self {
             clearance_mm: 0.1,
+            height_clearance_mm: 0.1,
             depth_mm: 22.0,
             first_pin_mm: 4.0,
             pin_spacing_mm: 3.8,
@@ -100,6 +105,13 @@ pub fn bitting_profile(params: &PinTumblerParams, blade_mm: f64) -> Result<Vec<[
 /// Builds the lock and its key.
 pub fn build(params: &PinTumblerParams) -> Result<Setup> {
     check_common(params.clearance_mm, params.depth_mm, 10.0)?;
+    let hcl = params.height_clearance_mm;
+    if !(hcl.is_finite() && hcl > 0.0 && hcl < 0.55) {
+        return Err(Error::invalid(
+            "height_clearance_mm",
+            format!("must be in (0, 0.55) mm so the wards stay in the grooves, got {hcl}"),
+        ));
+    }
     let cl = params.clearance_mm;
     let depth = params.depth_mm;
     // The blade reaches 2 mm out of the keyway at full depth, so the head clears the face.
@@ -140,7 +152,7 @@ pub fn build(params: &PinTumblerParams) -> Result<Setup> {
     )?);
 
     let (x0, x1) = (-HALF_T - cl, HALF_T + cl);
-    let (z0, z1) = (BOTTOM - cl, TOP + CEILING_GAP);
+    let (z0, z1) = (BOTTOM - hcl, TOP + CEILING_GAP);
     let slot = [[x0, z0], [x1, z0], [x1, z1], [x0, z1]];
     let mut body = plate_with_hole(
         &slot,
@@ -153,12 +165,12 @@ pub fn build(params: &PinTumblerParams) -> Result<Setup> {
     )?;
     // The wards: ribs on the slot's walls, reaching into the grooves, flush with the face.
     body.push(cuboid_piece(
-        [HALF_T - GROOVE_DEPTH + cl, -depth, GROOVE_LOW[0] + cl],
-        [x1 + 0.5, 0.0, GROOVE_LOW[1] - cl],
+        [HALF_T - GROOVE_DEPTH + cl, -depth, GROOVE_LOW[0] + hcl],
+        [x1 + 0.5, 0.0, GROOVE_LOW[1] - hcl],
     )?);
     body.push(cuboid_piece(
-        [x0 - 0.5, -depth, GROOVE_HIGH[0] + cl],
-        [-HALF_T + GROOVE_DEPTH - cl, 0.0, GROOVE_HIGH[1] - cl],
+        [x0 - 0.5, -depth, GROOVE_HIGH[0] + hcl],
+        [-HALF_T + GROOVE_DEPTH - cl, 0.0, GROOVE_HIGH[1] - hcl],
     )?);
 
     let faces = vec![KeyFace::TopProfile {
