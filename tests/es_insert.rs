@@ -30,9 +30,10 @@ fn shallow_tubular_rig(start: [f64; 6], seed: u64) -> (WorldRig, f64) {
 // dissertation's parameters the aligned 3 mm tubular key did not go in within 120 s
 // (the estimate stayed at the face, Y = +0.03 mm; strain up to 7.8 px; 72 of 1560 frames
 // unregistered), and the trial took 520 s of wall time under load: see
-// docs/results/es-insert/2026-12-22-first-runs.md. A passing test of it needs the cause
-// found first (the 0.5 mm Z wiggle against 0.1 mm of clearance makes strain grow with
-// depth, and lambda * dL_strain/dY exceeds dL_insertion/dY = 1).
+// docs/results/es-insert/2026-12-22-first-runs.md. Cause, measured since
+// (docs/results/es-insert/2026-12-22-why-keys-stay-at-the-face.md): the world's keyways
+// have 0.1 mm of clearance against the 0.2 / 0.5 mm X / Z wiggle, so the tip lands on the
+// face; crates/es-insert/tests/world_aligned.rs pins both sides of that down.
 
 #[test]
 fn a_trial_at_the_strain_safety_limit_aborts_with_the_reason() {
