@@ -34,6 +34,7 @@ use embodied_sim::worlds::invariance::{InvarianceWorld, InvarianceWorldParams};
 use lk_tracker::Status;
 use serde::Serialize;
 use ttcdist::affine_fit::affine_least_squares;
+use ttcdist::bias::BiasEstimation;
 use ttcdist::control::PdController;
 use ttcdist::homography::normalize_affine;
 use ttcdist::{Estimator, Feedback, PipelineParams};
@@ -125,7 +126,12 @@ impl InvarianceParams {
                 settle_band: 0.05,
                 tail_s: 4.0,
             },
-            pipeline: PipelineParams::default(),
+            // Fig. 2.4 is the dissertation's estimator: no bias estimation (this world's
+            // IMU has white noise and no bias), so both feedbacks run the same estimator.
+            pipeline: PipelineParams {
+                bias: BiasEstimation::None,
+                ..PipelineParams::default()
+            },
         }
     }
 }

@@ -276,3 +276,25 @@ fn a_sequence_with_a_5_ms_imu_offset_scores_like_the_aligned_one_when_the_offset
         "{ate_given} vs {ate_aligned}"
     );
 }
+
+#[test]
+fn efference_copy_feedback_estimates_no_biases() {
+    // The joint solve reads the accelerometer; with efference copies the window holds the
+    // control input, so online estimation must stay off rather than fit biases to it.
+    let online = PipelineParams {
+        bias: BiasEstimation::Online,
+        ..PipelineParams::default()
+    };
+    let measured = Estimator::new(0.0, [0.0, 0.0], online.clone()).unwrap();
+    assert!(measured.imu_bias().is_some());
+    let efference = Estimator::new(
+        0.0,
+        [0.0, 0.0],
+        PipelineParams {
+            feedback: ttcdist::Feedback::EfferenceCopy,
+            ..online
+        },
+    )
+    .unwrap();
+    assert!(efference.imu_bias().is_none());
+}

@@ -138,9 +138,11 @@ impl Estimator {
             anchor: None,
             fz_smooth: 0.0,
             slant_estimator: SlantEstimator::default(),
-            bias: match params.bias {
-                BiasEstimation::None => None,
-                BiasEstimation::Online => {
+            // The joint solve reads the accelerometer; with efference copies the window
+            // holds the control input instead, so there is nothing to separate biases by.
+            bias: match (params.bias, params.feedback) {
+                (BiasEstimation::None, _) | (_, Feedback::EfferenceCopy) => None,
+                (BiasEstimation::Online, Feedback::MeasuredAcceleration) => {
                     let m = params.bias_window_samples().max(n);
                     Some(BiasState {
                         filter: BiasFilter::new(params.bias_params, params.initial_bias.as_ref()),

@@ -72,7 +72,9 @@ pub struct PipelineParams {
     /// too noisy to feed the observer's rate gain of 20/s).
     pub rate_fit_s: f64,
     /// IMU bias estimation: [`BiasEstimation::Online`] (ours, issue 29);
-    /// [`BiasEstimation::None`] is the dissertation's estimator.
+    /// [`BiasEstimation::None`] is the dissertation's estimator. Online applies with
+    /// [`Feedback::MeasuredAcceleration`] only: with efference copies the window has no
+    /// accelerometer to separate the biases by, and none are estimated.
     pub bias: BiasEstimation,
     /// Settings of the online bias estimation.
     pub bias_params: BiasParams,
