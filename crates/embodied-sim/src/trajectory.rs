@@ -90,8 +90,11 @@ pub struct StartAtRest<T> {
 impl<T> StartAtRest<T> {
     /// `(s, s', s'')` at `t_s`.
     fn warp(&self, t_s: f64) -> (f64, f64, f64) {
+        if self.rest_s == 0.0 && self.ramp_s == 0.0 {
+            return (t_s, 1.0, 0.0);
+        }
         let u = t_s - self.rest_s;
-        if u <= 0.0 {
+        if u < 0.0 {
             return (0.0, 0.0, 0.0);
         }
         if u >= self.ramp_s {

@@ -169,3 +169,33 @@ fn consumer_variant_draws_per_sequence_biases_and_keeps_the_motion() {
     }
     assert!(a.amax() > 0.3 && a.amax() < 0.75);
 }
+
+#[test]
+fn start_at_rest_without_rest_is_the_inner_trajectory_at_every_time() {
+    // Including t = 0 and before it (an IMU time offset samples there): the sequences
+    // without a rest must see exactly the motion they saw before the wrapper existed.
+    let inner = hand_held_fixating(&HandHeldParams::default(), 3).unwrap();
+    let traj = StartAtRest {
+        inner: inner.clone(),
+        rest_s: 0.0,
+        ramp_s: 0.0,
+    };
+    for &t in &[-0.01, 0.0, 1e-9, 0.0025, 1.0, 7.3] {
+        assert_eq!(
+            traj.world_from_body(t),
+            inner.world_from_body(t),
+            "pose at {t}"
+        );
+        assert_eq!(traj.velocity_mps(t), inner.velocity_mps(t), "v at {t}");
+        assert_eq!(
+            traj.acceleration_mps2(t),
+            inner.acceleration_mps2(t),
+            "a at {t}"
+        );
+        assert_eq!(
+            traj.angular_velocity_rps(t),
+            inner.angular_velocity_rps(t),
+            "w at {t}"
+        );
+    }
+}
