@@ -19,7 +19,7 @@ use embodied_core::image::GrayImage;
 use embodied_sim::worlds::insertion::locks::{pin_tumbler, tubular};
 use embodied_sim::worlds::insertion::world::{pose_from_mm_deg, pose_to_mm_deg};
 use embodied_sim::worlds::insertion::{
-    ContactFinder, GelParams, GelSensor, InsertionWorld, LockKind, PadLoad, Setup, WorldParams,
+    GelParams, GelSensor, InsertionWorld, LockKind, PadLoad, Setup, WorldParams,
 };
 use es_insert::procedure::{Controller, mm_deg_from_si, si_from_mm_deg};
 use es_insert::{InsertParams, StrainReading};
@@ -67,29 +67,6 @@ fn setup_for(lock: &str, depth_mm: Option<f64>, clearance_mm: Option<f64>) -> Se
     }
 }
 
-/// `start` raised along `+y` until clear of the fixture (as the experiment's rig does).
-fn clear_start(setup: &Setup, params: &WorldParams, start: [f64; 6]) -> [f64; 6] {
-    let mut finder = ContactFinder::new(params.solver.prediction_mm).unwrap();
-    let mut contacts = Vec::new();
-    let mut pose = start;
-    for _ in 0..=40 {
-        finder
-            .find(
-                &setup.object,
-                &pose_from_mm_deg(&pose).unwrap(),
-                &setup.fixture,
-                &nalgebra::Isometry3::identity(),
-                &mut contacts,
-            )
-            .unwrap();
-        if contacts.is_empty() {
-            return pose;
-        }
-        pose[1] += 0.25;
-    }
-    panic!("not clear within 10 mm");
-}
-
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let lock = arg(&args, "--lock").unwrap_or_else(|| "tubular".into());
@@ -119,7 +96,7 @@ fn main() {
     let wp = WorldParams::default();
     let mut start = [0.0; 6];
     start.copy_from_slice(&start_v);
-    let start = clear_start(&setup, &wp, start);
+    let start = setup.clear_start(wp.solver.prediction_mm, start).unwrap();
     let depth_m = (start[1] + setup.depth_mm) * 1e-3;
     let mut gel = GelSensor::new(
         GelParams {

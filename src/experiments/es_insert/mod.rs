@@ -18,7 +18,7 @@ use serde::Serialize;
 
 use super::{Headline, Settings};
 use crate::report::{progress, write_json};
-use rig::{WorldRig, clear_start};
+use rig::WorldRig;
 use specs::{ControllerKind, Plan, TrialSpec};
 
 /// One trial's record in `results.json`.
@@ -162,7 +162,7 @@ pub fn run_trial(
     let setup = spec.fixture.build()?;
     let full_depth_mm = setup.depth_mm;
     let world_params = WorldParams::default();
-    let start = clear_start(&setup, &world_params, spec.start)?;
+    let start = setup.clear_start(world_params.solver.prediction_mm, spec.start)?;
     let mut rig = WorldRig::new(setup, world_params, start, spec.seed)?;
     // d of (4.2): from the start to full depth.
     let depth_m = (start[1] + full_depth_mm) * 1e-3;

@@ -5,36 +5,12 @@
 
 use anyhow::{Context, Result};
 use embodied_core::image::GrayImage;
-use embodied_sim::worlds::insertion::contact::ContactFinder;
 use embodied_sim::worlds::insertion::world::{pose_from_mm_deg, pose_to_mm_deg};
 use embodied_sim::worlds::insertion::{
     GelParams, GelSensor, InsertionWorld, PadLoad, Setup, WorldParams,
 };
 pub use es_insert::procedure::{mm_deg_from_si, si_from_mm_deg};
 use es_insert::{Measurement, Pose6, Rig};
-
-/// `start` (mm, deg) raised along `+y` in 0.25 mm steps until the object held there is
-/// clear of the fixture by the contact prediction distance (at most 10 mm), as the
-/// world's campaign starts its trials.
-pub fn clear_start(setup: &Setup, params: &WorldParams, start: [f64; 6]) -> Result<[f64; 6]> {
-    let mut finder = ContactFinder::new(params.solver.prediction_mm)?;
-    let mut contacts = Vec::new();
-    let mut pose = start;
-    for _ in 0..=40 {
-        finder.find(
-            &setup.object,
-            &pose_from_mm_deg(&pose)?,
-            &setup.fixture,
-            &nalgebra::Isometry3::identity(),
-            &mut contacts,
-        )?;
-        if contacts.is_empty() {
-            return Ok(pose);
-        }
-        pose[1] += 0.25;
-    }
-    anyhow::bail!("the object at {start:?} is not clear of the fixture within 10 mm above it")
-}
 
 /// The world behind the [`Rig`] trait.
 pub struct WorldRig {

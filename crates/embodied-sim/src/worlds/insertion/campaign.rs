@@ -14,8 +14,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use super::contact::ContactFinder;
-use super::fixture::{Fixture, Setup};
+use super::fixture::Fixture;
 use super::world::{InsertionWorld, WorldParams, pose_from_mm_deg};
 use super::{Error, Result};
 
@@ -153,36 +152,11 @@ pub fn start_pose(params: &CampaignParams, index: usize) -> [f64; 6] {
     [u(o), 0.5, u(o), u(a), u(a), u(a)]
 }
 
-/// `start` raised along `+y` in 0.25 mm steps until the object held there is clear of the
-/// fixture by the contact prediction distance (at most 10 mm).
-fn clear_start(setup: &Setup, params: &CampaignParams, start: [f64; 6]) -> Result<[f64; 6]> {
-    let mut finder = ContactFinder::new(params.world.solver.prediction_mm)?;
-    let mut contacts = Vec::new();
-    let mut pose = start;
-    for _ in 0..=40 {
-        finder.find(
-            &setup.object,
-            &pose_from_mm_deg(&pose)?,
-            &setup.fixture,
-            &nalgebra::Isometry3::identity(),
-            &mut contacts,
-        )?;
-        if contacts.is_empty() {
-            return Ok(pose);
-        }
-        pose[1] += 0.25;
-    }
-    Err(Error::invalid(
-        "start",
-        format!("the object at {start:?} is not clear of the fixture within 10 mm above it"),
-    ))
-}
-
 /// Runs one trial from `start` (mm, degrees), raised until the object is clear of the
 /// fixture.
 pub fn run_trial(params: &CampaignParams, start: [f64; 6]) -> Result<TrialStats> {
     let setup = params.fixture.build()?;
-    let start = clear_start(&setup, params, start)?;
+    let start = setup.clear_start(params.world.solver.prediction_mm, start)?;
     let mut world = InsertionWorld::from_setup(setup, params.world, pose_from_mm_deg(&start)?)?;
     let ticks = (params.duration_s / params.world.dt_s).round() as usize;
     let floor = -(world.depth_mm() + 1.0);

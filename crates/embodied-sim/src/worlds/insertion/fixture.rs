@@ -5,7 +5,9 @@ use nalgebra::Vector3;
 use parry3d::shape::Compound;
 
 use super::assemblies::{AssemblyParams, PegShape, assembly};
+use super::contact::ContactFinder;
 use super::locks::{LockKind, SpringPins};
+use super::world::pose_from_mm_deg;
 use super::{Error, Result};
 
 /// A lock or an assembly.
@@ -34,6 +36,38 @@ pub struct Setup {
     pub pins: SpringPins,
     /// Where the gel pads hold the object (object frame, mm).
     pub pad_center_in_object_mm: Vector3<f64>,
+}
+
+impl Setup {
+    /// `start` (tip pose, mm and degrees) raised along `+y` in 0.25 mm steps until the
+    /// object held there is clear of the fixture by `prediction_mm` (at most 10 mm): where
+    /// a trial may begin without an overlap the solver would have to push out.
+    ///
+    /// # Errors
+    /// [`Error::InvalidArgument`] when 10 mm above `start` is still not clear, or for a
+    /// non-finite pose or prediction distance.
+    pub fn clear_start(&self, prediction_mm: f64, start: [f64; 6]) -> Result<[f64; 6]> {
+        let mut finder = ContactFinder::new(prediction_mm)?;
+        let mut contacts = Vec::new();
+        let mut pose = start;
+        for _ in 0..=40 {
+            finder.find(
+                &self.object,
+                &pose_from_mm_deg(&pose)?,
+                &self.fixture,
+                &nalgebra::Isometry3::identity(),
+                &mut contacts,
+            )?;
+            if contacts.is_empty() {
+                return Ok(pose);
+            }
+            pose[1] += 0.25;
+        }
+        Err(Error::invalid(
+            "start",
+            format!("the object at {start:?} is not clear of the fixture within 10 mm above it"),
+        ))
+    }
 }
 
 impl std::fmt::Debug for Setup {
