@@ -7,7 +7,7 @@
 use std::io::{BufRead, BufReader, Write};
 use std::process::{Command, Stdio};
 
-use embodied::experiments::es_insert::rig::{WorldRig, clear_start};
+use embodied::experiments::es_insert::rig::WorldRig;
 use embodied_sim::worlds::insertion::WorldParams;
 use embodied_sim::worlds::insertion::locks::tubular::{TubularParams, build};
 use es_insert::{Abort, InsertParams, insert};
@@ -21,7 +21,9 @@ fn shallow_tubular_rig(start: [f64; 6], seed: u64) -> (WorldRig, f64) {
     })
     .unwrap();
     let params = WorldParams::default();
-    let start = clear_start(&setup, &params, start).unwrap();
+    let start = setup
+        .clear_start(params.solver.prediction_mm, start)
+        .unwrap();
     let depth_m = (start[1] + setup.depth_mm) * 1e-3;
     (WorldRig::new(setup, params, start, seed).unwrap(), depth_m)
 }
